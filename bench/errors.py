@@ -1,0 +1,65 @@
+"""Exceptions and warnings of the bench (co-simulation, scenarios, CLI).
+
+:class:`BenchError` and its subclasses are user mistakes or environment
+problems that the CLI reports on one line with exit status 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BenchError",
+    "ScenarioError",
+    "FmiStatusError",
+    "FmuBuildError",
+    "OutputError",
+    "BenchWarning",
+]
+
+
+class BenchError(Exception):
+    """Base class of the bench's user-facing errors."""
+
+
+class ScenarioError(BenchError, ValueError):
+    """An invalid scenario file: names the file, the line and the field."""
+
+    def __init__(self, message: str, *, path: str | None = None, line: int | None = None,
+                 field: str | None = None) -> None:
+        where = ""
+        if path is not None:
+            where = f"{path}"
+            if line is not None:
+                where += f":{line}"
+            where += ": "
+        if field is not None:
+            where += f"field '{field}': "
+        super().__init__(where + message)
+        self.path = path
+        self.line = line
+        self.field = field
+
+
+class FmiStatusError(BenchError, RuntimeError):
+    """An FMI call returned a status other than fmi2OK / fmi2Warning."""
+
+    def __init__(self, function: str, status: int, time: float, instance: str = "") -> None:
+        names = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error",
+                 4: "fmi2Fatal", 5: "fmi2Pending"}
+        who = f"{instance}: " if instance else ""
+        super().__init__(f"{who}{function} returned {names.get(status, status)} at t = {time:.6g} s")
+        self.function = function
+        self.status = status
+        self.time = time
+        self.instance = instance
+
+
+class FmuBuildError(BenchError, RuntimeError):
+    """The FMU could not be compiled or packed."""
+
+
+class OutputError(BenchError, OSError):
+    """An output path that cannot be written."""
+
+
+class BenchWarning(UserWarning):
+    """Base class of the bench's warnings."""

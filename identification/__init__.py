@@ -1,0 +1,27 @@
+"""Nonlinear CVA system identification (Larimore, §II-III).
+
+NARX with linear AR terms and nonlinear input terms, basis selection by
+leaps-and-bounds with AIC, delay estimation by hypothesis tests, CVA between
+the past and the corrected future, state order by AIC, and a state-space
+innovations model with delay blocks at the inputs.
+
+This package knows nothing of FMUs, YAML or the CLI.
+"""
+
+from __future__ import annotations
+
+from ._errors import (
+    DataError,
+    IdentifiabilityWarning,
+    IdentificationError,
+    IdentificationWarning,
+    ModelFileError,
+)
+
+__all__ = [
+    "DataError",
+    "IdentifiabilityWarning",
+    "IdentificationError",
+    "IdentificationWarning",
+    "ModelFileError",
+]

@@ -10,6 +10,7 @@ This package knows nothing of FMUs, YAML or the CLI.
 
 from __future__ import annotations
 
+from ._basis import Basis, FunctionTerm, MonomialTerm
 from ._errors import (
     DataError,
     IdentifiabilityWarning,
@@ -17,8 +18,17 @@ from ._errors import (
     IdentificationWarning,
     ModelFileError,
 )
+from ._filter import lti_states
+from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
 
 __all__ = [
+    "Basis",
+    "FunctionTerm",
+    "InnovationsModel",
+    "MODEL_FORMAT",
+    "MODEL_VERSION",
+    "MonomialTerm",
+    "lti_states",
     "DataError",
     "IdentifiabilityWarning",
     "IdentificationError",

@@ -1,0 +1,527 @@
+"""The state-space innovations model with delay blocks at the inputs (§II-III).
+
+    x(t+1) = Phi x(t) + G w(t) + K nu(t)
+    y(t)   = H x(t) + A w(t) + nu(t) + y_offset,     nu ~ N(0, R)
+
+where ``w(t)`` are the model inputs: the basis terms of the raw input
+channels, standardised (``(term - term_offset) / term_scale``) and delayed,
+``w_j(t) = z_j(t - d_j)``.  The model applies basis, scaling and delays
+itself, so every method takes the raw channels.  The one-step predictor is
+the steady-state Kalman filter in innovations form,
+
+    x(t+1) = (Phi - K H) x(t) + (G - K A) w(t) + K (y(t) - y_offset),
+    nu(t)  = y(t) - y_offset - H x(t) - A w(t),
+
+linear and time-invariant, run in compiled code by :func:`lti_states`.
+
+This module is the contract between the ``identification`` package (which
+produces models) and the ``monitoring`` package (which scores data with them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._basis import Basis
+from ._errors import DataError, IdentificationError, ModelFileError
+from ._filter import lti_states
+
+__all__ = ["InnovationsModel", "MODEL_FORMAT", "MODEL_VERSION"]
+
+MODEL_FORMAT = "enginebench.innovations-model"
+MODEL_VERSION = 1
+
+
+def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 1 and shape[0] == 1 and arr.shape[0] == shape[1]:
+        arr = arr.reshape(shape)
+    if arr.shape != shape:
+        raise IdentificationError(f"{name} must have shape {shape}; got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise IdentificationError(f"{name} contains NaN or inf")
+    arr.setflags(write=False)
+    return arr
+
+
+def _as_vector(name: str, value: Any, length: int) -> np.ndarray:
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (length,):
+        raise IdentificationError(f"{name} must have length {length}; got {arr.shape[0]}")
+    if not np.all(np.isfinite(arr)):
+        raise IdentificationError(f"{name} contains NaN or inf")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class InnovationsModel:
+    """An identified innovations model; immutable.
+
+    Attributes
+    ----------
+    Phi : (n, n) ndarray
+        State transition.
+    G : (n, m) ndarray
+        Input matrix (m = number of basis terms).
+    H : (p, n) ndarray
+        Output matrix.
+    A : (p, m) ndarray
+        Direct feed-through of the (delayed) inputs; zero columns for inputs
+        that keep a delay of at least one sample.
+    K : (n, p) ndarray
+        Steady-state Kalman gain of the innovations form.
+    R : (p, p) ndarray
+        Innovation covariance (symmetric positive definite).
+    output_names : tuple of str
+        The outputs, in the column order of ``y``.
+    basis : Basis
+        Raw input channels and the terms built from them.
+    input_delays : tuple of int
+        Delay in samples applied to each term (length m).
+    term_offset, term_scale : (m,) ndarray
+        Standardisation of the terms before the delay.
+    output_offset : (p,) ndarray
+        Mean of the outputs removed before the state-space part.
+    sample_time : float
+        Seconds between samples (1.0 when unknown).
+    info : dict
+        Free provenance (AIC curve, past lag, selection details); saved with
+        the model, never used for computation.
+    """
+
+    Phi: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    A: np.ndarray
+    K: np.ndarray
+    R: np.ndarray
+    output_names: tuple[str, ...]
+    basis: Basis
+    input_delays: tuple[int, ...]
+    term_offset: np.ndarray
+    term_scale: np.ndarray
+    output_offset: np.ndarray
+    sample_time: float = 1.0
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        phi = np.asarray(self.Phi, dtype=float)
+        if phi.ndim != 2 or phi.shape[0] != phi.shape[1]:
+            raise IdentificationError(f"Phi must be square; got shape {phi.shape}")
+        n = phi.shape[0]
+        p = len(self.output_names)
+        m = self.basis.n_terms
+        if p < 1:
+            raise IdentificationError("output_names must name at least one output")
+        set_ = object.__setattr__
+        set_(self, "output_names", tuple(str(s) for s in self.output_names))
+        set_(self, "Phi", _as_matrix("Phi", phi, (n, n)))
+        set_(self, "G", _as_matrix("G", self.G, (n, m)))
+        set_(self, "H", _as_matrix("H", self.H, (p, n)))
+        set_(self, "A", _as_matrix("A", self.A, (p, m)))
+        set_(self, "K", _as_matrix("K", self.K, (n, p)))
+        set_(self, "R", _as_matrix("R", self.R, (p, p)))
+        if not np.allclose(self.R, self.R.T, rtol=1e-10, atol=0.0):
+            raise IdentificationError("R must be symmetric")
+        if np.any(np.linalg.eigvalsh(self.R) <= 0):
+            raise IdentificationError("R must be positive definite")
+        delays = tuple(int(d) for d in self.input_delays)
+        if len(delays) != m or any(d < 0 for d in delays):
+            raise IdentificationError(
+                f"input_delays must be {m} non-negative integers; got {list(self.input_delays)}")
+        set_(self, "input_delays", delays)
+        set_(self, "term_offset", _as_vector("term_offset", self.term_offset, m))
+        set_(self, "term_scale", _as_vector("term_scale", self.term_scale, m))
+        if np.any(self.term_scale <= 0):
+            raise IdentificationError("term_scale must be positive")
+        set_(self, "output_offset", _as_vector("output_offset", self.output_offset, p))
+        if not (math.isfinite(self.sample_time) and self.sample_time > 0):
+            raise IdentificationError(f"sample_time must be positive; got {self.sample_time}")
+        set_(self, "info", dict(self.info))
+
+    # ------------------------------------------------------------ dimensions
+    @property
+    def n_states(self) -> int:
+        return self.Phi.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.H.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of model inputs (basis terms)."""
+        return self.G.shape[1]
+
+    @property
+    def input_channels(self) -> tuple[str, ...]:
+        """The raw input channels the model reads."""
+        return self.basis.channels
+
+    @property
+    def max_delay(self) -> int:
+        return max(self.input_delays, default=0)
+
+    # ------------------------------------------------------------------ data
+    def check_data(self, y: np.ndarray | None, u: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+        """Validate ``y`` (n, p) and raw ``u`` (n, n_channels); return float arrays."""
+        u = np.asarray(u, dtype=float)
+        nc = len(self.input_channels)
+        if u.ndim != 2 or u.shape[1] != nc:
+            raise DataError(
+                f"u must have shape (n_samples, {nc}) for input channels "
+                f"{list(self.input_channels)}; got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            bad = [self.input_channels[j] for j in range(nc) if not np.all(np.isfinite(u[:, j]))]
+            raise DataError(f"input data contain NaN or inf in channel(s) {bad}")
+        if y is not None:
+            y = np.asarray(y, dtype=float)
+            if y.ndim == 1 and self.n_outputs == 1:
+                y = y[:, None]
+            if y.ndim != 2 or y.shape[1] != self.n_outputs:
+                raise DataError(
+                    f"y must have shape (n_samples, {self.n_outputs}) for outputs "
+                    f"{list(self.output_names)}; got {y.shape}")
+            if y.shape[0] != u.shape[0]:
+                raise DataError(f"y has {y.shape[0]} samples but u has {u.shape[0]}")
+            if not np.all(np.isfinite(y)):
+                raise DataError("output data contain NaN or inf")
+        return y, u
+
+    def scale_terms(self, terms: np.ndarray) -> np.ndarray:
+        """Standardise basis-term values: ``(terms - term_offset) / term_scale``."""
+        return (terms - self.term_offset) / self.term_scale
+
+    def delay(self, z: np.ndarray) -> np.ndarray:
+        """Apply the input delay blocks: ``w_j(t) = z_j(t - d_j)``, zero before the start.
+
+        Parameters
+        ----------
+        z : (n_samples, m, ...) ndarray
+            Standardised terms (or their derivatives; trailing axes allowed,
+            the term axis is axis 1 for 2-D input and the last axis otherwise).
+        """
+        z = np.asarray(z, dtype=float)
+        w = np.zeros_like(z)
+        n = z.shape[0]
+        for j, d in enumerate(self.input_delays):
+            if d >= n:
+                continue
+            if z.ndim == 2:
+                w[d:, j] = z[: n - d, j]
+            else:
+                w[d:, ..., j] = z[: n - d, ..., j]
+        return w
+
+    def model_inputs(self, u: np.ndarray) -> np.ndarray:
+        """The model inputs ``w(t)`` from raw channels ``u`` (basis, scaling, delays).
+
+        Parameters
+        ----------
+        u : (n_samples, n_channels) array_like
+
+        Returns
+        -------
+        (n_samples, m) ndarray
+        """
+        _, u = self.check_data(None, u)
+        return self.delay(self.scale_terms(self.basis.evaluate(u)))
+
+    # ------------------------------------------------------------- filtering
+    def predictor_states(self, y: np.ndarray, w: np.ndarray,
+                         x0: np.ndarray | None = None) -> np.ndarray:
+        """One-step predicted states ``x(t|t-1)`` given model inputs ``w``.
+
+        Parameters
+        ----------
+        y : (n_samples, p) ndarray
+            Outputs (offset not yet removed).
+        w : (n_samples, m) ndarray
+            Model inputs, as returned by :meth:`model_inputs`.
+        x0 : (n,) ndarray, optional
+            ``x(0|-1)``; zero by default.
+
+        Returns
+        -------
+        (n_samples, n) ndarray
+        """
+        yc = y - self.output_offset
+        drive = w @ (self.G - self.K @ self.A).T + yc @ self.K.T
+        return lti_states(self.Phi - self.K @ self.H, drive, x0)
+
+    def innovations_from_inputs(self, y: np.ndarray, w: np.ndarray,
+                                x0: np.ndarray | None = None) -> np.ndarray:
+        """Innovations ``nu(t) = y(t) - y_hat(t|t-1)`` from model inputs ``w``.
+
+        Returns
+        -------
+        (n_samples, p) ndarray
+        """
+        x = self.predictor_states(y, w, x0)
+        return y - self.output_offset - x @ self.H.T - w @ self.A.T
+
+    def innovations(self, y: np.ndarray, u: np.ndarray,
+                    x0: np.ndarray | None = None) -> np.ndarray:
+        """Innovations (one-step prediction errors) on data.
+
+        Parameters
+        ----------
+        y : (n_samples, p) array_like
+        u : (n_samples, n_channels) array_like
+            Raw input channels.
+        x0 : (n,) array_like, optional
+            Initial predicted state; zero by default, so the first
+            ``burn_in`` samples carry the start-up transient.
+
+        Returns
+        -------
+        (n_samples, p) ndarray
+        """
+        y, u = self.check_data(y, u)
+        return self.innovations_from_inputs(y, self.model_inputs(u), x0)
+
+    def predict(self, y: np.ndarray, u: np.ndarray, *, horizon: int | float = 1,
+                x0: np.ndarray | None = None) -> np.ndarray:
+        """K-step-ahead predictions ``y_hat(t | t-K)``; ``horizon=inf`` simulates.
+
+        Parameters
+        ----------
+        y : (n_samples, p) array_like
+            Measured outputs (ignored for ``horizon=inf``).
+        u : (n_samples, n_channels) array_like
+        horizon : int >= 1 or math.inf
+        x0 : (n,) array_like, optional
+
+        Returns
+        -------
+        (n_samples, p) ndarray
+            Row t predicts y(t) from outputs up to t - horizon and all inputs up
+            to t.  The first ``horizon - 1`` rows (no data yet) hold the
+            simulation from ``x0``.
+
+        Notes
+        -----
+        With ``s(t)`` the noise-free simulation and ``x(t)`` the one-step
+        predictor, ``x(t+k|t) - s(t+k) = Phi^(k-1) (x(t+1) - s(t+1))``
+        because between t+1 and t+k no innovation corrects the state; hence
+        ``y_hat(t+k|t) = H s(t+k) + A w(t+k) + H Phi^(k-1) (x(t+1) - s(t+1))``.
+        """
+        y_arr, u = self.check_data(None if horizon == math.inf else y, u)
+        w = self.model_inputs(u)
+        sim = lti_states(self.Phi, w @ self.G.T, x0)
+        base = sim @ self.H.T + w @ self.A.T + self.output_offset
+        if horizon == math.inf:
+            return base
+        if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
+            raise IdentificationError(f"horizon must be an integer >= 1 or inf; got {horizon!r}")
+        y_arr, _ = self.check_data(y, u)
+        x = self.predictor_states(y_arr, w, x0)
+        k = int(horizon)
+        gain = self.H @ np.linalg.matrix_power(self.Phi, k - 1)
+        diff = x - sim
+        out = base.copy()
+        out[k - 1:] += diff[: diff.shape[0] - (k - 1)] @ gain.T
+        return out
+
+    def simulate(self, u: np.ndarray, *, rng: None | int | np.random.Generator = None,
+                 noise: bool = False, x0: np.ndarray | None = None) -> np.ndarray:
+        """Outputs driven by the inputs, optionally with innovations drawn from N(0, R).
+
+        Parameters
+        ----------
+        u : (n_samples, n_channels) array_like
+        rng : None, int or numpy.random.Generator
+            Source of the innovations when ``noise`` is true.
+        noise : bool
+            Add the stochastic part ``K nu`` and ``nu``.
+        x0 : (n,) array_like, optional
+
+        Returns
+        -------
+        (n_samples, p) ndarray
+        """
+        _, u = self.check_data(None, u)
+        w = self.model_inputs(u)
+        drive = w @ self.G.T
+        out_direct = w @ self.A.T
+        if noise:
+            gen = np.random.default_rng(rng)
+            nu = gen.standard_normal((u.shape[0], self.n_outputs)) @ np.linalg.cholesky(self.R).T
+            drive = drive + nu @ self.K.T
+            out_direct = out_direct + nu
+        x = lti_states(self.Phi, drive, x0)
+        return x @ self.H.T + out_direct + self.output_offset
+
+    # ------------------------------------------------------- system views
+    def impulse_response(self, n_lags: int, *, include_delays: bool = True) -> np.ndarray:
+        """Markov parameters of the deterministic part, in raw term units.
+
+        Parameters
+        ----------
+        n_lags : int
+            Number of lags, 0..n_lags-1.
+        include_delays : bool
+            Shift each input's response by its delay (the response to the raw
+            term); otherwise the response to the delayed input ``w``.
+
+        Returns
+        -------
+        (n_lags, p, m) ndarray
+            ``h[k]`` = response at lag k: ``A`` at k = d, ``H Phi^(k-d-1) G``
+            after, divided by ``term_scale`` so it maps raw term units to output.
+        """
+        base = np.empty((n_lags, self.n_outputs, self.n_inputs))
+        if n_lags > 0:
+            base[0] = self.A
+        pg = self.G.copy()
+        for k in range(1, n_lags):
+            base[k] = self.H @ pg
+            pg = self.Phi @ pg
+        base = base / self.term_scale
+        if not include_delays:
+            return base
+        out = np.zeros_like(base)
+        for j, d in enumerate(self.input_delays):
+            if d < n_lags:
+                out[d:, :, j] = base[: n_lags - d, :, j]
+        return out
+
+    def to_statespace(self, *, include_noise: bool = True):
+        """A python-control ``StateSpace`` view (discrete time, ``dt = sample_time``).
+
+        With ``include_noise`` the inputs are ``[w; nu]`` and the matrices
+        ``(Phi, [G K], H, [A I])``; otherwise ``(Phi, G, H, A)``.  The inputs
+        are the delayed, standardised terms ``w``, not the raw channels.
+        """
+        import control
+
+        if include_noise:
+            b = np.hstack([self.G, self.K])
+            d = np.hstack([self.A, np.eye(self.n_outputs)])
+        else:
+            b, d = self.G, self.A
+        names_in = [f"w[{n}]" for n in self.basis.names]
+        if include_noise:
+            names_in += [f"nu[{n}]" for n in self.output_names]
+        return control.ss(np.array(self.Phi), np.array(b), np.array(self.H), np.array(d),
+                          self.sample_time, inputs=names_in, outputs=list(self.output_names))
+
+    # ------------------------------------------------------- serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary; floats are written exactly (Python's repr)."""
+        return {
+            "format": MODEL_FORMAT,
+            "version": MODEL_VERSION,
+            "output_names": list(self.output_names),
+            "basis": self.basis.to_dict(),
+            "input_delays": list(self.input_delays),
+            "term_offset": self.term_offset.tolist(),
+            "term_scale": self.term_scale.tolist(),
+            "output_offset": self.output_offset.tolist(),
+            "sample_time": self.sample_time,
+            "Phi": self.Phi.tolist(), "G": self.G.tolist(), "H": self.H.tolist(),
+            "A": self.A.tolist(), "K": self.K.tolist(), "R": self.R.tolist(),
+            "info": _jsonable(self.info),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "model") -> InnovationsModel:
+        """Inverse of :meth:`to_dict`; errors name the source and the field."""
+        if not isinstance(data, Mapping):
+            raise ModelFileError(f"{source}: expected a JSON object; got {type(data).__name__}")
+        if data.get("format") != MODEL_FORMAT:
+            raise ModelFileError(
+                f"{source}: field 'format' must be '{MODEL_FORMAT}'; got {data.get('format')!r}")
+        if data.get("version") != MODEL_VERSION:
+            raise ModelFileError(
+                f"{source}: field 'version' must be {MODEL_VERSION}; got {data.get('version')!r}")
+        required = ["output_names", "basis", "input_delays", "term_offset", "term_scale",
+                    "output_offset", "sample_time", "Phi", "G", "H", "A", "K", "R"]
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise ModelFileError(f"{source}: missing field(s) {missing}")
+        try:
+            n = len(data["Phi"])
+            return cls(
+                Phi=np.array(data["Phi"], dtype=float).reshape(n, n) if n else np.zeros((0, 0)),
+                G=np.array(data["G"], dtype=float).reshape(n, -1) if n else
+                np.zeros((0, len(data["input_delays"]))),
+                H=np.array(data["H"], dtype=float).reshape(len(data["output_names"]), n),
+                A=np.array(data["A"], dtype=float), K=np.array(data["K"], dtype=float).reshape(
+                    n, len(data["output_names"])),
+                R=np.array(data["R"], dtype=float),
+                output_names=tuple(data["output_names"]),
+                basis=Basis.from_dict(data["basis"]),
+                input_delays=tuple(data["input_delays"]),
+                term_offset=np.array(data["term_offset"], dtype=float),
+                term_scale=np.array(data["term_scale"], dtype=float),
+                output_offset=np.array(data["output_offset"], dtype=float),
+                sample_time=float(data["sample_time"]),
+                info=dict(data.get("info", {})),
+            )
+        except (IdentificationError, TypeError, ValueError, KeyError) as exc:
+            raise ModelFileError(f"{source}: {exc}") from None
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as versioned JSON, atomically (temp file, then rename).
+
+        Returns
+        -------
+        pathlib.Path
+            The written path.
+        """
+        path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        directory = path.parent if str(path.parent) else Path(".")
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        except OSError as exc:
+            raise ModelFileError(f"cannot write model file {path}: {exc.strerror}") from None
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> InnovationsModel:
+        """Read a model written by :meth:`save`."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ModelFileError(f"cannot read model file {path}: {exc.strerror}") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ModelFileError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        return cls.from_dict(data, source=str(path))
+
+
+def _jsonable(obj: Any) -> Any:
+    """Convert numpy values inside ``info`` to plain JSON types."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -42,15 +42,19 @@ class ScenarioError(BenchError, ValueError):
 class FmiStatusError(BenchError, RuntimeError):
     """An FMI call returned a status other than fmi2OK / fmi2Warning."""
 
-    def __init__(self, function: str, status: int, time: float, instance: str = "") -> None:
+    def __init__(self, function: str, status: int, time: float, instance: str = "",
+                 detail: str = "") -> None:
         names = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error",
                  4: "fmi2Fatal", 5: "fmi2Pending"}
         who = f"{instance}: " if instance else ""
-        super().__init__(f"{who}{function} returned {names.get(status, status)} at t = {time:.6g} s")
+        why = f" ({detail})" if detail else ""
+        super().__init__(f"{who}{function} returned {names.get(status, status)} at t = "
+                         f"{time:.6g} s{why}")
         self.function = function
         self.status = status
         self.time = time
         self.instance = instance
+        self.detail = detail
 
 
 class FmuBuildError(BenchError, RuntimeError):

@@ -1,0 +1,65 @@
+"""``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N]``: write one dataset.
+
+Also the CLI's default job: with no arguments, simulate the embedded default scenario into
+``enginebench-out/default.csv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from .dataset import FORMATS, check_output_path
+from .scenario import Scenario, default_scenario, load_scenario
+
+__all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR"]
+
+NAME = "simulate"
+DEFAULT_OUTPUT_DIR = Path("enginebench-out")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``simulate`` on the CLI's subparsers."""
+    p = subparsers.add_parser(NAME, help="simulate a scenario and write its dataset",
+                              description="Co-simulate the engine and ECU FMUs for a scenario "
+                              f"and write the dataset ({', '.join(FORMATS)} by extension).")
+    p.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file")
+    p.add_argument("-o", "--output", metavar="OUT",
+                   help=f"dataset path (default {DEFAULT_OUTPUT_DIR}/<name>.csv)")
+    p.add_argument("--seed", type=int, metavar="N", help="override the scenario seed")
+    p.add_argument("--progress", action="store_true", help="progress bar (on a terminal)")
+    p.set_defaults(run=run)
+    return p
+
+
+def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
+    import fmus
+
+    from .cosim import simulate
+
+    if output is None:
+        output = DEFAULT_OUTPUT_DIR / f"{scenario.name}.csv"
+        output.parent.mkdir(parents=True, exist_ok=True)
+    output = check_output_path(output)
+    data = simulate(scenario, engine_fmu=fmus.ensure_fmu("engine"),
+                    ecu_fmu=fmus.ensure_fmu("ecu"), progress=progress,
+                    command=shlex.join(["enginebench", *sys.argv[1:]]))
+    data.write(output)
+    print(f"wrote {output} ({data.n_samples} samples x {len(data.channels)} channels, "
+          f"scenario {scenario.name!r}, seed {scenario.seed})")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``simulate`` with parsed ``args``."""
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = scenario.with_seed(args.seed)
+    return _simulate(scenario, Path(args.output) if args.output else None, args.progress)
+
+
+def default_job() -> int:
+    """The CLI with no arguments: the embedded default scenario to ``enginebench-out/``."""
+    return _simulate(default_scenario(), None, sys.stderr.isatty())

@@ -1,0 +1,267 @@
+"""The co-simulation master: engine and ECU FMUs coupled every communication step.
+
+One master step ``t_k -> t_k + h`` (fmus/INTERFACE.md):
+
+1. engine inputs ``TPS[k], rpm_setpoint[k], VIgnition[k]`` and the ECU's previous ``fpw, SA``;
+2. engine ``doStep``; read its outputs at ``t_{k+1}``;
+3. ECU inputs from those outputs plus ``SA_offset[k+1], fuel_multiplier[k+1], VIgnition[k+1]``;
+   ECU ``doStep``; read ``fpw, SA, stft, ltft, trim_total``;
+4. sample ``k + 1`` is the engine outputs and the ECU outputs just computed.
+
+Speed: every sample is one row of a preallocated float64 buffer laid out so that each FMI call
+reads or writes a contiguous run of that row in place (the engine writes its outputs straight
+into the slots the ECU reads, the ECU writes ``fpw, SA`` straight into the next engine-input slots).
+The inner loop is six direct C calls on integer addresses plus the status checks, nothing else.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shlex
+import sys
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .dataset import Dataset
+from .errors import BenchError
+from .excitation import make_excitation
+from .faults import apply_recorded, engine_fault_parameters
+from .fmi import Slave, sha256
+from .scenario import Scenario
+from .seeds import derive_seeds
+
+__all__ = ["CHANNELS", "PAPER_CHANNELS", "TRUTH_CHANNELS", "Bench", "simulate"]
+
+#: The paper's channels, in its order.
+PAPER_CHANNELS: tuple[str, ...] = ("time", "afr", "torque", "TPS", "VIgnition", "fpw", "maf", "map",
+                                   "rpm", "SA", "Tcool", "Texh")
+#: Ground truth recorded alongside.
+TRUTH_CHANNELS: tuple[str, ...] = ("afr_true", "stft", "ltft", "injector_gain", "afr_sensor_bias")
+CHANNELS: tuple[str, ...] = PAPER_CHANNELS + TRUTH_CHANNELS
+
+# Row layout.  Segment A: engine inputs; the ECU writes fpw..trim_total into A[3:].
+_A = ("TPS", "rpm_setpoint", "VIgnition", "fpw", "SA", "stft", "ltft", "trim_total")
+_ENGINE_IN = _A[:5]
+_ECU_OUT = _A[3:]
+# Segment B: ECU inputs; the engine writes its outputs into B[3:].
+_ECU_EXC = ("VIgnition", "SA_offset", "fuel_multiplier")
+_ENGINE_OUT = ("maf", "rpm", "map", "afr", "Tcool", "torque", "Texh", "afr_true",
+               "injector_gain_active", "afr_sensor_bias_active")
+_ECU_IN = _ECU_EXC + _ENGINE_OUT[:5]
+_B0 = len(_A)
+_ENGINE_OUT0 = _B0 + len(_ECU_EXC)
+
+# Dataset channel -> buffer column name (prefixed by its segment).
+_SOURCE = {"afr": "B:afr", "torque": "B:torque", "TPS": "A:TPS", "VIgnition": "A:VIgnition",
+           "fpw": "A:fpw", "maf": "B:maf", "map": "B:map", "rpm": "B:rpm", "SA": "A:SA",
+           "Tcool": "B:Tcool", "Texh": "B:Texh", "afr_true": "B:afr_true", "stft": "A:stft",
+           "ltft": "A:ltft", "injector_gain": "B:injector_gain_active",
+           "afr_sensor_bias": "B:afr_sensor_bias_active"}
+
+
+class Bench:
+    """Engine + ECU co-simulation; instances are created once and reused across runs.
+
+    Parameters
+    ----------
+    engine_fmu, ecu_fmu : str or Path
+        The two ``.fmu`` files (``fmus.ensure_fmu('engine')``, ``fmus.ensure_fmu('ecu')``).
+
+    Examples
+    --------
+    >>> with Bench(engine_fmu, ecu_fmu) as bench:          # doctest: +SKIP
+    ...     nominal = bench.run(scenario)
+    ...     faulty = bench.run(other_scenario)
+    """
+
+    def __init__(self, engine_fmu: str | Path, ecu_fmu: str | Path) -> None:
+        self._paths = (Path(engine_fmu), Path(ecu_fmu))
+        self._engine: Slave | None = None
+        self._ecu: Slave | None = None
+        self._sha: dict[str, str] = {}
+
+    def __enter__(self) -> Bench:
+        engine = Slave(self._paths[0], "engine")
+        ecu = Slave(self._paths[1], "ecu")
+        engine.open()
+        try:
+            ecu.open()
+        except BaseException:
+            engine.close()
+            raise
+        self._engine, self._ecu = engine, ecu
+        self._sha = {"engine": sha256(self._paths[0]), "ecu": sha256(self._paths[1])}
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        engine, ecu = self._engine, self._ecu
+        self._engine = self._ecu = None
+        try:
+            if ecu is not None:
+                ecu.__exit__(exc_type, exc, tb)
+        finally:
+            if engine is not None:
+                engine.__exit__(exc_type, exc, tb)
+
+    def run(self, scenario: Scenario, *, progress: bool = False,
+            extra_channels: tuple[str, ...] = (), command: str | None = None) -> Dataset:
+        """Simulate ``scenario`` and return its dataset.
+
+        Parameters
+        ----------
+        scenario : Scenario
+        progress : bool
+            Show a tqdm bar on stderr.
+        extra_channels : tuple of str
+            More engine/ECU outputs to record after :data:`CHANNELS` (e.g. ``fpw_eff``,
+            ``trim_total``, ``map_true``).
+        command : str, optional
+            Creation command for the metadata (default: ``sys.argv``).
+
+        Returns
+        -------
+        Dataset
+            Channels :data:`CHANNELS` + ``extra_channels``, shape ``(scenario.samples, n)``.
+
+        Raises
+        ------
+        FmiStatusError
+            Any FMI call failing; names the call, the time and the status.
+        """
+        if self._engine is None or self._ecu is None:
+            raise RuntimeError("Bench.run needs an open bench: use 'with Bench(...) as bench'")
+        engine, ecu = self._engine, self._ecu
+        extra_engine = tuple(c for c in extra_channels if c not in _A and c not in _ENGINE_OUT
+                             and c not in _ECU_EXC)
+        for c in extra_engine:
+            if c not in engine.variables or engine.variables[c].causality != "output":
+                raise BenchError(f"extra channel {c!r} is not an output of the engine or ECU")
+        engine_out = _ENGINE_OUT + extra_engine
+        seeds = derive_seeds(scenario.seed)
+        exc = make_excitation(scenario.profile, samples=scenario.samples,
+                              sample_time=scenario.sample_time, seeds=seeds)
+        in_loop = scenario.faults if scenario.injection == "in_loop" else ()
+
+        n, h = scenario.samples, scenario.sample_time
+        width = _ENGINE_OUT0 + len(engine_out)
+        buf = np.zeros((n, width))
+        col = {f"A:{name}": i for i, name in enumerate(_A)}
+        col.update({f"B:{name}": _B0 + i for i, name in enumerate(_ECU_EXC)})
+        col.update({f"B:{name}": _ENGINE_OUT0 + i for i, name in enumerate(engine_out)})
+        for name in ("TPS", "rpm_setpoint", "VIgnition"):
+            buf[:, col[f"A:{name}"]] = exc.column(name)
+        for name in _ECU_EXC:
+            buf[:, col[f"B:{name}"]] = exc.column(name)
+
+        stop = (n - 1) * h
+        engine.setup(0.0, stop)
+        engine.set_values({**scenario.engine.parameters(), **engine_fault_parameters(in_loop),
+                           "seed": seeds.noise_seed, "noise_enable": scenario.noise,
+                           "rpm_start": float(buf[0, col["A:rpm_setpoint"]])}, 0.0)
+        ecu.setup(0.0, stop)
+        ecu_params: dict[str, Any] = dict(scenario.ecu.parameters())
+        if "task_period" in ecu.variables:
+            ecu_params["task_period"] = h
+        ecu.set_values(ecu_params, 0.0)
+
+        row = buf.strides[0]
+        base = buf.ctypes.data
+        e_in, e_out = engine.vr_array(_ENGINE_IN), engine.vr_array(engine_out)
+        c_in, c_out = ecu.vr_array(_ECU_IN), ecu.vr_array(_ECU_OUT)
+        off_e_out, off_c_out = 8 * _ENGINE_OUT0, 8 * _ECU_OUT_OFFSET
+
+        # Initialization at t = 0: engine first (its outputs feed the ECU), then the ECU.
+        engine.enter_initialization(0.0)
+        engine.exit_initialization(0.0)
+        e = engine.raw()
+        engine.check(e.set_real(e.component, _addr(e_in), len(e_in), base), "fmi2SetReal", 0.0)
+        engine.check(e.get_real(e.component, _addr(e_out), len(e_out), base + off_e_out),
+                     "fmi2GetReal", 0.0)
+        ecu.enter_initialization(0.0)
+        c = ecu.raw()
+        ecu.check(c.set_real(c.component, _addr(c_in), len(c_in), base + 8 * _B0),
+                  "fmi2SetReal", 0.0)
+        ecu.exit_initialization(0.0)
+        ecu.check(c.get_real(c.component, _addr(c_out), len(c_out), base + off_c_out),
+                  "fmi2GetReal", 0.0)
+
+        _loop(e, c, engine.check, ecu.check, (e_in, e_out), (c_in, c_out), base, row, n, h,
+              progress)
+        engine.terminate(stop)
+        ecu.terminate(stop)
+
+        names = CHANNELS + tuple(extra_channels)
+        data = np.empty((n, len(names)))
+        data[:, 0] = np.arange(n) * h
+        for j, name in enumerate(names[1:], start=1):
+            key = _SOURCE.get(name) or (f"A:{name}" if f"A:{name}" in col else f"B:{name}")
+            data[:, j] = buf[:, col[key]]
+        if scenario.injection == "recorded" and scenario.faults:
+            data = apply_recorded(scenario.faults, names, data)
+        meta = {"scenario_name": scenario.name, "scenario_text": scenario.text,
+                "scenario_source": scenario.source, "seed": scenario.seed,
+                "noise_seed": seeds.noise_seed, "sample_time": h, "samples": n,
+                "injection": scenario.injection, "fmu_sha256": dict(self._sha),
+                "package_version": __version__,
+                "command": command if command is not None else shlex.join(sys.argv)}
+        return Dataset(channels=names, data=data, metadata=meta)
+
+
+_ECU_OUT_OFFSET = _A.index(_ECU_OUT[0])
+
+
+def _addr(arr: Any) -> int:
+    return ctypes.addressof(arr)
+
+
+def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
+          ecu_vrs: tuple[Any, Any], base: int, row: int, n: int, h: float,
+          progress: bool) -> None:
+    """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress bar."""
+    e_set, e_step, e_get, ec = e.set_real, e.do_step, e.get_real, e.component
+    c_set, c_step, c_get, cc = c.set_real, c.do_step, c.get_real, c.component
+    e_in, e_out = (_addr(a) for a in eng_vrs)
+    c_in, c_out = (_addr(a) for a in ecu_vrs)
+    ne_in, ne_out = len(eng_vrs[0]), len(eng_vrs[1])
+    nc_in, nc_out = len(ecu_vrs[0]), len(ecu_vrs[1])
+    off_e_out, off_c_in, off_c_out = 8 * _ENGINE_OUT0, 8 * _B0, 8 * _ECU_OUT_OFFSET
+    steps = n - 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr,
+                   disable=not sys.stderr.isatty())
+    chunk = 2000 if bar is not None else max(steps, 1)
+    try:
+        for start in range(0, steps, chunk):
+            for k in range(start, min(start + chunk, steps)):
+                t = k * h
+                a = base + k * row
+                nxt = a + row
+                echeck(e_set(ec, e_in, ne_in, a), "fmi2SetReal", t)
+                echeck(e_step(ec, t, h, 1), "fmi2DoStep", t)
+                echeck(e_get(ec, e_out, ne_out, nxt + off_e_out), "fmi2GetReal", t + h)
+                ccheck(c_set(cc, c_in, nc_in, nxt + off_c_in), "fmi2SetReal", t + h)
+                ccheck(c_step(cc, t, h, 1), "fmi2DoStep", t)
+                ccheck(c_get(cc, c_out, nc_out, nxt + off_c_out), "fmi2GetReal", t + h)
+            if bar is not None:
+                bar.update(min(chunk, steps - start))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def simulate(scenario: Scenario, *, engine_fmu: str | Path, ecu_fmu: str | Path,
+             progress: bool = False, extra_channels: tuple[str, ...] = (),
+             command: str | None = None) -> Dataset:
+    """Open a :class:`Bench`, run ``scenario`` once and close (see :meth:`Bench.run`)."""
+    with Bench(engine_fmu, ecu_fmu) as bench:
+        return bench.run(scenario, progress=progress, extra_channels=extra_channels,
+                         command=command)
+

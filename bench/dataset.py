@@ -1,0 +1,237 @@
+"""Recorded datasets: a named ``(n_samples, n_channels)`` array with its provenance, and its files.
+
+Two file formats, chosen by the extension:
+
+``.csv``
+    first line ``# enginebench-metadata: {json}``, second line the channel names, then one row per
+    sample with every float written by ``repr`` (shortest round-trip form), so reading gives back the
+    exact bits.
+``.parquet``
+    one float64 column per channel; the metadata JSON under the schema metadata key
+    ``enginebench-metadata`` (needs pyarrow).
+
+Writes are atomic: the file is written to a temporary name in the target directory and moved into
+place with ``os.replace``; on any failure the temporary file is removed and the target is untouched.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import types
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import OutputError
+
+__all__ = ["Dataset", "read_dataset", "check_output_path", "FORMATS", "METADATA_KEY"]
+
+FORMATS: tuple[str, ...] = (".csv", ".parquet")
+METADATA_KEY = "enginebench-metadata"
+_CSV_PREFIX = f"# {METADATA_KEY}: "
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Dataset:
+    """A recorded run.
+
+    Attributes
+    ----------
+    channels : tuple of str
+        Column names, ``n_channels`` of them, unique.
+    data : (n_samples, n_channels) ndarray of float64
+        Time first; read-only.
+    metadata : Mapping[str, Any]
+        JSON-serialisable provenance (scenario text and name, seeds, FMU SHA-256, package version,
+        creation command).
+    """
+
+    channels: tuple[str, ...]
+    data: np.ndarray
+    metadata: Mapping[str, Any]
+
+    def __post_init__(self) -> None:
+        channels = tuple(self.channels)
+        data = np.array(self.data, dtype=np.float64, order="C", copy=True)
+        if data.ndim != 2 or data.shape[1] != len(channels):
+            raise ValueError(f"data must have shape (n_samples, {len(channels)}); got "
+                             f"{data.shape}")
+        if len(set(channels)) != len(channels):
+            raise ValueError(f"channel names must be unique; got {channels}")
+        try:
+            meta = json.loads(json.dumps(dict(self.metadata)))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"metadata must be JSON-serialisable: {exc}") from None
+        data.setflags(write=False)
+        object.__setattr__(self, "channels", channels)
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "metadata", types.MappingProxyType(meta))
+
+    @property
+    def n_samples(self) -> int:
+        return self.data.shape[0]
+
+    def column(self, name: str) -> np.ndarray:
+        """The ``(n_samples,)`` column ``name``."""
+        try:
+            return self.data[:, self.channels.index(name)]
+        except ValueError:
+            raise KeyError(f"no channel {name!r}; channels: {', '.join(self.channels)}") from None
+
+    def identical(self, other: Dataset) -> bool:
+        """Same channels and bit-identical data (NaNs included); metadata is not compared."""
+        return (self.channels == other.channels and self.data.shape == other.data.shape
+                and bool(np.array_equal(self.data.view(np.uint64), other.data.view(np.uint64))))
+
+    def write(self, path: str | Path) -> Path:
+        """Write atomically as ``.csv`` or ``.parquet`` (by the extension of ``path``).
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        OutputError
+            Unknown extension, missing or unwritable directory, or a failed write (nothing is left
+            behind).
+        """
+        p = check_output_path(path)
+        writer = _write_csv if p.suffix.lower() == ".csv" else _write_parquet
+        _atomic(p, lambda tmp: writer(self, tmp))
+        return p
+
+
+def check_output_path(path: str | Path) -> Path:
+    """Check, before any work, that a dataset can be written to ``path``.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    OutputError
+    """
+    p = Path(path)
+    if p.suffix.lower() not in FORMATS:
+        raise OutputError(f"{p}: unknown dataset extension {p.suffix or '(none)'!r}; use one of "
+                          f"{', '.join(FORMATS)}")
+    if p.suffix.lower() == ".parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise OutputError(f"{p}: writing parquet needs pyarrow "
+                              "(pip install 'enginebench[parquet]')") from None
+    parent = p.parent
+    if p.is_dir():
+        raise OutputError(f"{p}: is a directory")
+    if not parent.is_dir():
+        raise OutputError(f"{p}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{p}: directory {str(parent)!r} is not writable")
+    return p
+
+
+def _atomic(path: Path, write: Callable[[str], None]) -> None:
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        raise
+
+
+def _metadata_json(ds: Dataset) -> str:
+    return json.dumps(dict(ds.metadata), sort_keys=True, ensure_ascii=True, allow_nan=False)
+
+
+def _write_csv(ds: Dataset, tmp: str) -> None:
+    with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(_CSV_PREFIX + _metadata_json(ds) + "\n")
+        fh.write(",".join(ds.channels) + "\n")
+        rows = ds.data.tolist()
+        for start in range(0, len(rows), 8192):
+            fh.write("".join(",".join(map(repr, row)) + "\n" for row in rows[start:start + 8192]))
+
+
+def _write_parquet(ds: Dataset, tmp: str) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({name: ds.data[:, i] for i, name in enumerate(ds.channels)})
+    table = table.replace_schema_metadata({METADATA_KEY: _metadata_json(ds)})
+    pq.write_table(table, tmp)
+
+
+def read_dataset(path: str | Path) -> Dataset:
+    """Read a dataset written by :meth:`Dataset.write`.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.csv`` or ``.parquet``.
+
+    Returns
+    -------
+    Dataset
+        Bit-identical to the one written.
+
+    Raises
+    ------
+    OutputError
+        Missing file, unknown extension, or not an enginebench dataset.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in FORMATS:
+        raise OutputError(f"{p}: unknown dataset extension {p.suffix or '(none)'!r}; use one of "
+                          f"{', '.join(FORMATS)}")
+    if not p.is_file():
+        raise OutputError(f"{p}: no such dataset file")
+    try:
+        return _read_csv(p) if suffix == ".csv" else _read_parquet(p)
+    except (ValueError, KeyError) as exc:
+        raise OutputError(f"{p}: not an enginebench dataset: {exc}") from None
+
+
+def _read_csv(p: Path) -> Dataset:
+    with open(p, encoding="utf-8") as fh:
+        first = fh.readline()
+        if not first.startswith(_CSV_PREFIX):
+            raise ValueError(f"first line does not start with {_CSV_PREFIX.strip()!r}")
+        metadata = json.loads(first[len(_CSV_PREFIX):])
+        channels = tuple(fh.readline().rstrip("\n").split(","))
+        data = np.loadtxt(fh, delimiter=",", dtype=np.float64, ndmin=2)
+    if data.size == 0:
+        data = data.reshape(0, len(channels))
+    return Dataset(channels=channels, data=data, metadata=metadata)
+
+
+def _read_parquet(p: Path) -> Dataset:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(p)
+    raw = (table.schema.metadata or {}).get(METADATA_KEY.encode())
+    if raw is None:
+        raise KeyError(f"no {METADATA_KEY!r} in the parquet schema metadata")
+    channels = tuple(table.column_names)
+    data = np.column_stack([table.column(c).to_numpy() for c in channels]) if channels else \
+        np.empty((table.num_rows, 0))
+    return Dataset(channels=channels, data=data, metadata=json.loads(raw))

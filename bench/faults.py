@@ -1,0 +1,146 @@
+"""Fault schedules and their two injection methods.
+
+Faults (engine-model.md §2.4, the paper §VI-VII):
+
+``afr_sensor_bias``
+    the UEGO reads ``afr_true + b`` (``size`` = b [AFR]).
+``injector_clog``
+    the injectors deliver ``gamma`` times the fuel of a clean injector (``gamma`` < 1).
+
+Both follow one activity rule ``a(t)`` in [0, 1] (fmus/INTERFACE.md): 0 before ``onset``; linear
+from 0 to 1 over ``ramp`` seconds; 1 until ``onset + ramp + duration`` when ``duration > 0``
+(until the end when ``duration == 0``), 0 afterwards.  The active bias is ``b a(t)`` and the active
+gain ``1 + (gamma - 1) a(t)``.
+
+Injection methods:
+
+``in_loop``
+    the engine FMU's fault parameters are set, so the ECU's lambda loop reacts.
+``recorded``
+    the paper's method: simulate without the fault, then add ``b a(t)`` to the recorded ``afr`` and
+    divide the recorded ``fpw`` by the active gain.  Only ``afr`` / ``fpw`` and the ground-truth
+    columns ``afr_sensor_bias`` / ``injector_gain`` change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+__all__ = ["AfrSensorBias", "InjectorClog", "Fault", "activity", "engine_fault_parameters",
+           "apply_recorded", "INJECTION_MODES"]
+
+INJECTION_MODES: tuple[str, ...] = ("in_loop", "recorded")
+
+
+def activity(t: np.ndarray, onset: float, ramp: float, duration: float) -> np.ndarray:
+    """The fault activity ``a(t)``.
+
+    Parameters
+    ----------
+    t : (n_samples,) ndarray
+        Times [s].
+    onset, ramp, duration : float
+        [s]; ``duration == 0`` means until the end.
+
+    Returns
+    -------
+    (n_samples,) ndarray in [0, 1]
+    """
+    t = np.asarray(t, dtype=float)
+    if ramp > 0:
+        a = np.clip((t - onset) / ramp, 0.0, 1.0)
+    else:
+        a = (t >= onset).astype(float)
+    if duration > 0:
+        a = np.where(t >= onset + ramp + duration, 0.0, a)
+    return a
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AfrSensorBias:
+    """Additive bias ``size`` [AFR] on the measured afr."""
+
+    size: float
+    onset: float = 0.0
+    ramp: float = 0.0
+    duration: float = 0.0
+
+    kind: ClassVar[str] = "afr_sensor_bias"
+    column: ClassVar[str] = "afr_sensor_bias"
+
+    def engine_parameters(self) -> dict[str, float]:
+        """Engine FMU parameters that inject the fault in the loop."""
+        return {"afr_sensor_bias": self.size, "bias_onset": self.onset, "bias_ramp": self.ramp,
+                "bias_duration": self.duration}
+
+    def active(self, t: np.ndarray) -> np.ndarray:
+        """``(n_samples,)`` active bias ``b a(t)``."""
+        return self.size * activity(t, self.onset, self.ramp, self.duration)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class InjectorClog:
+    """Injector flow gain ``gamma`` (delivered / commanded fuel)."""
+
+    gamma: float
+    onset: float = 0.0
+    ramp: float = 0.0
+    duration: float = 0.0
+
+    kind: ClassVar[str] = "injector_clog"
+    column: ClassVar[str] = "injector_gain"
+
+    def engine_parameters(self) -> dict[str, float]:
+        """Engine FMU parameters that inject the fault in the loop."""
+        return {"injector_gain": self.gamma, "clog_onset": self.onset, "clog_ramp": self.ramp,
+                "clog_duration": self.duration}
+
+    def active(self, t: np.ndarray) -> np.ndarray:
+        """``(n_samples,)`` active gain ``1 + (gamma - 1) a(t)``."""
+        return 1.0 + (self.gamma - 1.0) * activity(t, self.onset, self.ramp, self.duration)
+
+
+Fault = AfrSensorBias | InjectorClog
+
+
+def engine_fault_parameters(faults: tuple[Fault, ...]) -> dict[str, float]:
+    """All engine fault parameters for in-loop injection (nominal values for absent faults)."""
+    params = {**AfrSensorBias(size=0.0).engine_parameters(),
+              **InjectorClog(gamma=1.0).engine_parameters()}
+    for f in faults:
+        params.update(f.engine_parameters())
+    return params
+
+
+def apply_recorded(faults: tuple[Fault, ...], channels: tuple[str, ...],
+                   data: np.ndarray) -> np.ndarray:
+    """Add the faults to a fault-free record, the paper's way.
+
+    Parameters
+    ----------
+    faults : tuple of Fault
+    channels : tuple of str
+        Column names of ``data``; must include ``time``, ``afr``, ``fpw``, ``afr_sensor_bias`` and
+        ``injector_gain``.
+    data : (n_samples, n_channels) ndarray
+        The fault-free record.
+
+    Returns
+    -------
+    (n_samples, n_channels) ndarray
+        A copy in which only ``afr`` (bias), ``fpw`` (clog) and the matching ground-truth columns
+        differ from ``data``.
+    """
+    out = np.array(data, dtype=float, copy=True)
+    t = out[:, channels.index("time")]
+    for f in faults:
+        value = f.active(t)
+        out[:, channels.index(f.column)] = value
+        if isinstance(f, AfrSensorBias):
+            out[:, channels.index("afr")] += value
+        else:
+            out[:, channels.index("fpw")] /= value
+    return out

@@ -1,0 +1,272 @@
+/*
+ * model.c - ecu FMU: a production-style 10 ms fuel and spark task (engine-model.md 2).
+ *
+ *   2.1 MAF feed-forward  m_air,cyl = maf 120/(N n_cyl), m_f,des = m_air/afr_target x f_CLT
+ *       x (1+trim_total), X-tau wall-wetting compensation (1.5, ECU X = wallwet_X_factor x plant X),
+ *       then fuel_multiplier, then fpw = m/k_inj + t_dead,ECU(V) (Bosch table, 1.4).
+ *   2.2 STFT: PI on e = (afr - afr_target)/afr_target, Ki(N) = ki_scale/(2 theta(N)),
+ *       theta = t_d,ECU(N, maf) + tau_s, conditional-integration anti-windup.
+ *   2.3 LTFT: rpm x MAP block-learn table absorbing the STFT with time constant ltft_tau,
+ *       bumpless transfer so the product (1+stft)(1+ltft) is unchanged by learning.
+ *   Total trim (1+stft)(1+ltft)-1 clamped to +-trim_limit; closed_loop = false holds both trims at 0.
+ *   Spark: MBT estimate (S3 Crossley & Cook) minus an idle torque reserve (~10 deg) and a
+ *   knock retard near WOT, plus SA_offset.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "fmi2_glue.h"
+#include "config.h"
+
+const char *const MODEL_IDENTIFIER_STRING = "ecu";
+
+#define CT_Real double
+#define CT_Integer fmi2Integer
+#define CT_Boolean fmi2Boolean
+
+typedef struct {
+#define VAR(type, name, vr, caus, vari, init, start, unit, desc) CT_##type name;
+#include "variables.def"
+#undef VAR
+} Vars;
+
+typedef struct {
+    Vars v;
+    double I;                          /* STFT integrator */
+    double ltft_tab[LTFT_NR * LTFT_NL];
+    double film;                       /* film estimate [g] */
+    long long k;                       /* tasks run */
+} ModelData;
+
+static const VarInfo VARS[] = {
+#define VAR(type, name, vr, caus, vari, init, start, unit, desc) \
+    {#name, vr, VT_##type, CAUS_##caus, VARI_##vari, offsetof(ModelData, v.name), start},
+#include "variables.def"
+#undef VAR
+};
+
+size_t model_data_size(void) { return sizeof(ModelData); }
+
+const VarInfo *model_variables(size_t *n)
+{
+    *n = sizeof VARS / sizeof VARS[0];
+    return VARS;
+}
+
+#define M(comp) ((ModelData *)(comp)->model)
+
+void model_reset(Instance *comp)
+{
+    ModelData *m = M(comp);
+    size_t n, i;
+    const VarInfo *t = model_variables(&n);
+    memset(m, 0, sizeof *m);
+    for (i = 0; i < n; i++) {
+        void *p = (char *)m + t[i].offset;
+        switch (t[i].type) {
+        case VT_Real: *(double *)p = t[i].start; break;
+        case VT_Integer: *(fmi2Integer *)p = (fmi2Integer)t[i].start; break;
+        case VT_Boolean: *(fmi2Boolean *)p = t[i].start != 0.0; break;
+        default: break;
+        }
+    }
+}
+
+void model_free(Instance *comp) { (void)comp; }
+
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+static double interp(const double *xs, const double *ys, int n, double x)
+{
+    int i;
+    if (x <= xs[0]) return ys[0];
+    if (x >= xs[n - 1]) return ys[n - 1];
+    for (i = 1; x > xs[i]; i++) {}
+    return ys[i - 1] + (x - xs[i - 1]) * (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1]);
+}
+
+/* 1.4 Bosch 0 280 155 868 dead time (S2 default_fuel.cpp) */
+static const double BOSCH_V[8] = {6, 8, 10, 11, 12, 13, 14, 15};
+static const double BOSCH_T[8] = {3.371, 1.974, 1.383, 1.194, 1.040, 0.914, 0.797, 0.726};
+/* 2.1 warm-up enrichment f_CLT (S2 setDefaultWarmupFuelEnrichment) */
+static const double CLT_X[12] = {-40, -30, -20, -10, 0, 10, 20, 30, 40, 50, 60, 70};
+static const double CLT_F[12] = {1.50, 1.50, 1.42, 1.36, 1.28, 1.19, 1.12, 1.10, 1.06, 1.06, 1.03, 1.01};
+/* 1.5 nominal wall-wetting tables (same GM Gen III values as the plant, S2) */
+static const double WW_CLT[8] = {-40, -20, 0, 20, 40, 60, 80, 100};
+static const double WW_MAPX[8] = {10, 20, 30, 40, 50, 60, 70, 80};
+static const double WW_TAU_CLT[8] = {1.45, 1.30, 1.17, 1.05, 0.90, 0.82, 0.75, 0.70};
+static const double WW_BETA_CLT[8] = {0.73, 0.66, 0.57, 0.46, 0.38, 0.31, 0.24, 0.19};
+static const double WW_TAU_MAP[8] = {0.38, 0.55, 0.69, 0.86, 0.90, 0.95, 0.97, 1.00};
+static const double WW_BETA_MAP[8] = {0.21, 0.40, 0.60, 0.79, 0.85, 0.90, 0.95, 1.00};
+
+static double f_clt(double clt)
+{
+    return clt >= 80.0 ? 1.0 : (clt >= 70.0 ? 1.01 + (1.0 - 1.01) * (clt - 70.0) / 10.0 : interp(CLT_X, CLT_F, 12, clt));
+}
+
+/* 2.2 ECU's own transport-delay estimate, same form as 1.7 */
+static double td_ecu(double N, double maf)
+{
+    double mb = 0.5 * maf * 1e-3 * (1.0 + 1.0 / 14.7);
+    if (mb < 1e-4) mb = 1e-4;
+    return K_CYC_ECU * 120.0 / N + RHO_EXH_ECU * V_RUNNER_ECU / mb;
+}
+
+/* base spark [deg BTDC]: MBT (S3) minus idle reserve and knock retard (1.6 (A)) */
+static double spark_base(double N, double ma_g, double map)
+{
+    double w = N * 0.10471975511965977; /* rad/s */
+    double mbt = (0.26 + 0.00048 * w + 2.55 * ma_g) / (2.0 * (0.0028 + 0.05 * ma_g));
+    double r_idle = N <= 800.0 ? 10.0 : (N >= 1300.0 ? 1.5 : 10.0 + (1.5 - 10.0) * (N - 800.0) / 500.0);
+    double kn_rpm = N <= 3000.0 ? 1.0 : (N >= 5200.0 ? 0.6 : 1.0 - 0.4 * (N - 3000.0) / 2200.0);
+    double r_knock = 5.0 * clamp((map - 70.0) / 30.0, 0.0, 1.0) * kn_rpm;
+    return mbt - r_idle - r_knock;
+}
+
+static int ltft_cell_of(double N, double map)
+{
+    int r = 0, l = 0;
+    while (r < LTFT_NR - 1 && N >= LTFT_RPM_EDGES[r]) r++;
+    while (l < LTFT_NL - 1 && map >= LTFT_MAP_EDGES[l]) l++;
+    return r * LTFT_NL + l;
+}
+
+/* One ECU task. update = 0 computes the outputs only (initialisation). */
+static void task(ModelData *m, int update)
+{
+    Vars *v = &m->v;
+    const double Ts = v->task_period;
+    double N = v->rpm;
+    double maf = v->maf > 0.0 ? v->maf : 0.0;
+    double map = v->map;
+    int cell = ltft_cell_of(N, map);
+    double ltft = v->closed_loop ? m->ltft_tab[cell] : 0.0;
+    double lim = v->trim_limit;
+    double stft = 0.0, total, m_air, m_des, mdot_des, mdot_cmd, X, tau, m_cmd, tdead;
+
+    tdead = interp(BOSCH_V, BOSCH_T, 8, v->VIgnition);
+    v->t_dead_ecu = tdead;
+    v->ltft_cell = cell;
+    v->SA_base = 0.0;
+    if (N < N_MIN_RUN) {
+        /* stopped engine: no fuel, no spark scheduling, trims held */
+        v->fpw = 0.0;
+        v->fuel_cmd = 0.0;
+        v->m_air_cyl = 0.0;
+        v->SA = v->SA_offset;
+        v->stft = v->closed_loop ? m->I : 0.0;
+        v->ltft = ltft;
+        v->trim_total = 0.0;
+        return;
+    }
+    m_air = maf * 120.0 / (N * N_CYL);                   /* [g] per cylinder per cycle */
+    v->theta = td_ecu(N, maf) + TAU_S_ECU;
+
+    if (v->closed_loop) {
+        double e = (v->afr - v->afr_target) / v->afr_target; /* lean -> e > 0 -> more fuel (2.2) */
+        if (update && N >= N_MIN_CL) {
+            double Ki = v->ki_scale / (2.0 * v->theta);
+            double I_new = m->I + Ki * Ts * e;
+            double tot_new = (1.0 + v->kp * e + I_new) * (1.0 + ltft) - 1.0;
+            /* conditional integration: do not integrate further into the limit */
+            if (!((tot_new > lim && e > 0.0) || (tot_new < -lim && e < 0.0))) m->I = I_new;
+            m->I = clamp(m->I, -lim, lim);
+            /* 2.3 block learn with bumpless transfer of the integrator */
+            if (v->ltft_enable && v->ltft_tau > 0.0) {
+                double l_new = clamp(ltft + (Ts / v->ltft_tau) * m->I, -lim, lim);
+                m->I = (1.0 + m->I) * (1.0 + ltft) / (1.0 + l_new) - 1.0;
+                m->ltft_tab[cell] = l_new;
+                ltft = l_new;
+            }
+        }
+        stft = (N >= N_MIN_CL ? v->kp * e : 0.0) + m->I;
+    } else {
+        m->I = 0.0;
+    }
+    total = clamp((1.0 + stft) * (1.0 + ltft) - 1.0, -lim, lim);
+    v->stft = stft;
+    v->ltft = ltft;
+    v->trim_total = total;
+
+    m_des = m_air / v->afr_target * f_clt(v->Tcool) * (1.0 + total);
+    mdot_des = m_des * N * N_CYL / 120.0;                /* [g/s] */
+    {
+        double pk = map;
+        double bx = interp(WW_CLT, WW_BETA_CLT, 8, v->Tcool) * interp(WW_MAPX, WW_BETA_MAP, 8, pk);
+        X = clamp(v->wallwet_X_factor * bx, 0.0, 0.95);
+        tau = interp(WW_CLT, WW_TAU_CLT, 8, v->Tcool) * interp(WW_MAPX, WW_TAU_MAP, 8, pk);
+    }
+    if (m->k == 0 && !update) m->film = X * tau * mdot_des * v->fuel_multiplier; /* start in steady state */
+    if (v->wallwet_comp) mdot_cmd = (mdot_des - m->film / tau) / (1.0 - X);    /* inverse X-tau (1.5) */
+    else mdot_cmd = mdot_des;
+    if (mdot_cmd < 0.0) mdot_cmd = 0.0;
+    mdot_cmd *= v->fuel_multiplier;                      /* excitation after the trims (2.1) */
+    if (mdot_cmd < 0.0) mdot_cmd = 0.0;
+    m_cmd = mdot_cmd * 120.0 / (N * N_CYL);             /* [g] per cylinder per cycle */
+    if (update) {
+        /* film estimate over one task, exact for a held injection rate */
+        double mss = X * tau * mdot_cmd;
+        m->film = mss + (m->film - mss) * exp(-Ts / tau);
+    }
+    v->m_film_est = m->film;
+    v->fuel_cmd = m_cmd * 1000.0;
+    v->m_air_cyl = m_air * 1000.0;
+    v->fpw = m_cmd > 1e-9 ? m_cmd / v->k_inj * 1000.0 + tdead : 0.0; /* fpw = 0 in fuel cut (5.20) */
+    v->SA_base = spark_base(N, m_air, map);
+    v->SA = v->SA_base + v->SA_offset;
+}
+
+fmi2Status model_exit_initialization(Instance *comp)
+{
+    ModelData *m = M(comp);
+    Vars *v = &m->v;
+    const char *bad = NULL;
+    double val = 0.0;
+#define REQUIRE(cond, name) if (!bad && !(cond)) { bad = #name; val = v->name; }
+    REQUIRE(v->task_period > 0.0 && v->task_period <= 1.0, task_period)
+    REQUIRE(v->trim_limit >= 0.0 && v->trim_limit < 1.0, trim_limit)
+    REQUIRE(v->kp >= 0.0, kp)
+    REQUIRE(v->ki_scale >= 0.0, ki_scale)
+    REQUIRE(v->ltft_tau > 0.0, ltft_tau)
+    REQUIRE(v->wallwet_X_factor >= 0.0, wallwet_X_factor)
+    REQUIRE(v->afr_target > 5.0 && v->afr_target < 30.0, afr_target)
+    REQUIRE(v->k_inj > 0.0, k_inj)
+#undef REQUIRE
+    if (bad) {
+        glue_log(comp, fmi2Error, "logStatusError", "fmi2ExitInitializationMode: invalid %s = %g", bad, val);
+        return fmi2Error;
+    }
+    m->k = 0;
+    task(m, 0);
+    return fmi2OK;
+}
+
+fmi2Status model_do_step(Instance *comp, double H)
+{
+    ModelData *m = M(comp);
+    Vars *v = &m->v;
+    double ratio = H / v->task_period;
+    long long n = llround(ratio), j;
+    if (n < 1 || fabs(ratio - (double)n) > 1e-6) {
+        glue_log(comp, fmi2Error, "logStatusError",
+                 "fmi2DoStep: communication step %.9g s is not an integer multiple of task_period %.9g s", H,
+                 v->task_period);
+        return fmi2Error;
+    }
+    if (v->trim_limit < 0.0 || v->trim_limit >= 1.0 || v->ltft_tau <= 0.0 || v->afr_target <= 5.0) {
+        glue_log(comp, fmi2Error, "logStatusError", "fmi2DoStep: tunable parameter out of range "
+                 "(trim_limit %g, ltft_tau %g, afr_target %g)", v->trim_limit, v->ltft_tau, v->afr_target);
+        return fmi2Error;
+    }
+    for (j = 0; j < n; j++) {
+        task(m, 1);
+        m->k++;
+    }
+    comp->time = comp->startTime + (double)m->k * v->task_period;
+    if (!isfinite(v->fpw) || !isfinite(v->SA)) {
+        glue_log(comp, fmi2Error, "logStatusError", "fmi2DoStep: non-finite output at t = %g", comp->time);
+        comp->state = ST_Error;
+        return fmi2Error;
+    }
+    return fmi2OK;
+}

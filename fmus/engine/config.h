@@ -43,7 +43,7 @@
 #define C_SA 2.2e-4             /* spark-efficiency curvature [deg^-2] (1.6, D from S3) */
 #define T_ACC 8.0               /* accessory torque [Nm] (1.6) */
 #define J_CRANK 0.75            /* engine 0.25 + dyno 0.5 [kg m^2] (1.6) */
-#define DYNO_WN 8.0             /* dyno speed loop natural frequency [rad/s], critically damped */
+#define DYNO_WN 15.0            /* dyno speed loop natural frequency [rad/s], critically damped */
 #define IP_DELAY_DEG 450.0      /* induction-to-power delay [deg CA] (1.6: 360-540) */
 
 /* --- 1.7 exhaust transport and UEGO --------------------------------------------------- */

@@ -14,16 +14,18 @@ __all__ = ["RPM_GRID", "MAP_GRID", "TPS_TABLE", "PROVENANCE", "base_tps"]
 
 RPM_GRID = np.array([650.0, 700.0, 1200.0, 1800.0, 2500.0, 3200.0])
 MAP_GRID = np.array([35.0, 38.0, 55.0, 80.0])
-# TPS [%] at (RPM_GRID[i], MAP_GRID[j]).
+# TPS [%] at (RPM_GRID[i], MAP_GRID[j]); output of `python -m bench.calibrate` (steady noise-free
+# map_true, closed loop, Brent root to 1e-3 % TPS).
 TPS_TABLE = np.array([
-    [2.0, 2.3, 4.0, 8.0],
-    [2.1, 2.4, 4.2, 8.5],
-    [3.0, 3.4, 5.8, 11.0],
-    [4.0, 4.5, 7.5, 14.0],
-    [5.0, 5.6, 9.5, 18.0],
-    [6.0, 6.7, 11.5, 22.0],
+    [0.454, 0.993, 3.664, 8.440],
+    [0.910, 1.471, 4.252, 9.236],
+    [4.926, 5.686, 9.469, 16.280],
+    [8.951, 9.915, 14.723, 23.417],
+    [12.872, 14.038, 19.858, 30.426],
+    [16.264, 17.605, 24.312, 36.534],
 ])
-PROVENANCE = "provisional estimate, not yet calibrated against the engine FMU"
+PROVENANCE = ("python -m bench.calibrate, 2026-12-14, engine.fmu sha256 "
+              "764d207164ad873c80ffe16cc6f9d997dd037b30071d2fc138a7cafb7a023c92")
 
 
 def base_tps(rpm: float, map_kpa: float) -> float:

@@ -11,7 +11,8 @@ One master step ``t_k -> t_k + h`` (fmus/INTERFACE.md):
 Speed: every sample is one row of a preallocated float64 buffer laid out so that each FMI call
 reads or writes a contiguous run of that row in place (the engine writes its outputs straight
 into the slots the ECU reads, the ECU writes ``fpw, SA`` straight into the next engine-input slots).
-The inner loop is six direct C calls on integer addresses plus the status checks, nothing else.
+The inner loop is six direct C calls on integer addresses plus a status comparison each, nothing
+else.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import shlex
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -30,7 +32,7 @@ from .dataset import Dataset
 from .errors import BenchError
 from .excitation import make_excitation
 from .faults import apply_recorded, engine_fault_parameters
-from .fmi import Slave, sha256
+from .fmi import FMI2_WARNING, Slave, sha256
 from .scenario import Scenario
 from .seeds import derive_seeds
 
@@ -43,17 +45,14 @@ PAPER_CHANNELS: tuple[str, ...] = ("time", "afr", "torque", "TPS", "VIgnition", 
 TRUTH_CHANNELS: tuple[str, ...] = ("afr_true", "stft", "ltft", "injector_gain", "afr_sensor_bias")
 CHANNELS: tuple[str, ...] = PAPER_CHANNELS + TRUTH_CHANNELS
 
-# Row layout.  Segment A: engine inputs; the ECU writes fpw..trim_total into A[3:].
-_A = ("TPS", "rpm_setpoint", "VIgnition", "fpw", "SA", "stft", "ltft", "trim_total")
-_ENGINE_IN = _A[:5]
-_ECU_OUT = _A[3:]
-# Segment B: ECU inputs; the engine writes its outputs into B[3:].
+# Row layout.  Segment A: engine inputs; the ECU writes fpw..trim_total (+ extra ECU outputs)
+# into A[3:].  Segment B: ECU inputs; the engine writes its outputs (+ extras) into B[3:].
+_ENGINE_IN = ("TPS", "rpm_setpoint", "VIgnition", "fpw", "SA")
+_ECU_OUT = ("fpw", "SA", "stft", "ltft", "trim_total")
 _ECU_EXC = ("VIgnition", "SA_offset", "fuel_multiplier")
 _ENGINE_OUT = ("maf", "rpm", "map", "afr", "Tcool", "torque", "Texh", "afr_true",
                "injector_gain_active", "afr_sensor_bias_active")
 _ECU_IN = _ECU_EXC + _ENGINE_OUT[:5]
-_B0 = len(_A)
-_ENGINE_OUT0 = _B0 + len(_ECU_EXC)
 
 # Dataset channel -> buffer column name (prefixed by its segment).
 _SOURCE = {"afr": "B:afr", "torque": "B:torque", "TPS": "A:TPS", "VIgnition": "A:VIgnition",
@@ -61,6 +60,44 @@ _SOURCE = {"afr": "B:afr", "torque": "B:torque", "TPS": "A:TPS", "VIgnition": "A
            "Tcool": "B:Tcool", "Texh": "B:Texh", "afr_true": "B:afr_true", "stft": "A:stft",
            "ltft": "A:ltft", "injector_gain": "B:injector_gain_active",
            "afr_sensor_bias": "B:afr_sensor_bias_active"}
+
+
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    """Columns of one buffer row: ``A = engine inputs | ECU outputs``, ``B = ECU inputs |
+    engine outputs``; offsets in bytes from the row start."""
+
+    ecu_out: tuple[str, ...]
+    engine_out: tuple[str, ...]
+
+    @property
+    def a(self) -> tuple[str, ...]:
+        return _ENGINE_IN[:3] + self.ecu_out
+
+    @property
+    def b(self) -> tuple[str, ...]:
+        return _ECU_EXC + self.engine_out
+
+    @property
+    def width(self) -> int:
+        return len(self.a) + len(self.b)
+
+    @property
+    def off_ecu_out(self) -> int:
+        return 8 * 3
+
+    @property
+    def off_ecu_in(self) -> int:
+        return 8 * len(self.a)
+
+    @property
+    def off_engine_out(self) -> int:
+        return 8 * (len(self.a) + len(_ECU_EXC))
+
+    def columns(self) -> dict[str, int]:
+        col = {f"A:{name}": i for i, name in enumerate(self.a)}
+        col.update({f"B:{name}": len(self.a) + i for i, name in enumerate(self.b)})
+        return col
 
 
 class Bench:
@@ -136,23 +173,26 @@ class Bench:
         if self._engine is None or self._ecu is None:
             raise RuntimeError("Bench.run needs an open bench: use 'with Bench(...) as bench'")
         engine, ecu = self._engine, self._ecu
-        extra_engine = tuple(c for c in extra_channels if c not in _A and c not in _ENGINE_OUT
-                             and c not in _ECU_EXC)
-        for c in extra_engine:
-            if c not in engine.variables or engine.variables[c].causality != "output":
-                raise BenchError(f"extra channel {c!r} is not an output of the engine or ECU")
-        engine_out = _ENGINE_OUT + extra_engine
+        known = set(_ENGINE_IN) | set(_ECU_OUT) | set(_ECU_EXC) | set(_ENGINE_OUT)
+        extra = tuple(c for c in extra_channels if c not in known)
+        for c in extra:
+            where = [s for s in (engine, ecu)
+                     if c in s.variables and s.variables[c].causality == "output"
+                     and s.variables[c].type == "Real"]
+            if not where:
+                raise BenchError(f"extra channel {c!r} is not a Real output of the engine or ECU")
+        extra_engine = tuple(c for c in extra if engine.variables.get(c) is not None
+                             and engine.variables[c].causality == "output")
+        extra_ecu = tuple(c for c in extra if c not in extra_engine)
+        lay = _Layout(_ECU_OUT + extra_ecu, _ENGINE_OUT + extra_engine)
         seeds = derive_seeds(scenario.seed)
         exc = make_excitation(scenario.profile, samples=scenario.samples,
                               sample_time=scenario.sample_time, seeds=seeds)
         in_loop = scenario.faults if scenario.injection == "in_loop" else ()
 
         n, h = scenario.samples, scenario.sample_time
-        width = _ENGINE_OUT0 + len(engine_out)
-        buf = np.zeros((n, width))
-        col = {f"A:{name}": i for i, name in enumerate(_A)}
-        col.update({f"B:{name}": _B0 + i for i, name in enumerate(_ECU_EXC)})
-        col.update({f"B:{name}": _ENGINE_OUT0 + i for i, name in enumerate(engine_out)})
+        buf = np.zeros((n, lay.width))
+        col = lay.columns()
         for name in ("TPS", "rpm_setpoint", "VIgnition"):
             buf[:, col[f"A:{name}"]] = exc.column(name)
         for name in _ECU_EXC:
@@ -171,27 +211,26 @@ class Bench:
 
         row = buf.strides[0]
         base = buf.ctypes.data
-        e_in, e_out = engine.vr_array(_ENGINE_IN), engine.vr_array(engine_out)
-        c_in, c_out = ecu.vr_array(_ECU_IN), ecu.vr_array(_ECU_OUT)
-        off_e_out, off_c_out = 8 * _ENGINE_OUT0, 8 * _ECU_OUT_OFFSET
+        e_in, e_out = engine.vr_array(_ENGINE_IN), engine.vr_array(lay.engine_out)
+        c_in, c_out = ecu.vr_array(_ECU_IN), ecu.vr_array(lay.ecu_out)
 
         # Initialization at t = 0: engine first (its outputs feed the ECU), then the ECU.
         engine.enter_initialization(0.0)
         engine.exit_initialization(0.0)
         e = engine.raw()
         engine.check(e.set_real(e.component, _addr(e_in), len(e_in), base), "fmi2SetReal", 0.0)
-        engine.check(e.get_real(e.component, _addr(e_out), len(e_out), base + off_e_out),
+        engine.check(e.get_real(e.component, _addr(e_out), len(e_out), base + lay.off_engine_out),
                      "fmi2GetReal", 0.0)
         ecu.enter_initialization(0.0)
         c = ecu.raw()
-        ecu.check(c.set_real(c.component, _addr(c_in), len(c_in), base + 8 * _B0),
+        ecu.check(c.set_real(c.component, _addr(c_in), len(c_in), base + lay.off_ecu_in),
                   "fmi2SetReal", 0.0)
         ecu.exit_initialization(0.0)
-        ecu.check(c.get_real(c.component, _addr(c_out), len(c_out), base + off_c_out),
+        ecu.check(c.get_real(c.component, _addr(c_out), len(c_out), base + lay.off_ecu_out),
                   "fmi2GetReal", 0.0)
 
-        _loop(e, c, engine.check, ecu.check, (e_in, e_out), (c_in, c_out), base, row, n, h,
-              progress)
+        _loop(e, c, engine.check, ecu.check, (e_in, e_out), (c_in, c_out), lay, base, row, n,
+              h, progress)
         engine.terminate(stop)
         ecu.terminate(stop)
 
@@ -212,15 +251,13 @@ class Bench:
         return Dataset(channels=names, data=data, metadata=meta)
 
 
-_ECU_OUT_OFFSET = _A.index(_ECU_OUT[0])
-
 
 def _addr(arr: Any) -> int:
     return ctypes.addressof(arr)
 
 
 def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
-          ecu_vrs: tuple[Any, Any], base: int, row: int, n: int, h: float,
+          ecu_vrs: tuple[Any, Any], lay: _Layout, base: int, row: int, n: int, h: float,
           progress: bool) -> None:
     """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress bar."""
     e_set, e_step, e_get, ec = e.set_real, e.do_step, e.get_real, e.component
@@ -229,7 +266,7 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
     c_in, c_out = (_addr(a) for a in ecu_vrs)
     ne_in, ne_out = len(eng_vrs[0]), len(eng_vrs[1])
     nc_in, nc_out = len(ecu_vrs[0]), len(ecu_vrs[1])
-    off_e_out, off_c_in, off_c_out = 8 * _ENGINE_OUT0, 8 * _B0, 8 * _ECU_OUT_OFFSET
+    off_e_out, off_c_in, off_c_out = lay.off_engine_out, lay.off_ecu_in, lay.off_ecu_out
     steps = n - 1
     bar = None
     if progress:
@@ -238,18 +275,34 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
         bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr,
                    disable=not sys.stderr.isatty())
     chunk = 2000 if bar is not None else max(steps, 1)
+    warn = FMI2_WARNING
     try:
         for start in range(0, steps, chunk):
+            a = base + start * row
             for k in range(start, min(start + chunk, steps)):
+                # a: this row (inputs of step k); a + row: the next sample.  Statuses above
+                # fmi2Warning go to Slave.check, which raises FmiStatusError.
                 t = k * h
-                a = base + k * row
                 nxt = a + row
-                echeck(e_set(ec, e_in, ne_in, a), "fmi2SetReal", t)
-                echeck(e_step(ec, t, h, 1), "fmi2DoStep", t)
-                echeck(e_get(ec, e_out, ne_out, nxt + off_e_out), "fmi2GetReal", t + h)
-                ccheck(c_set(cc, c_in, nc_in, nxt + off_c_in), "fmi2SetReal", t + h)
-                ccheck(c_step(cc, t, h, 1), "fmi2DoStep", t)
-                ccheck(c_get(cc, c_out, nc_out, nxt + off_c_out), "fmi2GetReal", t + h)
+                s = e_set(ec, e_in, ne_in, a)
+                if s > warn:
+                    echeck(s, "fmi2SetReal", t)
+                s = e_step(ec, t, h, 1)
+                if s > warn:
+                    echeck(s, "fmi2DoStep", t)
+                s = e_get(ec, e_out, ne_out, nxt + off_e_out)
+                if s > warn:
+                    echeck(s, "fmi2GetReal", t + h)
+                s = c_set(cc, c_in, nc_in, nxt + off_c_in)
+                if s > warn:
+                    ccheck(s, "fmi2SetReal", t + h)
+                s = c_step(cc, t, h, 1)
+                if s > warn:
+                    ccheck(s, "fmi2DoStep", t)
+                s = c_get(cc, c_out, nc_out, nxt + off_c_out)
+                if s > warn:
+                    ccheck(s, "fmi2GetReal", t + h)
+                a = nxt
             if bar is not None:
                 bar.update(min(chunk, steps - start))
     finally:

@@ -27,14 +27,40 @@ import numpy as np
 
 from .errors import BenchError, FmiStatusError
 
-__all__ = ["Slave", "RawApi", "Variable", "sha256", "FMI2_WARNING", "FMI2_ERROR"]
+__all__ = ["Slave", "RawApi", "Variable", "sha256", "FMI2_OK", "FMI2_WARNING", "FMI2_ERROR"]
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR = 0, 1, 2, 3
 
-_SET_GET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
-                            ctypes.c_void_p)
-_DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
-                            ctypes.c_int)
+# PYFUNCTYPE: the call keeps the GIL (no release/re-acquire per call, ~20 % cheaper); these
+# functions never block, and a logger callback from inside them re-enters on the same thread.
+_SET_GET = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                             ctypes.c_void_p)
+_DO_STEP = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                             ctypes.c_int)
+
+
+# FMPy's native logger proxy (which formats the variadic message) keeps ONE Python logger for the
+# whole process, so every instance shares one callback that routes messages by the
+# componentEnvironment pointer (a per-Slave key) into that Slave's own bounded log.
+_LOG_SINKS: dict[int, deque[str]] = {}
+
+
+def _route_log(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    sink = _LOG_SINKS.get(env or 0)
+    if sink is not None:
+        sink.append(message.decode("utf-8", "replace") if message else "")
+
+
+_LOGGER: Any = None
+
+
+def _logger() -> Any:
+    global _LOGGER
+    if _LOGGER is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _LOGGER = fmi2CallbackLoggerTYPE(_route_log)
+    return _LOGGER
 
 
 def sha256(path: str | Path) -> str:
@@ -62,8 +88,8 @@ class RawApi:
     """Direct function pointers of one instance, taking integer addresses.
 
     ``set_real(component, vr_address, n, values_address)``, ``get_real(...)`` likewise, and
-    ``do_step(component, t, h, 1)``; each returns the FMI status (check it with
-    :meth:`Slave.check`).
+    ``do_step(component, t, h, 1)``; each returns the FMI status: anything above
+    :data:`FMI2_WARNING` must go to :meth:`Slave.check`.
     """
 
     component: int
@@ -95,10 +121,11 @@ class Slave:
         self.name = instance_name
         self._fmu: Any = None
         self._dir: str | None = None
-        self._state = "closed"  # closed | instantiated | initialization | stepping | terminated
+        # closed | instantiated | initialization | stepping | terminated | error
+        self._state = "closed"
         self._log: deque[str] = deque(maxlen=20)
         self._callbacks: Any = None
-        self._logger: Any = None
+        self._env: Any = None
         self.variables: dict[str, Variable] = {}
         self.model_identifier = ""
 
@@ -107,8 +134,7 @@ class Slave:
         """Extract, load and instantiate (once per :class:`Slave`)."""
         from fmpy import calloc, extract, free, read_model_description
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
+                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions)
 
         if self._state != "closed":
             raise RuntimeError(f"{self.name}: already open")
@@ -135,17 +161,16 @@ class Slave:
             self._cleanup_dir()
             raise BenchError(f"{self.name}: cannot load the FMU library: {exc}") from None
 
-        def logger(env: Any, instance: bytes, status: int, category: bytes,
-                   message: bytes) -> None:
-            self._log.append(message.decode("utf-8", "replace") if message else "")
-
         from fmpy.logging import addLoggerProxy
 
-        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self._env = ctypes.c_int(0)  # its address is this instance's routing key
+        key = ctypes.addressof(self._env)
+        _LOG_SINKS[key] = self._log
         cb = fmi2CallbackFunctions()
-        cb.logger = self._logger
+        cb.logger = _logger()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        cb.componentEnvironment = key
         addLoggerProxy(ctypes.byref(cb))
         self._callbacks = cb
         try:
@@ -188,6 +213,8 @@ class Slave:
                 self._fmu.freeLibrary()
         finally:
             self._fmu = None
+            if self._env is not None:
+                _LOG_SINKS.pop(ctypes.addressof(self._env), None)
             self._cleanup_dir()
 
     def _cleanup_dir(self) -> None:
@@ -202,6 +229,7 @@ class Slave:
     def check(self, status: int, function: str, time: float) -> None:
         """Raise :class:`FmiStatusError` if ``status`` is worse than ``fmi2Warning``."""
         if status > FMI2_WARNING:
+            self._state = "error"  # FMI 2.0: only get, reset and free are allowed now
             raise FmiStatusError(function, status, time, self.name, self._last_log())
 
     def _call(self, function: str, time: float, *args: Any) -> None:
@@ -210,12 +238,12 @@ class Slave:
     # -- run phases --------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
         """Reset if a run happened before, then ``fmi2SetupExperiment``."""
-        self._require("instantiated", "terminated", "initialization", "stepping")
+        self._require("instantiated", "terminated", "initialization", "stepping", "error")
         c = self._fmu.component
         if self._state in ("initialization", "stepping"):
             self._call("fmi2Terminate", start_time, c)
             self._state = "terminated"
-        if self._state == "terminated":
+        if self._state in ("terminated", "error"):
             self._call("fmi2Reset", start_time, c)
             self._state = "instantiated"
         self._call("fmi2SetupExperiment", start_time, c, 0, 0.0, start_time, 1, stop_time)
@@ -285,7 +313,7 @@ class Slave:
 
     def raw(self) -> RawApi:
         """The direct function pointers for the inner loop (see :class:`RawApi`)."""
-        self._require("stepping")
+        self._require("initialization", "stepping")
         f = self._fmu._functions
 
         def retype(proto: Any, name: str) -> Any:

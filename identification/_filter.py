@@ -1,25 +1,56 @@
 """Fast simulation of a discrete linear time-invariant state-space system.
 
 ``x(t+1) = A x(t) + B w(t)``, ``y(t) = C x(t) + D w(t)`` over a long record,
-without a Python loop over samples: the state recursion is rotated into a
-(triangular) Schur or diagonal eigenbasis and each coordinate is a scalar
-first-order recursion run by :func:`scipy.signal.lfilter` in compiled code.
+without a Python loop over samples.  The state recursion is rotated into the
+real modal form of ``A`` (one real coordinate per real pole, two per
+complex-conjugate pair) and every coordinate is filtered by
+:func:`scipy.signal.lfilter` in compiled code, all forcing signals that share
+a pole in one call along the last (contiguous) axis:
+
+* a real pole ``lambda``: ``xi(t+1) = lambda xi(t) + f(t)``, a first-order
+  real filter;
+* a pair ``lambda, conj(lambda)`` (only one of the two is filtered): with
+  ``z = u' x`` (``u'`` the left eigenvector) ``z(t+1) = lambda z(t) + f(t)``,
+  and ``Z = (q - conj(lambda)) F / (q^2 - 2 Re(lambda) q + |lambda|^2)``,
+  so the real and imaginary parts of ``f`` go through one *real* second-order
+  filter and ``z(t) = h(t) - conj(lambda) h(t-1)``.
+
+The per-sample recursion runs in a tiny C kernel (``_lti_kernel.c``, compiled
+with the system C compiler at first use into a per-user cache); without a
+compiler the same real modal form runs through :func:`scipy.signal.lfilter`
+(slower, same numbers to rounding).  If the eigenvector matrix is ill
+conditioned the complex Schur route (unitary,
+always accurate) is used instead.  A non-zero initial state is added as the
+free response ``A^t x0`` (superposition).
 
 Used by the innovations model for Kalman prediction (the predictor is LTI
-once the steady-state gain K is fixed) and for simulation.
+once the steady-state gain K is fixed) and for simulation, and by the
+monitoring package, which filters the innovations and their derivatives with
+respect to the fault parameters through one modal decomposition
+(:func:`lti_outputs_many`).
 """
 
 from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 import scipy.signal
 
-__all__ = ["lti_states"]
+__all__ = ["lti_states", "lti_outputs_many"]
 
 # Above this condition number of the eigenvector matrix the diagonal route
 # loses digits; the Schur route is unitary and always accurate.
 _MAX_EIGVEC_COND = 1e6
+# Imaginary parts below this (relative to |lambda|) are taken as a real pole.
+_REAL_TOL = 1e-12
 
 
 def lti_states(a: np.ndarray, drive: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
@@ -44,10 +75,11 @@ def lti_states(a: np.ndarray, drive: np.ndarray, x0: np.ndarray | None = None) -
     -----
     With ``a = V diag(lambda) V^-1`` (well-conditioned V) each modal
     coordinate ``z_i = (V^-1 x)_i`` obeys ``z_i(t+1) = lambda_i z_i(t) +
-    (V^-1 drive)_i(t)``, a one-pole IIR filter.  Otherwise the complex Schur
-    form ``a = Q T Q^H`` (T upper triangular) gives ``z = Q^H x`` with
-    ``z_i(t+1) = T_ii z_i(t) + sum_{j>i} T_ij z_j(t) + (Q^H drive)_i(t)``,
-    solved from the last coordinate upwards, each again a one-pole filter.
+    (V^-1 drive)_i(t)``; see the module docstring for the real form used.
+    Otherwise the complex Schur form ``a = Q T Q^H`` (T upper triangular)
+    gives ``z = Q^H x`` with ``z_i(t+1) = T_ii z_i(t) + sum_{j>i} T_ij z_j(t)
+    + (Q^H drive)_i(t)``, solved from the last coordinate upwards, each a
+    one-pole filter.
     """
     a = np.asarray(a, dtype=float)
     drive = np.asarray(drive, dtype=float)
@@ -58,15 +90,283 @@ def lti_states(a: np.ndarray, drive: np.ndarray, x0: np.ndarray | None = None) -
     x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
     if n_samples == 0:
         return np.zeros((0, n))
-    eigvals, eigvecs = np.linalg.eig(a)
-    if np.linalg.cond(eigvecs) < _MAX_EIGVEC_COND:
-        z = _modal_states(eigvals, eigvecs, drive, x0)
-        x = z @ eigvecs.T
-    else:
+    form = _RealModalForm.of(a)
+    if form is None:
         t, q = scipy.linalg.schur(a.astype(complex), output="complex")
         z = _triangular_states(t, drive @ q.conj(), q.conj().T @ x0)
-        x = z @ q.T
-    return np.ascontiguousarray(x.real)
+        return np.ascontiguousarray((z @ q.T).real)
+    forcing = (drive @ form.T.T)[None]  # (1, N, n)
+    xi0 = (form.T @ x0)[None] if np.any(x0 != 0.0) else None
+    return form.outputs(forcing, form.Tinv, xi0)[0]
+
+
+def lti_outputs_many(a: np.ndarray, c: np.ndarray,
+                     records: Sequence[tuple[np.ndarray, np.ndarray]],
+                     x0: np.ndarray | None = None) -> np.ndarray:
+    """Outputs ``c x_j`` of ``x_j(t+1) = a x_j(t) + b_j v_j(t)`` for several records at once.
+
+    All records share one modal decomposition of ``a`` (the expensive part is
+    done once), and each record may have its own, possibly narrow, input
+    matrix — e.g. the derivative of the model inputs with respect to an
+    input-gain fault is non-zero only in the terms of one channel.
+
+    Parameters
+    ----------
+    a : (n, n) array_like
+    c : (p, n) array_like
+    records : sequence of (b_j, v_j)
+        ``b_j`` of shape (n, m_j) and ``v_j`` of shape (n_samples, m_j);
+        all records have the same number of samples.
+    x0 : (k, n) array_like, optional
+        Initial states, zero by default.
+
+    Returns
+    -------
+    (k, n_samples, p) ndarray
+        ``out[j, t] = c @ x_j(t)`` with ``x_j(0) = x0[j]``.
+    """
+    a = np.asarray(a, dtype=float)
+    c = np.asarray(c, dtype=float)
+    k = len(records)
+    n = a.shape[0]
+    p = c.shape[0]
+    n_samples = np.asarray(records[0][1]).shape[0] if k else 0
+    if k == 0 or n == 0 or n_samples == 0:
+        return np.zeros((k, n_samples, p))
+    x0a = None if x0 is None else np.asarray(x0, dtype=float).reshape(k, n)
+    form = _RealModalForm.of(a)
+    if form is None:  # ill-conditioned modes: the Schur route, one record at a time
+        out = np.empty((k, n_samples, p))
+        for j, (b, v) in enumerate(records):
+            xj = lti_states(a, np.asarray(v, dtype=float) @ np.asarray(b, dtype=float).T,
+                            None if x0a is None else x0a[j])
+            out[j] = xj @ c.T
+        return out
+    forcing = np.empty((k, n_samples, n))
+    for j, (b, v) in enumerate(records):
+        v = np.asarray(v, dtype=float)
+        if v.shape[0] != n_samples:
+            raise ValueError(f"record {j} has {v.shape[0]} samples; expected {n_samples}")
+        np.matmul(v, (form.T @ np.asarray(b, dtype=float)).T, out=forcing[j])
+    xi0 = None if x0a is None or not np.any(x0a != 0.0) else x0a @ form.T.T
+    return form.outputs(forcing, c @ form.Tinv, xi0)
+
+
+class _RealModalForm:
+    """Real modal coordinates ``xi = T x`` of a diagonalisable ``a``.
+
+    ``blocks`` lists ``(row, lambda, is_pair)``: a real pole occupies row
+    ``row``; a pair occupies rows ``row`` (Re z) and ``row + 1`` (Im z) with
+    ``z = u' x`` for the member ``lambda`` with positive imaginary part.
+    ``x = Tinv xi``.
+    """
+
+    __slots__ = ("T", "Tinv", "blocks")
+
+    def __init__(self, T: np.ndarray, Tinv: np.ndarray, blocks: list[tuple[int, complex, bool]]):
+        self.T = T
+        self.Tinv = Tinv
+        self.blocks = blocks
+
+    @classmethod
+    def of(cls, a: np.ndarray) -> _RealModalForm | None:
+        eigvals, eigvecs = np.linalg.eig(a)
+        if not np.all(np.isfinite(eigvecs)) or np.linalg.cond(eigvecs) >= _MAX_EIGVEC_COND:
+            return None
+        inv = np.linalg.inv(eigvecs)
+        n = a.shape[0]
+        T = np.empty((n, n))
+        Tinv = np.empty((n, n))
+        blocks: list[tuple[int, complex, bool]] = []
+        used = np.zeros(n, dtype=bool)
+        row = 0
+        for i, lam in enumerate(eigvals):
+            if used[i]:
+                continue
+            used[i] = True
+            if abs(lam.imag) <= _REAL_TOL * max(1.0, abs(lam)):
+                # Real pole: the eigenvector can be taken real.
+                T[row] = inv[i].real
+                Tinv[:, row] = eigvecs[:, i].real
+                blocks.append((row, complex(lam.real, 0.0), False))
+                row += 1
+                continue
+            # Find the conjugate partner and drop it; keep the member with Im > 0.
+            cand = [j for j in range(n) if not used[j]]
+            j = min(cand, key=lambda j: abs(eigvals[j] - np.conj(lam)))
+            used[j] = True
+            keep = i if lam.imag > 0 else j
+            lam_k = eigvals[keep]
+            u = inv[keep]
+            v = eigvecs[:, keep]
+            T[row] = u.real
+            T[row + 1] = u.imag
+            Tinv[:, row] = 2.0 * v.real
+            Tinv[:, row + 1] = -2.0 * v.imag
+            blocks.append((row, complex(lam_k), True))
+            row += 2
+        if row != n:
+            return None
+        return cls(T, Tinv, blocks)
+
+    def outputs(self, forcing: np.ndarray, ct: np.ndarray,
+                xi0: np.ndarray | None) -> np.ndarray:
+        """``ct @ xi(t)`` with ``xi(t+1) = Lambda xi(t) + forcing(t)``, ``xi(0) = xi0``.
+
+        Parameters
+        ----------
+        forcing : (k, N, n) ndarray
+        ct : (p, n) ndarray
+        xi0 : (k, n) ndarray or None (zero)
+
+        Returns
+        -------
+        (k, N, p) ndarray
+        """
+        forcing = np.ascontiguousarray(forcing, dtype=float)
+        ct = np.ascontiguousarray(ct, dtype=float)
+        k, n_samples, n = forcing.shape
+        lib = _kernel()
+        if lib is not None:
+            out = np.empty((k, n_samples, ct.shape[0]))
+            x0p = None if xi0 is None else np.ascontiguousarray(xi0, dtype=float)
+            rc = lib.eb_modal_filter(
+                n, n_samples, k, len(self.blocks), _iptr(self._brow), _iptr(self._bpair),
+                _dptr(self._bre), _dptr(self._bim), _dptr(forcing),
+                None if x0p is None else _dptr(x0p), ct.shape[0], _dptr(ct), _dptr(out))
+            if rc != 0:
+                raise MemoryError("lti kernel could not allocate its state")
+            return out
+        xi = self._filter_lfilter(np.ascontiguousarray(forcing.transpose(2, 0, 1)))
+        if xi0 is not None:
+            xi = xi + self._free_response(np.asarray(xi0, dtype=float).T, n_samples)
+        return np.einsum("pn,nkt->ktp", ct, xi, optimize=True)
+
+    @property
+    def _brow(self) -> np.ndarray:
+        return np.array([b[0] for b in self.blocks], dtype=np.intc)
+
+    @property
+    def _bpair(self) -> np.ndarray:
+        return np.array([int(b[2]) for b in self.blocks], dtype=np.intc)
+
+    @property
+    def _bre(self) -> np.ndarray:
+        return np.array([b[1].real for b in self.blocks])
+
+    @property
+    def _bim(self) -> np.ndarray:
+        return np.array([b[1].imag for b in self.blocks])
+
+    def _filter_lfilter(self, forcing: np.ndarray) -> np.ndarray:
+        """Zero-initial-state modal responses by lfilter; forcing and result (n, k, N)."""
+        out = np.empty_like(forcing)
+        out[:, :, 0] = 0.0
+        if forcing.shape[2] < 2:
+            return out
+        for row, lam, pair in self.blocks:
+            if not pair:
+                out[row, :, 1:] = scipy.signal.lfilter(
+                    [1.0], [1.0, -lam.real], forcing[row, :, :-1], axis=-1)
+                continue
+            al, be = lam.real, lam.imag
+            # h = f / (1 - 2 al q^-1 + |lam|^2 q^-2), delayed by one sample.
+            h = scipy.signal.lfilter([1.0], [1.0, -2.0 * al, al * al + be * be],
+                                     forcing[row:row + 2, :, :-1], axis=-1)
+            h1, h2 = h[0], h[1]
+            re = out[row, :, 1:]
+            im = out[row + 1, :, 1:]
+            re[...] = h1
+            im[...] = h2
+            # z(t) = h(t) - conj(lam) h(t-1), conj(lam) h = (al h1 + be h2) + i (al h2 - be h1)
+            re[:, 1:] -= al * h1[:, :-1] + be * h2[:, :-1]
+            im[:, 1:] -= al * h2[:, :-1] - be * h1[:, :-1]
+        return out
+
+    def _free_response(self, xi0: np.ndarray, n_samples: int) -> np.ndarray:
+        """``Lambda^t xi0`` for ``t = 0..n_samples-1``; ``xi0`` (n, k) -> (n, k, N)."""
+        n, k = xi0.shape
+        out = np.empty((n, k, n_samples))
+        t = np.arange(n_samples)
+        for row, lam, pair in self.blocks:
+            if not pair:
+                out[row] = xi0[row][:, None] * np.power(lam.real, t)[None, :]
+                continue
+            z = (xi0[row] + 1j * xi0[row + 1])[:, None] * np.power(lam, t)[None, :]
+            out[row] = z.real
+            out[row + 1] = z.imag
+        return out
+
+
+# ---------------------------------------------------------------- C kernel
+_KERNEL_SRC = Path(__file__).with_name("_lti_kernel.c")
+_kernel_lib: ctypes.CDLL | None = None
+_kernel_tried = False
+#: Why the compiled kernel is not in use (None when it is); for diagnostics.
+kernel_unavailable_reason: str | None = None
+_DP = ctypes.POINTER(ctypes.c_double)
+_IP = ctypes.POINTER(ctypes.c_int)
+
+
+def _dptr(a: np.ndarray):
+    return a.ctypes.data_as(_DP)
+
+
+def _iptr(a: np.ndarray):
+    return a.ctypes.data_as(_IP)
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("ENGINEBENCH_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "enginebench")
+    return Path(base)
+
+
+def compile_shared(src: Path, stem: str) -> ctypes.CDLL:
+    """Compile ``src`` into a shared library in the per-user cache (once) and load it.
+
+    The library name carries a hash of the source, so an edited source is
+    recompiled; the file is written to a temporary name and renamed, so
+    concurrent first uses do not see a half-written library.
+    """
+    text = src.read_bytes()
+    digest = hashlib.sha256(text).hexdigest()[:16]
+    cache = _cache_dir()
+    cache.mkdir(parents=True, exist_ok=True)
+    lib = cache / f"{stem}-{digest}.so"
+    if not lib.exists():
+        cc = os.environ.get("CC", "gcc")
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".so", dir=cache)
+        os.close(fd)
+        try:
+            subprocess.run([cc, "-O3", "-shared", "-fPIC", "-o", tmp, str(src), "-lm"],
+                           check=True, capture_output=True, timeout=120)
+            os.replace(tmp, lib)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return ctypes.CDLL(str(lib))
+
+
+def _kernel() -> ctypes.CDLL | None:
+    global _kernel_lib, _kernel_tried, kernel_unavailable_reason
+    if _kernel_tried:
+        return _kernel_lib
+    _kernel_tried = True
+    if os.environ.get("ENGINEBENCH_NO_CKERNEL"):
+        kernel_unavailable_reason = "disabled by ENGINEBENCH_NO_CKERNEL"
+        return None
+    try:
+        lib = compile_shared(_KERNEL_SRC, "lti_kernel")
+        f = lib.eb_modal_filter
+        f.restype = ctypes.c_int
+        f.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_int, ctypes.c_int, _IP, _IP,
+                      _DP, _DP, _DP, _DP, ctypes.c_int, _DP, _DP]
+        _kernel_lib = lib
+    except (OSError, subprocess.SubprocessError) as exc:
+        kernel_unavailable_reason = f"{type(exc).__name__}: {exc}"
+        _kernel_lib = None
+    return _kernel_lib
 
 
 def _one_pole(pole: complex, forcing: np.ndarray, z0: complex) -> np.ndarray:
@@ -74,21 +374,9 @@ def _one_pole(pole: complex, forcing: np.ndarray, z0: complex) -> np.ndarray:
     out = np.empty(forcing.shape[0], dtype=complex)
     out[0] = z0
     if forcing.shape[0] > 1:
-        # z(t) = lfilter([0, 1], [1, -pole], forcing)(t) + pole**t z0
         zi = np.array([pole * z0])
         out[1:], _ = scipy.signal.lfilter([1.0], [1.0, -pole], forcing[:-1], zi=zi)
     return out
-
-
-def _modal_states(eigvals: np.ndarray, eigvecs: np.ndarray, drive: np.ndarray,
-                  x0: np.ndarray) -> np.ndarray:
-    inv = np.linalg.inv(eigvecs)
-    forcing = drive @ inv.T
-    z0 = inv @ x0
-    z = np.empty(forcing.shape, dtype=complex)
-    for i, pole in enumerate(eigvals):
-        z[:, i] = _one_pole(pole, forcing[:, i], z0[i])
-    return z
 
 
 def _triangular_states(t: np.ndarray, forcing: np.ndarray, z0: np.ndarray) -> np.ndarray:

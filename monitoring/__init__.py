@@ -11,5 +11,35 @@ theory.  Knows nothing of FMUs, YAML or the CLI; imports the model type from
 from __future__ import annotations
 
 from ._errors import MonitoringError, MonitoringWarning, SingularInformationWarning
+from ._faults import Fault, input_bias, input_gain, output_bias, parse_fault, transform
+from ._monitor import Detection, MonitorResult, OutlierReport, monitor
+from ._score import Evaluation, FaultModel
+from ._stats import glr_statistic, huber_kappa, quad_inv, window_statistic
+from ._streaming import StreamingMonitor
+from ._theory import DetectionTime, detection_sample_size, noncentrality
 
-__all__ = ["MonitoringError", "MonitoringWarning", "SingularInformationWarning"]
+__all__ = [
+    "Detection",
+    "DetectionTime",
+    "Evaluation",
+    "Fault",
+    "FaultModel",
+    "MonitorResult",
+    "MonitoringError",
+    "MonitoringWarning",
+    "OutlierReport",
+    "SingularInformationWarning",
+    "StreamingMonitor",
+    "detection_sample_size",
+    "glr_statistic",
+    "huber_kappa",
+    "input_bias",
+    "input_gain",
+    "monitor",
+    "noncentrality",
+    "output_bias",
+    "parse_fault",
+    "quad_inv",
+    "transform",
+    "window_statistic",
+]

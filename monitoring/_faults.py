@@ -1,0 +1,203 @@
+"""Fault parameterisations as data transformations (Table II of the paper).
+
+A fault parameter ``theta_a`` describes how the FAULTY data relate to the
+nominal ones, exactly as in the paper: the monitor maps the recorded data
+through ``x_model = f_a(x_recorded, theta_a)`` and scores the model's
+one-step predictor on the mapped data.  At the null value ``theta0`` the map
+is the identity, so the score is evaluated at the baseline model (§IV).
+
+================  ===========================  ==========  ===========  ============
+kind              recorded -> model            d/dtheta    d2/dtheta2   null value
+================  ===========================  ==========  ===========  ============
+``output_bias``   ``y_c - b``                  ``-1``      ``0``        ``0``
+``input_bias``    ``u_c - c``                  ``-1``      ``0``        ``0``
+``input_gain``    ``gamma * u_c``              ``u_c``     ``0``        ``1``
+``transform``     ``func(x, theta)``           user        user         user
+================  ===========================  ==========  ===========  ============
+
+Signs.  *Output bias*: the data satisfy ``y = y_hat + b + nu`` (eq. 13), so
+recorded afr that reads 0.2 high is ``b = +0.2`` and the one-step estimate
+``theta0 + I^-1 U`` is about ``+0.2``.  Table II writes the bias function as
+``afr + b`` with derivative ``+1``: that is the model of the data, ours is its
+inverse applied to the data; the score ``U`` has the opposite sign, ``W_U``
+(quadratic in ``U``) is the same.  *Input bias*: likewise the recorded input
+reads ``c`` high.  *Input gain* (eqs. 15-17): the engine behaves as if its
+input were ``gamma * u_c`` — an injector clogged to ``gamma = 0.7`` delivers
+70 % of the commanded pulse width.  The paper simulates a clog by dividing
+recorded ``fpw`` by ``gamma``: then ``gamma * (fpw / gamma) = fpw`` is what
+the (nominal) data were generated with, so data ``fpw / 0.7`` correspond to
+the true parameter ``gamma* = 0.7``, ``dtheta = gamma* - 1 = -0.3``, and the
+one-step estimate ``1 + I^-1 U`` is below one.  The chain rule through every
+basis term that uses the channel (``(gamma fpw)^2 -> 2 gamma fpw^2``, second
+derivative ``2 fpw^2``) is carried by :meth:`identification.Basis.derivatives`.
+
+At most one fault acts on a channel (composition order would otherwise be
+ambiguous).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._errors import MonitoringError
+
+__all__ = ["Fault", "output_bias", "input_bias", "input_gain", "transform", "parse_fault"]
+
+_KINDS = ("output_bias", "input_bias", "input_gain", "transform")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Fault:
+    """A fault parameter acting on one data channel.
+
+    Attributes
+    ----------
+    name : str
+        Label of the parameter (column names ``W_U[name]``).
+    kind : str
+        One of ``output_bias``, ``input_bias``, ``input_gain``, ``transform``.
+    channel : str
+        The output or raw input channel it acts on.
+    null_value : float
+        ``theta0``, the no-fault value (0 for biases, 1 for gains).
+    on_output : bool or None
+        Whether ``channel`` is an output; ``None`` for a ``transform`` means
+        "whichever the model has".
+    func, dfunc, d2func : callable or None
+        For ``transform``: ``func(x, theta) -> x_model``, its first and
+        second derivatives with respect to ``theta``, each mapping an
+        ``(n_samples,)`` array and a float to ``(n_samples,)``.
+    """
+
+    name: str
+    kind: str
+    channel: str
+    null_value: float
+    on_output: bool | None = None
+    func: Callable[[np.ndarray, float], np.ndarray] | None = field(default=None, compare=False)
+    dfunc: Callable[[np.ndarray, float], np.ndarray] | None = field(default=None, compare=False)
+    d2func: Callable[[np.ndarray, float], np.ndarray] | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise MonitoringError(f"fault kind must be one of {list(_KINDS)}; got {self.kind!r}")
+        if not self.name or not isinstance(self.name, str):
+            raise MonitoringError(f"fault name must be a non-empty string; got {self.name!r}")
+        if self.kind == "transform" and not (callable(self.func) and callable(self.dfunc)
+                                             and callable(self.d2func)):
+            raise MonitoringError(
+                f"fault '{self.name}': a transform needs callables func, dfunc and d2func")
+
+    def apply(self, x: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Map recorded values to model values, with both theta-derivatives.
+
+        Parameters
+        ----------
+        x : (n_samples,) ndarray
+            The recorded channel.
+        theta : float
+
+        Returns
+        -------
+        value, first, second : (n_samples,) ndarrays
+        """
+        n = x.shape[0]
+        if self.kind in ("output_bias", "input_bias"):
+            return x - theta, np.full(n, -1.0), np.zeros(n)
+        if self.kind == "input_gain":
+            return theta * x, x.copy(), np.zeros(n)
+        assert self.func is not None and self.dfunc is not None and self.d2func is not None
+        out = []
+        for label, f in (("func", self.func), ("dfunc", self.dfunc), ("d2func", self.d2func)):
+            v = np.broadcast_to(np.asarray(f(x, float(theta)), dtype=float), (n,)).copy()
+            if not np.all(np.isfinite(v)):
+                raise MonitoringError(
+                    f"fault '{self.name}': {label} returned NaN or inf on channel '{self.channel}'")
+            out.append(v)
+        return out[0], out[1], out[2]
+
+    @property
+    def description(self) -> str:
+        return f"{self.name}:{self.kind}:{self.channel}"
+
+
+def output_bias(channel: str, *, name: str | None = None) -> Fault:
+    """Additive bias ``b`` on an output: recorded ``y_c = y_c,nominal + b``; theta0 = 0."""
+    return Fault(name=name or f"bias[{channel}]", kind="output_bias", channel=channel,
+                 null_value=0.0, on_output=True)
+
+
+def input_bias(channel: str, *, name: str | None = None) -> Fault:
+    """Additive bias ``c`` on a raw input: recorded ``u_c = u_c,nominal + c``; theta0 = 0."""
+    return Fault(name=name or f"bias[{channel}]", kind="input_bias", channel=channel,
+                 null_value=0.0, on_output=False)
+
+
+def input_gain(channel: str, *, name: str | None = None) -> Fault:
+    """Gain ``gamma`` on a raw input: the engine sees ``gamma * u_c``; theta0 = 1 (eqs. 15-17)."""
+    return Fault(name=name or f"gain[{channel}]", kind="input_gain", channel=channel,
+                 null_value=1.0, on_output=False)
+
+
+def transform(channel: str, func: Callable[[np.ndarray, float], np.ndarray],
+              dfunc: Callable[[np.ndarray, float], np.ndarray],
+              d2func: Callable[[np.ndarray, float], np.ndarray], *, null_value: float,
+              name: str | None = None) -> Fault:
+    """A user-supplied map ``x_model = func(x_recorded, theta)`` with its derivatives.
+
+    ``func(x, null_value)`` must return ``x`` (the identity at the null);
+    this is checked on the data when the fault is used.
+    """
+    return Fault(name=name or f"transform[{channel}]", kind="transform", channel=channel,
+                 null_value=float(null_value), func=func, dfunc=dfunc, d2func=d2func)
+
+
+def parse_fault(spec: str) -> Fault:
+    """Parse ``NAME:KIND:CHANNEL`` (the CLI's ``--fault``), e.g. ``clog:input_gain:fpw``."""
+    parts = spec.split(":")
+    if len(parts) != 3 or not all(parts):
+        raise MonitoringError(
+            f"--fault must be NAME:KIND:CHANNEL (e.g. clog:input_gain:fpw); got {spec!r}")
+    name, kind, channel = parts
+    makers = {"output_bias": output_bias, "input_bias": input_bias, "input_gain": input_gain}
+    if kind not in makers:
+        raise MonitoringError(
+            f"--fault {spec!r}: kind must be one of {sorted(makers)}; got {kind!r}")
+    return makers[kind](channel, name=name)
+
+
+def check_faults(faults: Sequence[Fault], outputs: Sequence[str],
+                 inputs: Sequence[str]) -> tuple[Fault, ...]:
+    """Validate faults against a model's channels; return them as a tuple."""
+    faults = tuple(faults)
+    if not faults:
+        raise MonitoringError("at least one fault is needed")
+    for f in faults:
+        if not isinstance(f, Fault):
+            raise MonitoringError(f"faults must be Fault objects; got {type(f).__name__}")
+    names = [f.name for f in faults]
+    if len(set(names)) != len(names):
+        raise MonitoringError(f"fault names must be distinct; got {names}")
+    seen: dict[str, str] = {}
+    for f in faults:
+        if f.on_output is True and f.channel not in outputs:
+            raise MonitoringError(
+                f"fault '{f.name}' ({f.kind}) acts on output '{f.channel}', which the model "
+                f"lacks; outputs are {list(outputs)}")
+        if f.on_output is False and f.channel not in inputs:
+            raise MonitoringError(
+                f"fault '{f.name}' ({f.kind}) acts on input '{f.channel}', which the model "
+                f"lacks; input channels are {list(inputs)}")
+        if f.on_output is None and f.channel not in outputs and f.channel not in inputs:
+            raise MonitoringError(
+                f"fault '{f.name}' acts on channel '{f.channel}', which the model lacks; "
+                f"outputs are {list(outputs)}, inputs {list(inputs)}")
+        if f.channel in seen:
+            raise MonitoringError(
+                f"faults '{seen[f.channel]}' and '{f.name}' both act on channel "
+                f"'{f.channel}'; at most one fault per channel")
+        seen[f.channel] = f.name
+    return faults

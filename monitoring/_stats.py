@@ -1,0 +1,172 @@
+"""Score statistics from per-sample scores and information (eq. 11, §V, §VIII, §X).
+
+All functions take the per-sample scores ``s`` (n_samples, d) and the
+per-sample information ``I_t`` (n_samples, d, d) and work with cumulative
+sums, vectorised over time; none loops over samples in Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.stats
+
+from ._errors import MonitoringError
+
+__all__ = ["quad_inv", "window_statistic", "glr_statistic", "projected_statistics",
+           "huber_kappa"]
+
+# A d x d information matrix counts as singular when its smallest eigenvalue
+# (of the correlation form) is below this.
+SINGULAR_TOL = 1e-10
+
+
+def quad_inv(U: np.ndarray, info: np.ndarray) -> np.ndarray:
+    """``U_t' I_t^-1 U_t`` for every row; NaN where ``I_t`` is (numerically) singular.
+
+    Parameters
+    ----------
+    U : (n, d) ndarray
+    info : (n, d, d) ndarray
+
+    Returns
+    -------
+    (n,) ndarray
+        NaN marks rows whose information matrix is singular (e.g. fewer
+        informative samples than parameters); callers treat them as
+        "not yet defined", never as a value.
+    """
+    n, d = U.shape
+    if d == 1:
+        i11 = info[:, 0, 0]
+        ok = i11 > 0
+        out = np.full(n, np.nan)
+        out[ok] = U[ok, 0] ** 2 / i11[ok]
+        return out
+    diag = np.einsum("tii->ti", info)
+    ok = np.all(diag > 0, axis=1)
+    out = np.full(n, np.nan)
+    if d == 2:
+        a, b, c = info[:, 0, 0], info[:, 0, 1], info[:, 1, 1]
+        det = a * c - b * b
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ok &= det > SINGULAR_TOL * a * c
+            u1, u2 = U[:, 0], U[:, 1]
+            val = (c * u1 * u1 - 2 * b * u1 * u2 + a * u2 * u2) / det
+        out[ok] = val[ok]
+        return out
+    if not np.any(ok):
+        return out
+    sd = np.sqrt(diag[ok])
+    corr = info[ok] / (sd[:, :, None] * sd[:, None, :])
+    ev_min = np.linalg.eigvalsh(corr)[:, 0]
+    good = ev_min > SINGULAR_TOL
+    idx = np.flatnonzero(ok)[good]
+    z = U[idx] / sd[good]
+    sol = np.linalg.solve(corr[good], z[:, :, None])[:, :, 0]
+    out[idx] = np.sum(z * sol, axis=1)
+    return out
+
+
+def cumulative(s: np.ndarray, info: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative score ``U(t)`` (n, d) and information ``I(t)`` (n, d, d) including sample t."""
+    return np.cumsum(s, axis=0), np.cumsum(info, axis=0)
+
+
+def window_statistic(s: np.ndarray, info: np.ndarray, window: int) -> np.ndarray:
+    """Sliding-window score statistic on samples ``t-L+1 .. t``.
+
+    ``W_L(t) = U_L' I_L^-1 U_L`` with ``U_L(t) = U(t) - U(t-L)``; under H0
+    each value is chi-square(d) (the values at different t are correlated).
+    """
+    if window < 1:
+        raise MonitoringError(f"window must be a positive integer; got {window}")
+    cU = np.concatenate([np.zeros((1,) + s.shape[1:]), np.cumsum(s, axis=0)])
+    cI = np.concatenate([np.zeros((1,) + info.shape[1:]), np.cumsum(info, axis=0)])
+    n = s.shape[0]
+    lo = np.maximum(np.arange(1, n + 1) - window, 0)
+    hi = np.arange(1, n + 1)
+    return quad_inv(cU[hi] - cU[lo], cI[hi] - cI[lo])
+
+
+def glr_statistic(s: np.ndarray, info: np.ndarray, max_window: int,
+                  min_window: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Window-limited GLR over the onset: ``max_{k in [t-L+1, t-m+1]} W(k..t)``.
+
+    Parameters
+    ----------
+    s : (n, d) ndarray
+    info : (n, d, d) ndarray
+    max_window, min_window : int
+        ``L`` and ``m``: the candidate segments ``k..t`` have between ``m``
+        and ``L`` samples.
+
+    Returns
+    -------
+    stat : (n,) ndarray
+        NaN where no candidate segment has a non-singular information.
+    onset : (n,) int ndarray
+        The maximising ``k`` (-1 where ``stat`` is NaN).
+
+    Notes
+    -----
+    Computed from cumulative sums with one vectorised pass per segment
+    length (O(n L) work, a Python loop over the L - m + 1 lengths only).
+    """
+    if not (1 <= min_window <= max_window):
+        raise MonitoringError(
+            f"need 1 <= min_window <= max_window; got {min_window}, {max_window}")
+    n = s.shape[0]
+    cU = np.concatenate([np.zeros((1,) + s.shape[1:]), np.cumsum(s, axis=0)])
+    cI = np.concatenate([np.zeros((1,) + info.shape[1:]), np.cumsum(info, axis=0)])
+    best = np.full(n, -np.inf)
+    onset = np.full(n, -1, dtype=np.int64)
+    hi = np.arange(1, n + 1)
+    for length in range(min_window, max_window + 1):
+        if length > n:
+            break
+        h = hi[length - 1:]
+        lo = h - length
+        w = quad_inv(cU[h] - cU[lo], cI[h] - cI[lo])
+        better = np.nan_to_num(w, nan=-np.inf) > best[length - 1:]
+        idx = np.flatnonzero(better) + length - 1
+        best[idx] = w[better]
+        onset[idx] = lo[better]
+    stat = np.where(np.isfinite(best), best, np.nan)
+    return stat, onset
+
+
+def projected_statistics(U: np.ndarray, info: np.ndarray, joint: np.ndarray) -> np.ndarray:
+    """Nuisance-projected (effective-score) test of each fault, (n, d).
+
+    ``W_{a|rest} = (U_a - I_ar I_rr^-1 U_r)^2 / (I_aa - I_ar I_rr^-1 I_ra)``,
+    computed as ``W_joint - W_rest`` (the same number, by the partitioned
+    inverse).  For d = 1 it equals the joint statistic.
+    """
+    n, d = U.shape
+    if d == 1:
+        return joint[:, None].copy()
+    out = np.empty((n, d))
+    for a in range(d):
+        rest = [b for b in range(d) if b != a]
+        w_rest = quad_inv(U[:, rest], info[:, rest][:, :, rest])
+        out[:, a] = joint - w_rest
+    return out
+
+
+def huber_kappa(c: float) -> float:
+    """``E[psi_c(Z)^2]`` for ``Z ~ N(0, 1)``, ``psi_c(z) = clip(z, -c, c)``.
+
+    ``kappa(c) = (2 Phi(c) - 1) - 2 c phi(c) + 2 c^2 (1 - Phi(c))``.
+    """
+    if not (c > 0 and math.isfinite(c)):
+        raise MonitoringError(f"Huber constant must be positive and finite; got {c}")
+    nd = scipy.stats.norm
+    return float((2 * nd.cdf(c) - 1) - 2 * c * nd.pdf(c) + 2 * c * c * nd.sf(c))
+
+
+def first_crossing(stat: np.ndarray, threshold: float) -> int | None:
+    """First index where ``stat > threshold`` (NaN never crosses), or None."""
+    hit = np.flatnonzero(np.nan_to_num(stat, nan=-np.inf) > threshold)
+    return int(hit[0]) if hit.size else None

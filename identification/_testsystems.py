@@ -1,0 +1,155 @@
+"""Known linear innovations systems with delayed inputs, open or closed loop.
+
+The truth cases of the CVA tests and benchmarks (§III): an order-7 system
+with one output and 14 input channels (7 white multi-level signals and their
+squares, entered as channels of their own), input delays 0..12 samples, and
+optionally a proportional controller closing the loop from the output to one
+input (as the engine's closed-loop fuel control does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._basis import Basis
+from ._model import InnovationsModel
+
+__all__ = ["TruthCase", "truth_system", "simulate_truth"]
+
+_LEVELS = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+# Actuator limit of the fed-back input (keeps the loop through u1^2 bounded).
+_U_MAX = 3.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TruthCase:
+    """Simulated data of a known system.
+
+    Attributes
+    ----------
+    model : InnovationsModel
+        The true system (raw channels = model inputs, unit scale, zero offset).
+    y : (N, 1) ndarray
+    u : (N, 14) ndarray
+        Raw channels ``u1..u7, u1^2..u7^2`` (``u1`` is fed back in closed loop).
+    innovations : (N, 1) ndarray
+        The true innovations.
+    feedback_gain : float
+        Proportional gain of ``u1(t) = -k y(t) + r(t)`` (0 = open loop).
+    """
+
+    model: InnovationsModel
+    y: np.ndarray
+    u: np.ndarray
+    innovations: np.ndarray
+    feedback_gain: float
+
+
+def truth_system(*, delays: tuple[int, ...] | None = None) -> InnovationsModel:
+    """The order-7, 1-output, 14-input truth system (fixed, seed-independent).
+
+    Poles ``0.9, 0.8 +- 0.3i, 0.5 +- 0.6i, 0.3, -0.6``; innovation variance
+    0.25; ``A = 0``.  Input ``j`` enters the state equation through a pure
+    delay ``d_j`` (default ``0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8``),
+    so it first reaches ``y`` after ``d_j + 1`` samples.
+    """
+    gen = np.random.default_rng(20240607)
+    poles = [0.9, complex(0.8, 0.3), complex(0.5, 0.6), 0.3, -0.6]
+    blocks = []
+    for pl in poles:
+        if isinstance(pl, complex):
+            blocks.append(np.array([[pl.real, pl.imag], [-pl.imag, pl.real]]))
+        else:
+            blocks.append(np.array([[pl]]))
+    lam = np.zeros((7, 7))
+    i = 0
+    for b in blocks:
+        k = b.shape[0]
+        lam[i:i + k, i:i + k] = b
+        i += k
+    t = np.eye(7) + 0.3 * gen.standard_normal((7, 7))
+    phi = t @ lam @ np.linalg.inv(t)
+    g = gen.standard_normal((7, 14)) * 0.5
+    h = gen.standard_normal((1, 7))
+    # u1 (the fed-back input) gets a positive static gain, so u1 = -k y is negative feedback.
+    dc = h @ np.linalg.solve(np.eye(7) - phi, g[:, 0])
+    g[:, 0] *= np.sign(dc[0])
+    k_gain = 0.3 * gen.standard_normal((7, 1))
+    d = delays if delays is not None else (0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
+    names = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
+    return InnovationsModel(
+        Phi=phi, G=g, H=h, A=np.zeros((1, 14)), K=k_gain, R=np.array([[0.25]]),
+        output_names=("y",), basis=Basis.linear(names), input_delays=tuple(d),
+        term_offset=np.zeros(14), term_scale=np.ones(14), output_offset=np.zeros(1),
+        sample_time=1.0)
+
+
+def simulate_truth(n_samples: int, *, rng: None | int | np.random.Generator = None,
+                   feedback_gain: float = 0.0, reference: bool = True,
+                   model: InnovationsModel | None = None) -> TruthCase:
+    """Simulate the truth system, optionally under proportional feedback on ``u1``.
+
+    Parameters
+    ----------
+    n_samples : int
+    rng : None, int or numpy.random.Generator
+    feedback_gain : float
+        ``k`` of ``u1(t) = sat(-k y(t) + r(t))``, saturated at +-3 (the
+        loop also passes through ``u1^2``); 0 leaves the loop open.
+    reference : bool
+        In closed loop, add a white multi-level excitation ``r(t)``;
+        otherwise ``r = 0`` and ``u1`` is the controller output alone.
+    model : InnovationsModel, optional
+        Default :func:`truth_system`.
+
+    Returns
+    -------
+    TruthCase
+    """
+    gen = np.random.default_rng(rng)
+    mdl = truth_system() if model is None else model
+    n = int(n_samples)
+    base = gen.choice(_LEVELS, size=(n, 7))
+    e = gen.standard_normal((n, 1)) * np.sqrt(mdl.R[0, 0])
+    if feedback_gain == 0.0:
+        u = np.hstack([base, base ** 2])
+        y = mdl.simulate(u, noise=False) + _noise_response(mdl, e)
+        return TruthCase(model=mdl, y=y, u=u, innovations=e, feedback_gain=0.0)
+    r = base[:, 0] if reference else np.zeros(n)
+    u = np.hstack([base, base ** 2])
+    # Open-loop part: every channel but u1 and u1^2 (columns 0 and 7).
+    u_open = u.copy()
+    u_open[:, [0, 7]] = 0.0
+    y_open = mdl.simulate(u_open, noise=False) + _noise_response(mdl, e)
+    # Closed loop: y = y_open + response to u1, u1^2 (delays d0, d7 >= 0, A = 0).
+    d1, d8 = mdl.input_delays[0], mdl.input_delays[7]
+    g1, g8 = mdl.G[:, 0].copy(), mdl.G[:, 7].copy()
+    hh = mdl.H[0].copy()
+    phi = mdl.Phi
+    x = np.zeros(phi.shape[0])
+    u1 = np.zeros(n)
+    yv = np.empty(n)
+    yo = y_open[:, 0]
+    for t in range(n):
+        yt = yo[t] + hh @ x
+        yv[t] = yt
+        u1[t] = min(max(-feedback_gain * yt + r[t], -_U_MAX), _U_MAX)
+        drive = 0.0 * x
+        if t - d1 >= 0:
+            drive = drive + g1 * u1[t - d1]
+        if t - d8 >= 0:
+            drive = drive + g8 * u1[t - d8] ** 2
+        x = phi @ x + drive
+    u[:, 0] = u1
+    u[:, 7] = u1 ** 2
+    return TruthCase(model=mdl, y=yv[:, None], u=u, innovations=e, feedback_gain=float(feedback_gain))
+
+
+def _noise_response(mdl: InnovationsModel, e: np.ndarray) -> np.ndarray:
+    """``y`` of ``x(t+1) = Phi x + K e``, ``y = H x + e``."""
+    from ._filter import lti_states
+
+    x = lti_states(mdl.Phi, e @ mdl.K.T)
+    return x @ mdl.H.T + e

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from .dataset import FORMATS, check_output_path
+from .errors import FmuBuildError
 from .scenario import Scenario, default_scenario, load_scenario
 
 __all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR"]
@@ -43,8 +44,11 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
         output = DEFAULT_OUTPUT_DIR / f"{scenario.name}.csv"
         output.parent.mkdir(parents=True, exist_ok=True)
     output = check_output_path(output)
-    data = simulate(scenario, engine_fmu=fmus.ensure_fmu("engine"),
-                    ecu_fmu=fmus.ensure_fmu("ecu"), progress=progress,
+    try:
+        engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
+    except fmus.FmuBuildError as exc:
+        raise FmuBuildError(f"cannot build the FMUs: {exc}") from None
+    data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
                     command=shlex.join(["enginebench", *sys.argv[1:]]))
     data.write(output)
     print(f"wrote {output} ({data.n_samples} samples x {len(data.channels)} channels, "

@@ -409,7 +409,12 @@ def markdown_tables(root: Section) -> str:
         for f in section.fields:
             if isinstance(f.schema, Section):
                 emit(f.schema, f.schema.name)
-            elif isinstance(f.schema, Choice):
+            elif isinstance(f.schema, Choice) and id(f.schema) not in seen:
+                seen.add(id(f.schema))
+                kinds = ", ".join(f"`{k}`" for k in f.schema.options)
+                out.append(f"#### {f.schema.name}\n")
+                out.append(f"{f.schema.description} The `{f.schema.key}` key selects one of: "
+                           f"{kinds}.\n".lstrip())
                 for kind, option in f.schema.options.items():
                     emit(option, f"{f.schema.name} `{f.schema.key}: {kind}`")
 

@@ -1,0 +1,12 @@
+# Identification data set of the paper: 117,230 samples at 10 ms, identification profile (engine-model.md §4).
+# All identification scenarios share seed 2026, so excitation and sensor noise are identical and only
+# the fault differs.
+name: nominal
+seed: 2026
+sample_time: 0.01
+samples: 117230
+profile: identification
+ecu: {closed_loop: true, trim_limit: 0.25}
+faults: []
+injection: in_loop
+noise: true

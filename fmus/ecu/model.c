@@ -167,10 +167,12 @@ static void task(ModelData *m, int update)
         if (update && N >= N_MIN_CL) {
             double Ki = v->ki_scale / (2.0 * v->theta);
             double I_new = m->I + Ki * Ts * e;
-            double tot_new = (1.0 + v->kp * e + I_new) * (1.0 + ltft) - 1.0;
-            /* conditional integration: do not integrate further into the limit */
-            if (!((tot_new > lim && e > 0.0) || (tot_new < -lim && e < 0.0))) m->I = I_new;
-            m->I = clamp(m->I, -lim, lim);
+            /* anti-windup: integrate only up to the value that puts the TOTAL trim on its limit */
+            double I_hi = (1.0 + lim) / (1.0 + ltft) - 1.0 - v->kp * e;
+            double I_lo = (1.0 - lim) / (1.0 + ltft) - 1.0 - v->kp * e;
+            if (e > 0.0 && I_new > I_hi) I_new = m->I > I_hi ? m->I : I_hi;
+            if (e < 0.0 && I_new < I_lo) I_new = m->I < I_lo ? m->I : I_lo;
+            m->I = clamp(I_new, -lim, lim);
             /* 2.3 block learn with bumpless transfer of the integrator */
             if (v->ltft_enable && v->ltft_tau > 0.0) {
                 double l_new = clamp(ltft + (Ts / v->ltft_tau) * m->I, -lim, lim);
@@ -196,18 +198,19 @@ static void task(ModelData *m, int update)
         X = clamp(v->wallwet_X_factor * bx, 0.0, 0.95);
         tau = interp(WW_CLT, WW_TAU_CLT, 8, v->Tcool) * interp(WW_MAPX, WW_TAU_MAP, 8, pk);
     }
-    if (m->k == 0 && !update) m->film = X * tau * mdot_des * v->fuel_multiplier; /* start in steady state */
-    if (v->wallwet_comp) mdot_cmd = (mdot_des - m->film / tau) / (1.0 - X);    /* inverse X-tau (1.5) */
+    if (m->k == 0 && !update) m->film = X * tau * mdot_des; /* start in steady state */
+    if (v->wallwet_comp) mdot_cmd = (mdot_des - m->film / tau) / (1.0 - X); /* inverse X-tau (1.5) */
     else mdot_cmd = mdot_des;
     if (mdot_cmd < 0.0) mdot_cmd = 0.0;
-    mdot_cmd *= v->fuel_multiplier;                      /* excitation after the trims (2.1) */
-    if (mdot_cmd < 0.0) mdot_cmd = 0.0;
-    m_cmd = mdot_cmd * 120.0 / (N * N_CYL);             /* [g] per cylinder per cycle */
     if (update) {
-        /* film estimate over one task, exact for a held injection rate */
+        /* film model driven by the compensator's own command (the excitation below is a
+         * disturbance it does not know of); exact over one task for a held injection rate */
         double mss = X * tau * mdot_cmd;
         m->film = mss + (m->film - mss) * exp(-Ts / tau);
     }
+    mdot_cmd *= v->fuel_multiplier;                      /* excitation after the trims (2.1) */
+    if (mdot_cmd < 0.0) mdot_cmd = 0.0;
+    m_cmd = mdot_cmd * 120.0 / (N * N_CYL);             /* [g] per cylinder per cycle */
     v->m_film_est = m->film;
     v->fuel_cmd = m_cmd * 1000.0;
     v->m_air_cyl = m_air * 1000.0;

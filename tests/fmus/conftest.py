@@ -25,6 +25,30 @@ _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
 
 
+# FMPy's logger proxy keeps one Python logger per process, so all instances share one
+# callbacks structure and messages are routed by instance name.
+_SINK: dict[str, list[tuple[int, str]]] = {}
+_CALLBACKS: list[fmi2CallbackFunctions] = []
+
+
+def _log(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    name = instance.decode("utf-8", "replace") if instance else "?"
+    _SINK.setdefault(name, []).append((status, message.decode("utf-8", "replace")))
+
+
+def _callbacks() -> fmi2CallbackFunctions:
+    if not _CALLBACKS:
+        from fmpy.logging import addLoggerProxy
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(_log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        addLoggerProxy(ctypes.byref(cb))
+        _CALLBACKS.append(cb)
+    return _CALLBACKS[0]
+
+
 class FmuSim:
     """One FMU instance driven step by step (FMPy ``FMU2Slave``), reused across runs.
 
@@ -44,19 +68,10 @@ class FmuSim:
         self.messages: list[tuple[int, str]] = []
         self._started = False
         self.t = 0.0
-        self._cb = fmi2CallbackFunctions()
-        self._cb.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(self._cb))
+        _SINK[self.name] = self.messages
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip_dir, modelIdentifier=self.name,
                              instanceName=self.name)
-        self.fmu.instantiate(callbacks=self._cb)
-
-    def _log(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        self.messages.append((status, message.decode("utf-8", "replace")))
+        self.fmu.instantiate(callbacks=_callbacks())
 
     def start(self, **values: float | int | bool) -> "FmuSim":
         """Reset (if used before), set start values/parameters, and initialise at t = 0."""

@@ -20,6 +20,9 @@ from ._errors import (
 )
 from ._filter import lti_states
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
+from ._cva import CvaResult, cva
+from ._identify import IdentificationResult, identify, make_basis
+from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
 
 __all__ = [
     "Basis",
@@ -34,4 +37,13 @@ __all__ = [
     "IdentificationError",
     "IdentificationWarning",
     "ModelFileError",
+    "CvaResult",
+    "cva",
+    "IdentificationResult",
+    "identify",
+    "make_basis",
+    "OrderSelection",
+    "StateSpaceEstimate",
+    "estimate_system",
+    "select_order",
 ]

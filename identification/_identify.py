@@ -1,0 +1,383 @@
+"""The identification pipeline: data to an innovations model with delay blocks (§II-III).
+
+validate -> basis expansion (eqs. 2-3) -> standardise the terms -> delay tests
+(hypothesis tests on the NARX, §II) -> remove the delays (one sample kept, so
+``A = 0``) -> optional subset selection of the terms by leaps and bounds with
+AIC/BIC on the NARX -> CVA between the past and the corrected future (§III)
+-> state order by AIC on the model's own innovations (Fig. 1) -> an
+:class:`InnovationsModel` whose delay blocks put the removed delays back.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._basis import Basis
+from ._cva import CvaResult, LaggedMoments, cva
+from ._errors import DataError, IdentificationError
+from ._model import InnovationsModel
+from ._order import OrderSelection, select_order
+
+__all__ = ["IdentificationResult", "identify", "make_basis", "BASIS_KINDS"]
+
+BASIS_KINDS = ("linear", "quadratic", "cubic", "cross", "auto")
+
+
+def make_basis(kind: str | Basis, channels: Sequence[str]) -> Basis:
+    """The candidate basis of a named kind.
+
+    ``linear``: the channels; ``quadratic``: and their squares; ``cubic``: and
+    their cubes; ``cross``: quadratic, cubic and the pairwise products (the
+    paper's richest model of Fig. 1); ``auto``: the ``cross`` candidates, to
+    be thinned by subset selection.
+    """
+    if isinstance(kind, Basis):
+        if tuple(kind.channels) != tuple(channels):
+            raise IdentificationError(
+                f"basis channels {list(kind.channels)} differ from input_names {list(channels)}")
+        return kind
+    if kind == "linear":
+        return Basis.linear(channels)
+    if kind == "quadratic":
+        return Basis.polynomial(channels, degree=2)
+    if kind == "cubic":
+        return Basis.polynomial(channels, degree=3)
+    if kind in ("cross", "auto"):
+        return Basis.polynomial(channels, degree=3, cross=True)
+    raise IdentificationError(f"basis must be one of {list(BASIS_KINDS)} or a Basis; got {kind!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IdentificationResult:
+    """An identified engine model with the evidence behind its structure; immutable.
+
+    Attributes
+    ----------
+    model : InnovationsModel
+    order : int
+        Chosen state order.
+    delays : dict of str to int
+        Estimated (or given) delay of each selected term, in samples: the lag
+        of its first effect on the outputs.  The model's delay blocks hold
+        ``max(delay - 1, 0)`` (one sample stays in the state-space part).
+    aic : list of (int, float)
+        Criterion per order (named ``aic`` also when the criterion is BIC).
+    criterion : str
+    selected_terms : tuple of str
+    past_lag : int
+    innovation_covariance : (p, p) ndarray
+    delay_test : object or None
+        The :class:`DelayResult` of the tests (None when delays were given).
+    order_selection : OrderSelection
+    cva : CvaResult
+    subset : object or None
+        The NARX fit of the term selection (``basis="auto"``).
+    n_samples : int
+        Samples used after removing the delays.
+    timings : dict of str to float
+        Seconds per stage.
+    """
+
+    model: InnovationsModel
+    order: int
+    delays: dict[str, int]
+    aic: list[tuple[int, float]]
+    criterion: str
+    selected_terms: tuple[str, ...]
+    past_lag: int
+    innovation_covariance: np.ndarray
+    delay_test: Any = None
+    order_selection: OrderSelection
+    cva: CvaResult
+    subset: Any = None
+    n_samples: int
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        """A readable report: structure, delays, the criterion curve."""
+        m = self.model
+        lines = [
+            f"Innovations model: {', '.join(m.output_names)} <- {len(self.selected_terms)} terms "
+            f"of {', '.join(m.input_channels)}",
+            f"state order {self.order} ({self.criterion.upper()}), past lag {self.past_lag}, "
+            f"{self.n_samples} samples",
+            "innovation covariance: " + np.array2string(self.innovation_covariance, precision=6),
+            "",
+            f"{'term':<24}{'delay':>6}{'block':>7}",
+        ]
+        for name, d in zip(m.basis.names, m.input_delays):
+            lines.append(f"{name:<24}{self.delays.get(name, d + 1):>6}{d:>7}")
+        lines.append("")
+        lines.append(self.order_selection.summary())
+        return "\n".join(lines)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """JSON-ready figures: order, delays, criterion curve, terms, past lag, R."""
+        out: dict[str, Any] = {
+            "order": self.order,
+            "delays": dict(self.delays),
+            "aic": [[n, v] for n, v in self.aic],
+            "criterion": self.criterion,
+            "selected_terms": list(self.selected_terms),
+            "past_lag": self.past_lag,
+            "innovation_covariance": self.innovation_covariance.tolist(),
+            "output_names": list(self.model.output_names),
+            "input_channels": list(self.model.input_channels),
+            "delay_blocks": dict(zip(self.model.basis.names, self.model.input_delays)),
+            "n_samples": self.n_samples,
+            "timings": dict(self.timings),
+        }
+        if self.delay_test is not None:
+            out["delay_test"] = _jsonable_delay_test(self.delay_test)
+        return out
+
+
+def _jsonable_delay_test(res: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key in ("delays", "statistics", "pvalues", "statistic", "pvalue", "df", "alpha", "names"):
+        if hasattr(res, key):
+            val = getattr(res, key)
+            out[key] = np.asarray(val).tolist() if isinstance(val, (np.ndarray, list, tuple)) else val
+    return out
+
+
+# ------------------------------------------------------------- validation
+def _channels_from(data: Any, names: Sequence[str], what: str) -> np.ndarray:
+    if isinstance(data, Mapping):
+        missing = [n for n in names if n not in data]
+        if missing:
+            raise DataError(f"{what}: channel(s) {missing} not in the data; have {sorted(data)}")
+        cols = [np.asarray(data[n], dtype=float).reshape(-1) for n in names]
+        if len({c.shape[0] for c in cols}) != 1:
+            raise DataError(f"{what}: channels have different lengths")
+        return np.column_stack(cols)
+    arr = np.asarray(data, dtype=float)
+    if arr.ndim == 1 and len(names) == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2 or arr.shape[1] != len(names):
+        hint = " — channels first?" if arr.ndim == 2 and arr.shape[0] == len(names) else ""
+        raise DataError(f"{what} must have shape (n_samples, {len(names)}); got {arr.shape}{hint}")
+    return arr
+
+
+def _check_finite(arr: np.ndarray, names: Sequence[str], what: str) -> None:
+    bad = [names[j] for j in range(arr.shape[1]) if not np.all(np.isfinite(arr[:, j]))]
+    if bad:
+        raise DataError(f"{what} contain NaN or inf in channel(s) {bad}")
+
+
+def _delay_terms(z: np.ndarray, blocks: Sequence[int]) -> np.ndarray:
+    """``w_j(t) = z_j(t - b_j)``, zero before the start (as InnovationsModel.delay)."""
+    w = np.zeros_like(z)
+    n = z.shape[0]
+    for j, b in enumerate(blocks):
+        if b < n:
+            w[b:, j] = z[: n - b, j]
+    return w
+
+
+# --------------------------------------------------------------- pipeline
+def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names: Sequence[str],
+             basis: str | Basis = "linear", criterion: str = "aic",
+             delays: str | Sequence[int] | Mapping[str, int] = "auto", max_order: int = 30,
+             past_lag: int | None = None, alpha: float = 0.01, sample_time: float = 1.0,
+             max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 40,
+             correction: str = "predictor") -> IdentificationResult:
+    """Identify an innovations model with delay blocks from input-output data (§II-III).
+
+    Parameters
+    ----------
+    y : (n_samples, p) array_like or mapping of str to (n_samples,) array_like
+        Outputs, or a mapping of named channels holding outputs and inputs
+        (then ``u`` is omitted).
+    u : (n_samples, n_channels) array_like, optional
+        Raw input channels in the order of ``input_names``.
+    output_names, input_names : sequence of str
+    basis : {"linear", "quadratic", "cubic", "cross", "auto"} or Basis
+        Input terms (see :func:`make_basis`); ``"auto"`` selects groups of
+        ``cross`` terms by leaps and bounds with ``criterion`` on the NARX.
+    criterion : {"aic", "bic"}
+        For the state order, the past lag and the term selection.
+    delays : "auto", "none", sequence of int or mapping of term to int
+        ``"auto"``: likelihood-ratio tests at level ``alpha``; ``"none"``:
+        no delay removed (every term delay 1); otherwise the delay of every
+        term (first lag at which it acts, >= 1).
+    max_order : int
+        Largest state order scored (capped by what the data support).
+    past_lag : int, optional
+        CVA past; default by AIC of ARX fits up to ``max_past_lag``.
+    alpha : float
+        Level of the delay tests.
+    sample_time : float
+        Seconds per sample (stored in the model).
+    max_delay : int, optional
+        Largest delay tested.
+    narx_lags : int
+        AR and input lags of the NARX used by the delay tests and the term
+        selection.
+    max_past_lag : int
+    correction : {"predictor", "regression"}
+        CVA future correction (see :func:`identification._cva.cva`).
+
+    Returns
+    -------
+    IdentificationResult
+
+    Raises
+    ------
+    DataError
+        Wrong shapes, NaN/inf, constant terms, too few samples.
+    IdentificationError
+        Bad options.
+
+    Notes
+    -----
+    A term with delay ``d`` gets the delay block ``b = max(d - 1, 0)``, so
+    one sample of delay stays in the state-space part and ``A = 0``: no
+    direct feed-through is estimated, which keeps the estimate consistent
+    when an input is computed from the current output by a controller (the
+    engine's closed-loop fuel control).  Terms are standardised,
+    ``(term - mean) / std``, the outputs centred; the model stores both.
+    The first ``max(b)`` samples (no delayed input yet) are dropped.
+    """
+    t_start = time.perf_counter()
+    timings: dict[str, float] = {}
+    output_names = tuple(str(s) for s in output_names)
+    input_names = tuple(str(s) for s in input_names)
+    if not output_names:
+        raise IdentificationError("output_names must name at least one output")
+    if not input_names:
+        raise IdentificationError("input_names must name at least one input")
+    if criterion not in ("aic", "bic"):
+        raise IdentificationError(f"criterion must be 'aic' or 'bic'; got {criterion!r}")
+    if isinstance(max_order, bool) or not isinstance(max_order, (int, np.integer)) or max_order < 1:
+        raise IdentificationError(f"max_order must be an integer >= 1; got {max_order!r}")
+    if not (0.0 < alpha < 1.0):
+        raise IdentificationError(f"alpha must be in (0, 1); got {alpha}")
+    if isinstance(y, Mapping):
+        if u is not None:
+            raise IdentificationError("give either a mapping of channels or arrays y and u, not both")
+        yv = _channels_from(y, output_names, "outputs")
+        uv = _channels_from(y, input_names, "inputs")
+    else:
+        if u is None:
+            raise IdentificationError("u is required when y is an array")
+        yv = _channels_from(y, output_names, "y")
+        uv = _channels_from(u, input_names, "u")
+    if yv.shape[0] != uv.shape[0]:
+        raise DataError(f"y has {yv.shape[0]} samples but u has {uv.shape[0]}")
+    _check_finite(yv, output_names, "outputs")
+    _check_finite(uv, input_names, "inputs")
+    kind = basis if isinstance(basis, str) else "given"
+    cand = make_basis(basis, input_names)
+    terms = cand.evaluate(uv)
+    offset = terms.mean(axis=0)
+    scale = terms.std(axis=0)
+    const = [cand.names[j] for j in range(cand.n_terms) if not scale[j] > 1e-12 * max(1.0, abs(offset[j]))]
+    if const:
+        raise DataError(f"input term(s) {const} are constant over the data")
+    z = (terms - offset) / scale
+    y_off = yv.mean(axis=0)
+    ys = np.std(yv, axis=0)
+    if np.any(ys <= 0):
+        raise DataError(f"output(s) {[output_names[i] for i in np.flatnonzero(ys <= 0)]} are constant")
+    yc = yv - y_off
+    timings["basis"] = time.perf_counter() - t_start
+
+    # ---- delays (first lag of effect, >= 1)
+    t0 = time.perf_counter()
+    delay_test = None
+    if isinstance(delays, str):
+        if delays == "none":
+            term_delays = [1] * cand.n_terms
+        elif delays == "auto":
+            from ._delays import estimate_delays
+
+            delay_test = estimate_delays(yc, z, na=narx_lags, nb=narx_lags, alpha=alpha,
+                                         max_delay=max_delay, names=cand.names)
+            term_delays = [int(d) for d in delay_test.delays]
+        else:
+            raise IdentificationError(
+                f"delays must be 'auto', 'none' or a sequence of int; got {delays!r}")
+    elif isinstance(delays, Mapping):
+        missing = [n for n in cand.names if n not in delays]
+        if missing:
+            raise IdentificationError(f"delays: no delay given for term(s) {missing}")
+        term_delays = [int(delays[n]) for n in cand.names]
+    else:
+        term_delays = [int(d) for d in delays]
+        if len(term_delays) != cand.n_terms:
+            raise IdentificationError(
+                f"delays must give {cand.n_terms} values (one per term {list(cand.names)}); "
+                f"got {len(term_delays)}")
+    if any(d < 0 for d in term_delays):
+        raise IdentificationError(f"delays must be >= 0; got {term_delays}")
+    blocks = [max(d - 1, 0) for d in term_delays]
+    timings["delays"] = time.perf_counter() - t0
+
+    # ---- remove the delays, drop the start-up rows
+    trim = max(blocks, default=0)
+    w_all = _delay_terms(z, blocks)[trim:]
+    yc_t = yc[trim:]
+    n = yc_t.shape[0]
+    if n < 200:
+        raise DataError(f"too few samples: {n} after removing delays of up to {trim}")
+
+    # ---- term selection (basis="auto")
+    t0 = time.perf_counter()
+    subset = None
+    keep = list(range(cand.n_terms))
+    if kind == "auto":
+        from ._narx import fit_narx
+
+        subset = fit_narx(yc_t, w_all, na=narx_lags, nb=narx_lags, criterion=criterion,
+                          names=cand.names, output_names=output_names)
+        keep = sorted(int(j) for j in subset.selected)
+        if not keep:
+            raise IdentificationError(
+                f"term selection by {criterion.upper()} kept no input term; use a fixed basis")
+    sel_basis = cand.select(keep)
+    w = np.ascontiguousarray(w_all[:, keep])
+    timings["selection"] = time.perf_counter() - t0
+
+    # ---- CVA and order
+    t0 = time.perf_counter()
+    moments = LaggedMoments(np.hstack([yc_t, w]), 0)
+    res = cva(yc_t, w, past_lag=past_lag, max_order=max_order, max_past_lag=max_past_lag,
+              correction=correction, lag_criterion=criterion, moments=moments)
+    timings["cva"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sel = select_order(res, yc_t, w, criterion=criterion, max_order=max_order)
+    timings["order"] = time.perf_counter() - t0
+    est = sel.chosen
+    names = sel_basis.names
+    delay_map = {names[i]: term_delays[j] for i, j in enumerate(keep)}
+    info = {
+        "criterion": criterion,
+        "criterion_curve": sel.curve(),
+        "past_lag": res.past_lag,
+        "future_horizon": res.future_horizon,
+        "delays": delay_map,
+        "selected_terms": list(names),
+        "basis_kind": kind,
+        "correction": correction,
+        "canonical_correlations": res.canonical_correlations[: res.max_order].tolist(),
+        "n_samples": n,
+        "riccati_gain": bool(est.riccati),
+    }
+    model = InnovationsModel(
+        Phi=est.Phi, G=est.G, H=est.H, A=est.A, K=est.K, R=est.R, output_names=output_names,
+        basis=sel_basis, input_delays=tuple(blocks[j] for j in keep),
+        term_offset=offset[keep], term_scale=scale[keep], output_offset=y_off,
+        sample_time=float(sample_time), info=info)
+    timings["total"] = time.perf_counter() - t_start
+    return IdentificationResult(
+        model=model, order=sel.order, delays=delay_map, aic=sel.curve(), criterion=criterion,
+        selected_terms=names, past_lag=res.past_lag, innovation_covariance=est.R,
+        delay_test=delay_test, order_selection=sel, cva=res, subset=subset, n_samples=n,
+        timings=timings)

@@ -16,7 +16,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from . import __version__, cmd_simulate
+from . import __version__, cmd_identify, cmd_predict, cmd_simulate
 from .errors import BenchError
 
 __all__ = ["COMMANDS", "build_parser", "main", "UsageError"]
@@ -24,7 +24,7 @@ __all__ = ["COMMANDS", "build_parser", "main", "UsageError"]
 PROG = "enginebench"
 
 #: Subcommand modules, in the order of ``enginebench --help``.
-COMMANDS: tuple[ModuleType, ...] = (cmd_simulate,)
+COMMANDS: tuple[ModuleType, ...] = (cmd_simulate, cmd_identify, cmd_predict)
 
 
 class UsageError(BenchError):

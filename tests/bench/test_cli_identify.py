@@ -1,0 +1,135 @@
+"""CLI tests of ``enginebench identify`` and ``enginebench predict`` (bench/cmd_identify.py, cmd_predict.py).
+
+Data: the known truth system of identification/_testsystems.py with all delay
+blocks zero (so ``--delays none`` is exact), written as a bench dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bench.cli import main
+from bench.cmd_predict import fit_percent
+from bench.dataset import Dataset, read_dataset
+from identification import InnovationsModel
+from identification._testsystems import simulate_truth, truth_system
+
+NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
+
+
+@pytest.fixture(scope="module")
+def dataset_path(tmp_path_factory):
+    tc = simulate_truth(20000, rng=21, model=truth_system(delays=(0,) * 14))
+    n = tc.y.shape[0]
+    data = np.column_stack([np.arange(n) * 0.01, tc.y, tc.u])
+    path = tmp_path_factory.mktemp("data") / "truth.csv"
+    Dataset(channels=("time", "y", *NAMES), data=data,
+            metadata={"sample_time": 0.01}).write(path)
+    return path
+
+
+def _identify(capsys, data, model, *extra):
+    rc = main(["identify", str(data), "-o", str(model), "--output", "y", "--inputs",
+               ",".join(NAMES), "--basis", "linear", "--delays", "none", *extra])
+    return rc, capsys.readouterr()
+
+
+def test_identify_json_figures_and_model_file(capsys, dataset_path, tmp_path):
+    model_path = tmp_path / "m.json"
+    rc, out = _identify(capsys, dataset_path, model_path, "--json", "--max-order", "12")
+    assert rc == 0, out.err
+    fig = json.loads(out.out)
+    for key in ("order", "delays", "aic", "selected_terms", "past_lag", "innovation_covariance"):
+        assert key in fig
+    assert fig["order"] == 7
+    assert fig["delays"] == {n: 1 for n in NAMES}
+    assert [a[0] for a in fig["aic"]] == list(range(1, 13))
+    assert min(fig["aic"], key=lambda a: a[1])[0] == 7
+    assert fig["selected_terms"] == NAMES
+    assert fig["innovation_covariance"][0][0] == pytest.approx(0.25, rel=0.03)
+    model = InnovationsModel.load(model_path)
+    assert model.n_states == 7 and model.sample_time == 0.01
+    assert model.info["criterion_curve"][6][1] == pytest.approx(fig["aic"][6][1])
+
+
+def test_identify_prints_summary_table(capsys, dataset_path, tmp_path):
+    rc, out = _identify(capsys, dataset_path, tmp_path / "m.json", "--max-order", "9",
+                        "--criterion", "bic")
+    assert rc == 0, out.err
+    assert "state order 7 (BIC)" in out.out
+    assert "u7sq" in out.out and "<-" in out.out
+    assert (tmp_path / "m.json").is_file()
+
+
+def test_predict_writes_columns_and_compare_fit(capsys, dataset_path, tmp_path):
+    model_path = tmp_path / "m.json"
+    rc, _ = _identify(capsys, dataset_path, model_path, "--max-order", "9")
+    assert rc == 0
+    fits = {}
+    for horizon in ("1", "5", "inf"):
+        out_path = tmp_path / f"pred_{horizon}.csv"
+        rc = main(["predict", str(model_path), str(dataset_path), "--horizon", horizon, "-o",
+                   str(out_path)])
+        printed = capsys.readouterr().out
+        assert rc == 0
+        ds = read_dataset(out_path)
+        assert ds.channels == ("time", "y", "y_pred")
+        src = read_dataset(dataset_path)
+        np.testing.assert_array_equal(ds.column("y"), src.column("y"))
+        f = fit_percent(ds.data[:, [1]], ds.data[:, [2]])[0]
+        assert f"y: fit {f:.2f} %" in printed
+        assert ds.metadata["fit_percent"]["y"] == pytest.approx(f)
+        fits[horizon] = f
+        # the file's predictions are the model's
+        model = InnovationsModel.load(model_path)
+        u = np.column_stack([src.column(c) for c in NAMES])
+        h = math.inf if horizon == "inf" else int(horizon)
+        np.testing.assert_array_equal(ds.column("y_pred"),
+                                      model.predict(src.data[:, [1]], u, horizon=h)[:, 0])
+    assert fits["1"] > fits["5"] > fits["inf"]
+
+
+def test_fit_percent_by_hand():
+    y = np.array([[1.0], [2.0], [3.0]])
+    y_hat = np.array([[1.0], [2.0], [4.0]])
+    # ||y - yhat|| = 1, ||y - mean|| = sqrt(2)
+    assert fit_percent(y, y_hat)[0] == pytest.approx(100 * (1 - 1 / math.sqrt(2)))
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["identify", "{data}", "-o", "{tmp}/m.json", "--output", "afr"], "no channel(s) ['afr'"),
+    (["identify", "{data}", "-o", "{tmp}/nodir/m.json", "--output", "y"], "does not exist"),
+    (["identify", "{data}", "-o", "{tmp}/m.txt", "--output", "y"], "must end in .json"),
+    (["identify", "{data}", "-o", "{tmp}/m.json", "--output", "y", "--inputs", "u1,u1"],
+     "repeated channel"),
+    (["identify", "{data}", "-o", "{tmp}/m.json", "--output", "y", "--inputs", "y,u1"],
+     "both as output and input"),
+    (["identify", "{data}", "-o", "{tmp}/m.json", "--output", "y", "--max-order", "0"],
+     "positive integer"),
+    (["predict", "{tmp}/absent.json", "{data}", "-o", "{tmp}/p.csv"], "cannot read model file"),
+    (["predict", "{tmp}/bad.json", "{data}", "-o", "{tmp}/p.csv"], "not valid JSON"),
+    (["predict", "{tmp}/bad.json", "{data}", "-o", "{tmp}/p.csv", "--horizon", "0"],
+     "positive integer or 'inf'"),
+])
+def test_user_mistakes_exit_2_with_one_line(capsys, dataset_path, tmp_path, argv, message):
+    (tmp_path / "bad.json").write_text("{not json")
+    args = [a.format(data=dataset_path, tmp=tmp_path) for a in argv]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("enginebench: error: ")
+    assert err.count("\n") == 1
+    assert message in err
+
+
+def test_predict_rejects_data_without_model_channels(capsys, dataset_path, tmp_path):
+    model_path = tmp_path / "m.json"
+    rc, _ = _identify(capsys, dataset_path, model_path, "--max-order", "8")
+    assert rc == 0
+    other = tmp_path / "other.csv"
+    Dataset(channels=("time", "y"), data=np.zeros((10, 2)), metadata={}).write(other)
+    assert main(["predict", str(model_path), str(other), "-o", str(tmp_path / "p.csv")]) == 2
+    assert "no channel(s) ['u1'" in capsys.readouterr().err

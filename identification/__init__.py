@@ -19,7 +19,9 @@ from ._errors import (
     ModelFileError,
 )
 from ._filter import lti_states
+from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
+from ._narx import NarxDesign, NarxResult, fit_narx, narx_design
 from ._cva import CvaResult, cva
 from ._identify import IdentificationResult, identify, make_basis
 from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
@@ -32,6 +34,13 @@ __all__ = [
     "MODEL_VERSION",
     "MonomialTerm",
     "lti_states",
+    "NarxDesign",
+    "NarxResult",
+    "fit_narx",
+    "narx_design",
+    "SubsetResult",
+    "best_subsets_brute_force",
+    "leaps_and_bounds",
     "DataError",
     "IdentifiabilityWarning",
     "IdentificationError",

@@ -1,7 +1,7 @@
 """Build the engine and ecu FMUs (FMI 2.0 co-simulation) from the C sources in ``fmus/``.
 
 The build needs only gcc and the FMI headers shipped with FMPy (``fmpy/c-code``); it never
-touches the network. Each FMU is described once, in ``fmus/<name>/variables.def`` (an X-macro
+touches the network. Each FMU is described once, in ``fmus/<name>/variables.h`` (an X-macro
 list that the C code includes): this module parses it to write ``modelDescription.xml``, so the
 XML and the C variable table cannot drift apart.
 
@@ -41,7 +41,7 @@ __all__ = ["FmuBuildError", "FMU_NAMES", "ensure_fmu", "fmu_output_dir", "sha256
 
 FMU_NAMES: tuple[str, ...] = ("engine", "ecu")
 _HERE = pathlib.Path(__file__).resolve().parent
-_SOURCE_SUFFIXES = (".c", ".h", ".def")
+_SOURCE_SUFFIXES = (".c", ".h")
 _DESCRIPTIONS = {
     "engine": "Mean-value model of a 5.3 L V8 (GM LM7) on a speed-controlled dyno: throttle, manifold, "
               "speed-density air, injector dead time, X-tau wall wetting, torque, exhaust transport "
@@ -76,7 +76,7 @@ class FmuBuildError(RuntimeError):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Variable:
-    """One entry of a ``variables.def`` file.
+    """One entry of a ``variables.h`` file.
 
     Attributes
     ----------
@@ -125,7 +125,7 @@ def sha256_of(path: str | os.PathLike[str]) -> str:
 
 
 def parse_variables(path: str | os.PathLike[str]) -> list[Variable]:
-    """Parse a ``variables.def`` X-macro file.
+    """Parse a ``variables.h`` X-macro file.
 
     Parameters
     ----------
@@ -368,7 +368,7 @@ def _build(name: str, out: pathlib.Path, sources: Sequence[pathlib.Path], guid: 
     if gcc is None:
         raise FmuBuildError("gcc not found on PATH (set CC to a C compiler)")
     include = _fmi_include_dir()
-    variables = parse_variables(_HERE / name / "variables.def")
+    variables = parse_variables(_HERE / name / "variables.h")
     c_files = [p for p in sources if p.suffix == ".c"]
     with tempfile.TemporaryDirectory(prefix=f"enginebench-{name}-") as tmp:
         t = pathlib.Path(tmp)

@@ -3,9 +3,9 @@
  *
  * Layout follows modelica/Reference-FMUs (engine-model.md [S21], style.md): the glue
  * (fmi2_glue.c) implements every fmi2* entry point, the state machine and all argument
- * checks once; each FMU provides a variable table generated from its variables.def
+ * checks once; each FMU provides a variable table generated from its variables.h
  * X-macro file plus four model hooks (reset, exit-initialisation, step, free).
- * variables.def is also the single source of modelDescription.xml (fmus/build.py).
+ * variables.h is also the single source of modelDescription.xml (fmus/build.py).
  */
 #ifndef FMI2_GLUE_H
 #define FMI2_GLUE_H

@@ -8,7 +8,7 @@
 #define MODEL_IDENTIFIER ecu
 
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) enum { VR_##name = vr };
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 
 #define N_CYL 8.0

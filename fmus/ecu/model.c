@@ -26,7 +26,7 @@ const char *const MODEL_IDENTIFIER_STRING = "ecu";
 
 typedef struct {
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) CT_##type name;
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 } Vars;
 
@@ -41,7 +41,7 @@ typedef struct {
 static const VarInfo VARS[] = {
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) \
     {#name, vr, VT_##type, CAUS_##caus, VARI_##vari, offsetof(ModelData, v.name), start},
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 };
 

@@ -1,4 +1,5 @@
-/* ecu variables: the single source of the C variable table and of modelDescription.xml.
+/* ecu variables (X-macro list, deliberately without include guard: included once per expansion);
+ * the single source of the C variable table and of modelDescription.xml.
  * VAR(type, name, valueReference, causality, variability, initial, start, unit, description)
  * Names/units follow fmus/INTERFACE.md; variables marked (added) are extras for tests/diagnostics. */
 VAR(Real, maf, 1, input, continuous, exact, 6.0, "g/s", "measured mass air flow (2.1)")

@@ -7,9 +7,9 @@
 
 #define MODEL_IDENTIFIER engine
 
-/* value references come from variables.def */
+/* value references come from variables.h */
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) enum { VR_##name = vr };
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 
 /* --- 0. engine facts ------------------------------------------------------------------ */

@@ -30,7 +30,7 @@ const char *const MODEL_IDENTIFIER_STRING = "engine";
 
 typedef struct {
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) CT_##type name;
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 } Vars;
 
@@ -62,7 +62,7 @@ typedef struct {
 static const VarInfo VARS[] = {
 #define VAR(type, name, vr, caus, vari, init, start, unit, desc) \
     {#name, vr, VT_##type, CAUS_##caus, VARI_##vari, offsetof(ModelData, v.name), start},
-#include "variables.def"
+#include "variables.h"
 #undef VAR
 };
 
@@ -247,8 +247,8 @@ static double ring_read(const ModelData *m, const double *buf, double delay)
     if (s > smax) s = smax;
     i0 = (size_t)s;
     f = s - (double)i0;
-    a = (m->head + m->cap - i0) % m->cap;
-    b = (a + m->cap - 1) % m->cap;
+    a = m->head >= i0 ? m->head - i0 : m->head + m->cap - i0; /* no integer division per read */
+    b = a > 0 ? a - 1 : m->cap - 1;
     return (1.0 - f) * buf[a] + f * buf[b];
 }
 
@@ -363,7 +363,7 @@ static double tcool_target(const ModelData *m)
 
 static void push(ModelData *m)
 {
-    m->head = (m->head + 1) % m->cap;
+    m->head = m->head + 1 < m->cap ? m->head + 1 : 0;
     m->buf_lambda[m->head] = m->lambda_cyl;
     m->buf_torque[m->head] = m->Ti;
 }

@@ -1,4 +1,5 @@
-/* engine variables: the single source of the C variable table and of modelDescription.xml.
+/* engine variables (X-macro list, deliberately without include guard: included once per expansion);
+ * the single source of the C variable table and of modelDescription.xml.
  * VAR(type, name, valueReference, causality, variability, initial, start, unit, description)
  * Names/units follow fmus/INTERFACE.md; variables marked (added) are extras for tests/diagnostics.
  * Parsed by fmus/build.py: one VAR per line, description in double quotes without '"' inside. */

@@ -79,7 +79,7 @@ def test_compile_error_raises_fmubuilderror(tmp_path, monkeypatch):
 
 
 def test_variables_def_parser_rejects_bad_lines(tmp_path):
-    f = tmp_path / "variables.def"
+    f = tmp_path / "variables.h"
     f.write_text('VAR(Real, a, 1, input, continuous, exact, 0.0, "furlong", "x")\n')
     with pytest.raises(build.FmuBuildError, match="furlong"):
         build.parse_variables(f)

@@ -8,7 +8,7 @@
  *
  * usage: driver <engine.so> <guid> <resource-uri> <duration s> <step s> <seed> name=value...
  *        the name=value pairs are Real inputs/parameters set before initialisation; the value
- *        references are looked up from a small table that mirrors engine/variables.def.
+ *        references are looked up from a small table that mirrors engine/variables.h.
  */
 #include <dlfcn.h>
 #include <stdarg.h>

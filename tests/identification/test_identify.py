@@ -1,0 +1,180 @@
+"""Tests of the identification pipeline (identification/_identify.py).
+
+Oracle: the known truth systems of identification/_testsystems.py (order 7,
+14 input channels, delays 0..12, open and closed loop): order, delays,
+one-step prediction-error variance on fresh data against the true
+predictor's, impulse-response (H2) error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from identification import Basis, DataError, IdentificationError, InnovationsModel, identify, make_basis
+from identification._testsystems import simulate_truth, truth_system
+
+NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
+TRUE_DELAYS = [b + 1 for b in truth_system().input_delays]
+
+
+def _h2_error(model, truth, n_lags=300):
+    he, ht = model.impulse_response(n_lags), truth.impulse_response(n_lags)
+    return np.linalg.norm(he - ht) / np.linalg.norm(ht)
+
+
+@pytest.fixture(scope="module")
+def open_loop():
+    tc = simulate_truth(30000, rng=31)
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS)
+    return tc, res
+
+
+def test_truth_recovery_with_known_delays(open_loop):
+    tc, res = open_loop
+    assert res.order == 7
+    assert res.model.input_delays == truth_system().input_delays
+    assert res.delays == dict(zip(NAMES, TRUE_DELAYS))
+    fresh = simulate_truth(30000, rng=131)
+    burn = 300
+    nu = res.model.innovations(fresh.y, fresh.u)[burn:]
+    nu_true = tc.model.innovations(fresh.y, fresh.u)[burn:]
+    assert nu.var() == pytest.approx(nu_true.var(), rel=0.02)
+    assert _h2_error(res.model, tc.model) < 0.05
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(res.model.Phi)),
+                               np.sort_complex(np.linalg.eigvals(tc.model.Phi)), atol=0.03)
+
+
+def test_delays_not_removed_need_a_higher_order(open_loop):
+    tc, res = open_loop
+    res_none = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays="none")
+    assert res_none.model.input_delays == (0,) * 14
+    assert res_none.order > res.order + 4
+
+
+def test_closed_loop_truth_recovery():
+    tc = simulate_truth(30000, rng=32, feedback_gain=0.1)
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS)
+    assert res.order == 7
+    assert _h2_error(res.model, tc.model) < 0.05
+
+
+def test_result_figures_summary_and_json(open_loop):
+    _, res = open_loop
+    assert [n for n, _ in res.aic] == list(range(1, len(res.aic) + 1))
+    assert min(res.aic, key=lambda t: t[1])[0] == res.order
+    assert res.selected_terms == tuple(NAMES)
+    assert res.innovation_covariance.shape == (1, 1)
+    np.testing.assert_array_equal(res.model.R, res.innovation_covariance)
+    d = json.loads(json.dumps(res.to_json_dict()))
+    assert d["order"] == 7 and d["past_lag"] == res.past_lag
+    assert d["delays"]["u4"] == 13 and d["delay_blocks"]["u4"] == 12
+    text = res.summary()
+    assert "state order 7 (AIC)" in text and "u7sq" in text
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.order = 3  # type: ignore[misc]
+    assert res.model.info["criterion_curve"][0][1] == pytest.approx(res.aic[0][1])
+
+
+def test_mapping_input_equals_arrays(open_loop):
+    tc, _ = open_loop
+    n = 6000
+    data = {"y": tc.y[:n, 0], **{c: tc.u[:n, j] for j, c in enumerate(NAMES)}}
+    a = identify(data, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS, max_order=9)
+    b = identify(tc.y[:n], tc.u[:n], output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
+                 max_order=9)
+    np.testing.assert_array_equal(a.model.Phi, b.model.Phi)
+    assert a.aic == b.aic
+
+
+def test_two_outputs():
+    base = truth_system(delays=(0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1))
+    rng = np.random.default_rng(9)
+    h2 = np.vstack([base.H, rng.standard_normal((1, 7))])
+    k2 = np.hstack([base.K, 0.05 * rng.standard_normal((7, 1))])
+    assert np.max(np.abs(np.linalg.eigvals(base.Phi - k2 @ h2))) < 0.95  # a true innovations form
+    r2 = np.array([[0.25, 0.05], [0.05, 0.16]])
+    mdl = dataclasses.replace(base, H=h2, K=k2, A=np.zeros((2, 14)), R=r2,
+                              output_names=("afr", "torque"), output_offset=np.array([14.7, 100.0]))
+    u = np.hstack([b := rng.choice([-1.0, 0.0, 1.0], size=(25000, 7)), b ** 2])
+    y = mdl.simulate(u, noise=True, rng=10)
+    res = identify(y, u, output_names=["afr", "torque"], input_names=NAMES,
+                   delays=[d + 1 for d in mdl.input_delays], max_order=12)
+    assert res.order == 7
+    np.testing.assert_allclose(res.innovation_covariance, r2, rtol=0.05, atol=0.005)
+    np.testing.assert_allclose(res.model.output_offset, y.mean(0))
+    he, ht = res.model.impulse_response(100), mdl.impulse_response(100)
+    assert np.linalg.norm(he - ht) / np.linalg.norm(ht) < 0.05
+
+
+def test_auto_basis_selects_the_terms_that_act():
+    rng = np.random.default_rng(12)
+    n = 20000
+    u = rng.uniform(-1, 1, size=(n, 2))
+    y = np.zeros(n)
+    e = 0.05 * rng.standard_normal(n)
+    for t in range(2, n):
+        y[t] = 0.7 * y[t - 1] + u[t - 1, 0] + 0.8 * u[t - 2, 1] ** 2 + e[t]
+    res = identify(y, u, output_names=["y"], input_names=["a", "b"], basis="auto",
+                   delays=[1] * 7, max_order=6)
+    assert "a" in res.selected_terms and "b^2" in res.selected_terms
+    assert len(res.selected_terms) < 7
+    assert res.subset is not None
+    assert res.model.basis.names == res.selected_terms
+
+
+def test_make_basis_kinds():
+    ch = ["a", "b"]
+    assert make_basis("linear", ch).names == ("a", "b")
+    assert make_basis("quadratic", ch).names == ("a", "b", "a^2", "b^2")
+    assert make_basis("cubic", ch).names == ("a", "b", "a^2", "b^2", "a^3", "b^3")
+    assert make_basis("cross", ch).names[-1] == "a*b"
+    with pytest.raises(IdentificationError, match="basis must be one of"):
+        make_basis("spline", ch)
+    with pytest.raises(IdentificationError, match="differ from input_names"):
+        make_basis(Basis.linear(["x"]), ch)
+
+
+@pytest.mark.parametrize(("kwargs", "exc", "message"), [
+    ({"u": np.zeros((14, 500))}, DataError, "channels first"),
+    ({"criterion": "hqc"}, IdentificationError, "criterion"),
+    ({"delays": [1, 2]}, IdentificationError, "must give 14 values"),
+    ({"delays": "some"}, IdentificationError, "delays must be"),
+    ({"max_order": 0}, IdentificationError, "max_order"),
+    ({"alpha": 1.5}, IdentificationError, "alpha"),
+    ({"basis": "spline"}, IdentificationError, "basis must be one of"),
+])
+def test_bad_arguments(kwargs, exc, message):
+    rng = np.random.default_rng(0)
+    args = {"u": rng.standard_normal((500, 14)), "output_names": ["y"], "input_names": NAMES,
+            "delays": "none"}
+    args.update(kwargs)
+    with pytest.raises(exc, match=message):
+        identify(rng.standard_normal((500, 1)), **args)
+
+
+def test_bad_data():
+    rng = np.random.default_rng(0)
+    y, u = rng.standard_normal((500, 1)), rng.standard_normal((500, 2))
+    u_nan = u.copy()
+    u_nan[3, 1] = np.nan
+    with pytest.raises(DataError, match=r"NaN or inf in channel\(s\) \['b'\]"):
+        identify(y, u_nan, output_names=["y"], input_names=["a", "b"], delays="none")
+    u_const = u.copy()
+    u_const[:, 0] = 2.0
+    with pytest.raises(DataError, match=r"\['a'\] are constant"):
+        identify(y, u_const, output_names=["y"], input_names=["a", "b"], delays="none")
+    with pytest.raises(DataError, match="has 400 samples but u has 500"):
+        identify(y[:400], u, output_names=["y"], input_names=["a", "b"], delays="none")
+    with pytest.raises(DataError, match=r"channel\(s\) \['c'\] not in the data"):
+        identify({"y": y[:, 0], "a": u[:, 0]}, output_names=["y"], input_names=["a", "c"])
+
+
+def test_saved_identified_model_round_trips(open_loop, tmp_path):
+    _, res = open_loop
+    back = InnovationsModel.load(res.model.save(tmp_path / "m.json"))
+    np.testing.assert_array_equal(back.Phi, res.model.Phi)
+    assert back.info["delays"] == res.delays

@@ -1,0 +1,129 @@
+"""``enginebench``: one-line errors with exit status 2 and no output file; simulate writes."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.cli import COMMANDS, main
+from bench.dataset import read_dataset
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT = """\
+name: short
+seed: 4
+duration: 3
+profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}
+noise: true
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+BAD_SCENARIOS = {
+    "malformed": ("name: a\nprofile: [constant\n", "malformed YAML"),
+    "unknown key": (SHORT + "colour: red\n", "field 'colour': unknown key"),
+    "unknown fault": (SHORT + "faults: [{kind: spark_plug, size: 1}]\n",
+                      "field 'faults[0].kind': unknown fault kind 'spark_plug'"),
+    "negative duration": (SHORT.replace("duration: 3", "duration: -3"),
+                          ":3: field 'duration': out of range"),
+    "wrong type": (SHORT.replace("seed: 4", "seed: [4]"), ":2: field 'seed': expected int"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_SCENARIOS))
+def test_bad_scenario_one_line_exit_2_no_output(case: str, tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    text, words = BAD_SCENARIOS[case]
+    scen = _write(tmp_path, text)
+    out = tmp_path / "out.csv"
+    assert main(["simulate", str(scen), "-o", str(out)]) == 2
+    cap = capsys.readouterr()
+    lines = cap.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("enginebench: error: ")
+    assert str(scen) in lines[0] and words in lines[0]
+    assert "Traceback" not in cap.err and cap.out == ""
+    assert sorted(os.listdir(tmp_path)) == ["s.yaml"]
+
+
+@pytest.mark.parametrize("args,words", [
+    (["simulate", "{dir}/absent.yaml"], "no such scenario file"),
+    (["simulate", "{scen}", "-o", "{dir}/file.txt/out.csv"], "does not exist"),
+    (["simulate", "{scen}", "-o", "{dir}/nodir/out.csv"], "does not exist"),
+    (["simulate", "{scen}", "-o", "{dir}/out.xlsx"], "unknown dataset extension"),
+    (["simulate", "{scen}", "--seed", "x"], "invalid int value"),
+    (["simulate", "{scen}", "--seed", "-3"], "seed must be a non-negative int"),
+    (["simulate"], "required"),
+    (["frobnicate"], "invalid choice"),
+    (["simulate", "{scen}", "--bogus"], "unrecognized arguments"),
+])
+def test_usage_errors_one_line_exit_2(args: list[str], words: str, tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    scen = _write(tmp_path, SHORT)
+    (tmp_path / "file.txt").write_text("x")
+    argv = [a.format(dir=tmp_path, scen=scen) for a in args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("enginebench: error: ") and words in err[0]
+    assert sorted(os.listdir(tmp_path)) == ["file.txt", "s.yaml"]
+
+
+def test_simulate_writes_dataset_and_seed_override(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    scen = _write(tmp_path, SHORT)
+    a, b, c = tmp_path / "a.csv", tmp_path / "b.parquet", tmp_path / "c.csv"
+    assert main(["simulate", str(scen), "-o", str(a)]) == 0
+    assert main(["simulate", str(scen), "-o", str(b)]) == 0
+    assert main(["simulate", str(scen), "-o", str(c), "--seed", "5"]) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {a}" in out
+    da, db, dc = read_dataset(a), read_dataset(b), read_dataset(c)
+    assert da.n_samples == 300 and da.identical(db)
+    assert da.metadata["seed"] == 4 and dc.metadata["seed"] == 5
+    assert not dc.identical(da)  # another seed, another sensor noise
+    assert da.metadata["scenario_text"] == SHORT
+    assert "enginebench" in da.metadata["command"]
+    assert sorted(os.listdir(tmp_path)) == ["a.csv", "b.parquet", "c.csv", "s.yaml"]
+
+
+def test_command_modules_share_one_interface() -> None:
+    for module in COMMANDS:
+        assert callable(module.add_parser) and callable(module.run) and module.NAME
+
+
+def test_python_m_bench_subprocess(tmp_path: Path) -> None:
+    scen = _write(tmp_path, SHORT + "colour: red\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-m", "bench", "simulate", str(scen), "-o",
+                        str(tmp_path / "o.csv")], capture_output=True, text=True, env=env,
+                       cwd=tmp_path, timeout=120)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("enginebench: error: ")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_progress_flag_is_silent_off_a_terminal(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    scen = _write(tmp_path, SHORT)
+    assert main(["simulate", str(scen), "-o", str(tmp_path / "p.csv"), "--progress"]) == 0
+    assert capsys.readouterr().err == ""  # tqdm only draws when stderr is a terminal
+    assert read_dataset(tmp_path / "p.csv").n_samples == 300
+
+
+@pytest.mark.slow
+def test_no_arguments_runs_the_embedded_default(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert "enginebench-out/default.csv" in out
+    d = read_dataset(tmp_path / "enginebench-out" / "default.csv")
+    assert d.n_samples == 117_230 and d.metadata["scenario_name"] == "default"

@@ -26,6 +26,8 @@ from ._order import OrderSelection, select_order
 __all__ = ["IdentificationResult", "identify", "make_basis", "BASIS_KINDS"]
 
 BASIS_KINDS = ("linear", "quadratic", "cubic", "cross", "auto")
+# Largest delay tested by default (samples).
+_DEFAULT_MAX_DELAY = 20
 
 
 def make_basis(kind: str | Basis, channels: Sequence[str]) -> Basis:
@@ -171,16 +173,6 @@ def _check_finite(arr: np.ndarray, names: Sequence[str], what: str) -> None:
         raise DataError(f"{what} contain NaN or inf in channel(s) {bad}")
 
 
-def _delay_terms(z: np.ndarray, blocks: Sequence[int]) -> np.ndarray:
-    """``w_j(t) = z_j(t - b_j)``, zero before the start (as InnovationsModel.delay)."""
-    w = np.zeros_like(z)
-    n = z.shape[0]
-    for j, b in enumerate(blocks):
-        if b < n:
-            w[b:, j] = z[: n - b, j]
-    return w
-
-
 # --------------------------------------------------------------- pipeline
 def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names: Sequence[str],
              basis: str | Basis = "linear", criterion: str = "aic",
@@ -212,11 +204,15 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     past_lag : int, optional
         CVA past; default by AIC of ARX fits up to ``max_past_lag``.
     alpha : float
-        Level of the delay tests.
+        Level of the sequence of delay tests of one term: each of its
+        ``max_delay - 1`` sequential LR tests (lags 1, 2, ...) runs at
+        ``alpha / (max_delay - 1)`` (Bonferroni), so a term is declared
+        too early with probability at most ``alpha`` whatever its delay.
     sample_time : float
         Seconds per sample (stored in the model).
     max_delay : int, optional
-        Largest delay tested.
+        Largest delay tested (default 20 samples); the test regression has
+        ``narx_lags`` AR lags and input lags ``1 .. max_delay + narx_lags // 2``.
     narx_lags : int
         AR and input lags of the NARX used by the delay tests and the term
         selection.
@@ -298,8 +294,13 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         elif delays == "auto":
             from ._delays import estimate_delays
 
-            delay_test = estimate_delays(yc, z, na=narx_lags, nb=narx_lags, alpha=alpha,
-                                         max_delay=max_delay, names=cand.names)
+            md = int(max_delay) if max_delay is not None else _DEFAULT_MAX_DELAY
+            if md < 1:
+                raise IdentificationError(f"max_delay must be >= 1; got {max_delay}")
+            n_tests = max(md - 1, 1)
+            delay_test = estimate_delays(yc, z, na=narx_lags, nb=md + narx_lags // 2,
+                                         alpha=alpha / n_tests, max_delay=md, first_lag=1,
+                                         names=cand.names, output_names=output_names)
             term_delays = [int(d) for d in delay_test.delays]
         else:
             raise IdentificationError(
@@ -320,9 +321,11 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     blocks = [max(d - 1, 0) for d in term_delays]
     timings["delays"] = time.perf_counter() - t0
 
-    # ---- remove the delays, drop the start-up rows
+    # ---- remove the delays (one sample kept), drop the start-up rows
+    from ._delays import advance_inputs
+
     trim = max(blocks, default=0)
-    w_all = _delay_terms(z, blocks)[trim:]
+    w_all = advance_inputs(z, term_delays, keep=1)
     yc_t = yc[trim:]
     n = yc_t.shape[0]
     if n < 200:

@@ -19,6 +19,7 @@ from ._errors import (
     ModelFileError,
 )
 from ._filter import lti_states
+from ._delays import DelayResult, LagTest, advance_inputs, estimate_delays
 from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
 from ._narx import NarxDesign, NarxResult, fit_narx, narx_design
@@ -41,6 +42,10 @@ __all__ = [
     "SubsetResult",
     "best_subsets_brute_force",
     "leaps_and_bounds",
+    "DelayResult",
+    "LagTest",
+    "advance_inputs",
+    "estimate_delays",
     "DataError",
     "IdentifiabilityWarning",
     "IdentificationError",

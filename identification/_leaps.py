@@ -34,7 +34,6 @@ from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ._errors import DataError, IdentifiabilityWarning, IdentificationError
 
@@ -353,7 +352,9 @@ class _Search:
             return
         A = self.A
         try:
-            V = scipy.linalg.cho_solve(scipy.linalg.cho_factor(A, lower=True), np.eye(A.shape[0]))
+            La = np.linalg.cholesky(A)
+            Li = np.linalg.solve(La, np.eye(A.shape[0]))
+            V = Li.T @ Li
         except np.linalg.LinAlgError as exc:
             raise IdentificationError(
                 "the candidate groups are collinear given the forced ones; remove the "
@@ -389,10 +390,11 @@ def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_
     if F.size:
         GFF = XtX[np.ix_(F, F)]
         try:
-            cf = scipy.linalg.cho_factor(GFF, lower=True)
+            Lf = np.linalg.cholesky(GFF)
         except np.linalg.LinAlgError as exc:
             raise IdentificationError("the forced columns are collinear") from exc
-        T = scipy.linalg.cho_solve(cf, np.hstack([XtX[np.ix_(F, fidx)], Xty[F]]))
+        rhs = np.hstack([XtX[np.ix_(F, fidx)], Xty[F]])
+        T = np.linalg.solve(Lf.T, np.linalg.solve(Lf, rhs))
         A = A - XtX[np.ix_(fidx, F)] @ T[:, :fidx.size]
         c = c - XtX[np.ix_(fidx, F)] @ T[:, fidx.size:]
         S0 = S0 - Xty[F].T @ T[:, fidx.size:]

@@ -416,6 +416,13 @@ def check_rank(gram: np.ndarray, names: Sequence[str], *, rtol: float = 1e-10,
     C = gram / np.outer(scale, scale)
     C[zero, :] = 0.0
     C[:, zero] = 0.0
+    np.fill_diagonal(C, np.where(zero, 0.0, 1.0))
+    try:  # fast path: numpy's LAPACK (scipy's own OpenBLAS would contend for threads)
+        Lc = np.linalg.cholesky(C)
+        if np.min(np.diag(Lc)) ** 2 > rtol:
+            return
+    except np.linalg.LinAlgError:
+        pass
     U, piv, rank, info = scipy.linalg.lapack.dpstrf(C, lower=0, tol=rtol)
     if rank >= k:
         return
@@ -747,8 +754,8 @@ def _solve(G: np.ndarray, g_y: np.ndarray, Syy: np.ndarray) -> tuple[np.ndarray,
     if G.shape[0] == 0:
         return np.zeros((0, Syy.shape[0])), Syy.copy()
     try:
-        cf = scipy.linalg.cho_factor(G, lower=True, check_finite=False)
-        beta = scipy.linalg.cho_solve(cf, g_y, check_finite=False)
+        Lg = np.linalg.cholesky(G)
+        beta = np.linalg.solve(Lg.T, np.linalg.solve(Lg, g_y))
     except np.linalg.LinAlgError:
         beta = np.linalg.lstsq(G, g_y, rcond=1e-12)[0]
     S = Syy - g_y.T @ beta

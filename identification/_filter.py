@@ -95,28 +95,27 @@ def lti_states(a: np.ndarray, drive: np.ndarray, x0: np.ndarray | None = None) -
         t, q = scipy.linalg.schur(a.astype(complex), output="complex")
         z = _triangular_states(t, drive @ q.conj(), q.conj().T @ x0)
         return np.ascontiguousarray((z @ q.T).real)
-    forcing = (drive @ form.T.T)[None]  # (1, N, n)
     xi0 = (form.T @ x0)[None] if np.any(x0 != 0.0) else None
-    return form.outputs(forcing, form.Tinv, xi0)[0]
+    return form.outputs([[(form.T, drive)]], form.Tinv, xi0, n_samples)[0]
 
 
-def lti_outputs_many(a: np.ndarray, c: np.ndarray,
-                     records: Sequence[tuple[np.ndarray, np.ndarray]],
-                     x0: np.ndarray | None = None) -> np.ndarray:
-    """Outputs ``c x_j`` of ``x_j(t+1) = a x_j(t) + b_j v_j(t)`` for several records at once.
+def lti_outputs_many(a: np.ndarray, c: np.ndarray, records: Sequence, x0: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """Outputs ``c x_j`` of ``x_j(t+1) = a x_j(t) + sum_i b_ji v_ji(t)`` for several records.
 
     All records share one modal decomposition of ``a`` (the expensive part is
     done once), and each record may have its own, possibly narrow, input
-    matrix — e.g. the derivative of the model inputs with respect to an
+    matrices — e.g. the derivative of the model inputs with respect to an
     input-gain fault is non-zero only in the terms of one channel.
 
     Parameters
     ----------
     a : (n, n) array_like
     c : (p, n) array_like
-    records : sequence of (b_j, v_j)
-        ``b_j`` of shape (n, m_j) and ``v_j`` of shape (n_samples, m_j);
-        all records have the same number of samples.
+    records : sequence
+        One entry per record: a pair ``(b, v)`` with ``b`` of shape (n, m_j)
+        and ``v`` of shape (n_samples, m_j), or a list of such pairs whose
+        drives are summed.  All records have the same number of samples.
     x0 : (k, n) array_like, optional
         Initial states, zero by default.
 
@@ -127,29 +126,35 @@ def lti_outputs_many(a: np.ndarray, c: np.ndarray,
     """
     a = np.asarray(a, dtype=float)
     c = np.asarray(c, dtype=float)
-    k = len(records)
+    recs = [[r] if isinstance(r, tuple) else list(r) for r in records]
+    k = len(recs)
     n = a.shape[0]
     p = c.shape[0]
-    n_samples = np.asarray(records[0][1]).shape[0] if k else 0
+    n_samples = np.asarray(recs[0][0][1]).shape[0] if k else 0
     if k == 0 or n == 0 or n_samples == 0:
         return np.zeros((k, n_samples, p))
     x0a = None if x0 is None else np.asarray(x0, dtype=float).reshape(k, n)
     form = _RealModalForm.of(a)
     if form is None:  # ill-conditioned modes: the Schur route, one record at a time
         out = np.empty((k, n_samples, p))
-        for j, (b, v) in enumerate(records):
-            xj = lti_states(a, np.asarray(v, dtype=float) @ np.asarray(b, dtype=float).T,
-                            None if x0a is None else x0a[j])
+        for j, terms in enumerate(recs):
+            drive = sum(np.asarray(v, dtype=float) @ np.asarray(b, dtype=float).T
+                        for b, v in terms)
+            xj = lti_states(a, drive, None if x0a is None else x0a[j])
             out[j] = xj @ c.T
         return out
-    forcing = np.empty((k, n_samples, n))
-    for j, (b, v) in enumerate(records):
-        v = np.asarray(v, dtype=float)
-        if v.shape[0] != n_samples:
-            raise ValueError(f"record {j} has {v.shape[0]} samples; expected {n_samples}")
-        np.matmul(v, (form.T @ np.asarray(b, dtype=float)).T, out=forcing[j])
+    tb_recs = []
+    for j, terms in enumerate(recs):
+        rec = []
+        for b, v in terms:
+            v = np.asarray(v, dtype=float)
+            if v.ndim != 2 or v.shape[0] != n_samples:
+                raise ValueError(f"record {j} has input shape {v.shape}; expected "
+                                 f"({n_samples}, m)")
+            rec.append((form.T @ np.asarray(b, dtype=float), v))
+        tb_recs.append(rec)
     xi0 = None if x0a is None or not np.any(x0a != 0.0) else x0a @ form.T.T
-    return form.outputs(forcing, c @ form.Tinv, xi0)
+    return form.outputs(tb_recs, c @ form.Tinv, xi0, n_samples)
 
 
 class _RealModalForm:
@@ -209,35 +214,62 @@ class _RealModalForm:
             return None
         return cls(T, Tinv, blocks)
 
-    def outputs(self, forcing: np.ndarray, ct: np.ndarray,
-                xi0: np.ndarray | None) -> np.ndarray:
-        """``ct @ xi(t)`` with ``xi(t+1) = Lambda xi(t) + forcing(t)``, ``xi(0) = xi0``.
+    def outputs(self, records: list, ct: np.ndarray, xi0: np.ndarray | None,
+                n_samples: int) -> np.ndarray:
+        """``ct @ xi_r(t)`` with ``xi_r(t+1) = Lambda xi_r(t) + sum_i TB_ri v_ri(t)``.
 
         Parameters
         ----------
-        forcing : (k, N, n) ndarray
+        records : list of list of (TB, v)
+            Per record, the modal input matrices ``TB`` (n, m_i) and input
+            records ``v`` (N, m_i).
         ct : (p, n) ndarray
         xi0 : (k, n) ndarray or None (zero)
+        n_samples : int
 
         Returns
         -------
         (k, N, p) ndarray
         """
-        forcing = np.ascontiguousarray(forcing, dtype=float)
         ct = np.ascontiguousarray(ct, dtype=float)
-        k, n_samples, n = forcing.shape
-        lib = _kernel()
+        k = len(records)
+        n = self.T.shape[0]
+        lib = _kernel() if n <= 512 else None
         if lib is not None:
+            keep = []  # keep the converted arrays alive during the call
+            nterms, mterm, rs, cs, vps, tbs = [], [], [], [], [], []
+            for rec in records:
+                nterms.append(len(rec))
+                for tb, v in rec:
+                    if v.dtype != np.float64 or v.strides[0] % 8 or v.strides[1] % 8:
+                        v = np.ascontiguousarray(v, dtype=float)
+                    tb = np.ascontiguousarray(np.asarray(tb, dtype=float).T)  # (m_j, n)
+                    keep.extend((tb, v))
+                    mterm.append(v.shape[1])
+                    rs.append(v.strides[0] // 8)
+                    cs.append(v.strides[1] // 8)
+                    vps.append(v.ctypes.data)
+                    tbs.append(tb.ctypes.data)
+            nt = len(mterm)
             out = np.empty((k, n_samples, ct.shape[0]))
             x0p = None if xi0 is None else np.ascontiguousarray(xi0, dtype=float)
-            rc = lib.eb_modal_filter(
+            rc = lib.eb_modal_run(
                 n, n_samples, k, len(self.blocks), _iptr(self._brow), _iptr(self._bpair),
-                _dptr(self._bre), _dptr(self._bim), _dptr(forcing),
+                _dptr(self._bre), _dptr(self._bim),
+                _iptr(np.array(nterms, dtype=np.intc)), _iptr(np.array(mterm, dtype=np.intc)),
+                (ctypes.c_long * nt)(*rs), (ctypes.c_long * nt)(*cs),
+                (ctypes.c_void_p * nt)(*vps),
+                (ctypes.c_void_p * nt)(*tbs),
                 None if x0p is None else _dptr(x0p), ct.shape[0], _dptr(ct), _dptr(out))
+            del keep
             if rc != 0:
-                raise MemoryError("lti kernel could not allocate its state")
+                raise MemoryError("lti kernel: could not allocate its work buffer")
             return out
-        xi = self._filter_lfilter(np.ascontiguousarray(forcing.transpose(2, 0, 1)))
+        forcing = np.zeros((n, k, n_samples))
+        for r, rec in enumerate(records):
+            for tb, v in rec:
+                forcing[:, r, :] += tb @ v.T
+        xi = self._filter_lfilter(forcing)
         if xi0 is not None:
             xi = xi + self._free_response(np.asarray(xi0, dtype=float).T, n_samples)
         return np.einsum("pn,nkt->ktp", ct, xi, optimize=True)
@@ -358,10 +390,12 @@ def _kernel() -> ctypes.CDLL | None:
         return None
     try:
         lib = compile_shared(_KERNEL_SRC, "lti_kernel")
-        f = lib.eb_modal_filter
+        f = lib.eb_modal_run
         f.restype = ctypes.c_int
         f.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_int, ctypes.c_int, _IP, _IP,
-                      _DP, _DP, _DP, _DP, ctypes.c_int, _DP, _DP]
+                      _DP, _DP, _IP, _IP, ctypes.POINTER(ctypes.c_long),
+                      ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p),
+                      _DP, ctypes.c_int, _DP, _DP]
         _kernel_lib = lib
     except (OSError, subprocess.SubprocessError) as exc:
         kernel_unavailable_reason = f"{type(exc).__name__}: {exc}"

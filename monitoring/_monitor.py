@@ -17,6 +17,7 @@ parameterisations and returns an immutable :class:`MonitorResult` holding
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -116,7 +117,7 @@ class OutlierReport:
                 + (" ..." if self.flagged.size > 20 else ""))
 
 
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class MonitorResult:
     """Score-statistic monitoring of one record; immutable.
 
@@ -176,6 +177,8 @@ class MonitorResult:
         exceeds it is at most alpha under H0.
     glr_alarm : Detection or None
     outliers : OutlierReport
+        Computed on first access (median/MAD over the record) with
+        ``outlier_threshold``.
     huber_c : float or None
     W_robust : (n_samples,) ndarray or None
         Huber statistic ``U~' I~^-1 U~`` with ``s~_t = -de_t' psi_c(e_t)``
@@ -208,7 +211,7 @@ class MonitorResult:
     pvalue_marginal: np.ndarray
     pvalue_projected: np.ndarray
     alarm: Detection
-    outliers: OutlierReport
+    outlier_threshold: float = 5.0
     window: int | None = None
     W_window: np.ndarray | None = None
     window_alarm: Detection | None = None
@@ -222,6 +225,13 @@ class MonitorResult:
     W_robust: np.ndarray | None = None
     robust_alarm: Detection | None = None
     extra: dict = field(default_factory=dict)
+
+    @functools.cached_property
+    def outliers(self) -> OutlierReport:
+        """Standardised per-sample scores and robust flags (§X, Fig. 6)."""
+        used = np.diff(np.concatenate([[0], self.n_used])) > 0
+        return _outliers(self.score_obs, self.information_obs, self.information_per_sample,
+                         used, self.outlier_threshold)
 
     @property
     def detections(self) -> tuple[Detection, ...]:
@@ -381,10 +391,13 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     info = np.cumsum(info_t, axis=0)
     check_information(info[-1], fm.faults)
     W = quad_inv(U, info)
-    W_marg = np.empty((n_s, d))
-    for a in range(d):
-        W_marg[:, a] = quad_inv(U[:, [a]], info[:, [a]][:, :, [a]])
-    W_proj = projected_statistics(U, info, W)
+    diag = np.einsum("taa->ta", info)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        W_marg = np.where(diag > 0, U * U / diag, np.nan)
+    if d == 2:  # W_{a|b} = W_joint - W_b (partitioned inverse)
+        W_proj = np.stack([W - W_marg[:, 1], W - W_marg[:, 0]], axis=1)
+    else:
+        W_proj = projected_statistics(U, info, W)
     n_used = np.cumsum(ev.used)
     N = int(n_used[-1])
     Is = info[-1] / N
@@ -394,8 +407,8 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     thr = float(scipy.stats.chi2.isf(alpha, d))
     stat = float(W[-1])
     alarm = _detection("cumulative", W, thr, t_arr)
-    # Outliers: standardised per-sample scores with a median/MAD rule.
-    outliers = _outliers(s, info_t, Is, ev.used, outlier_threshold)
+    if not (outlier_threshold > 0 and math.isfinite(outlier_threshold)):
+        raise MonitoringError(f"outlier_threshold must be positive; got {outlier_threshold}")
     kw: dict = {}
     if window is not None:
         if int(window) != window or window < 1:
@@ -437,7 +450,7 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         statistic=stat, pvalue=float(scipy.stats.chi2.sf(stat, d)),
         pvalue_marginal=scipy.stats.chi2.sf(W_marg[-1], 1),
         pvalue_projected=scipy.stats.chi2.sf(np.maximum(W_proj[-1], 0.0), 1),
-        alarm=alarm, outliers=outliers, **kw)
+        alarm=alarm, outlier_threshold=float(outlier_threshold), **kw)
 
 
 def _detection(name: str, stat: np.ndarray, thr: float, t: np.ndarray) -> Detection:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from identification import Basis, IdentificationError, InnovationsModel
+from identification import Basis, IdentificationError, InnovationsModel, MonomialTerm
 from identification._filter import lti_outputs_many
 
 from ._errors import MonitoringError
@@ -131,6 +131,7 @@ class FaultModel:
                   if any(c in model.basis.terms[j].channels for j in self._terms)]
         self._sub_basis = Basis(tuple(sub_ch), tuple(model.basis.terms[j] for j in self._terms))
         self._sub_cols = [model.input_channels.index(c) for c in sub_ch]
+        self._monomial = all(isinstance(t, MonomialTerm) for t in model.basis.terms)
         self._chol = np.linalg.cholesky(model.R)
         self._linv = np.linalg.inv(self._chol)
         self._F = model.Phi - model.K @ model.H
@@ -200,7 +201,7 @@ class FaultModel:
         dy: dict[int, tuple[int, np.ndarray]] = {}
         d2y: dict[int, tuple[int, np.ndarray]] = {}
         du = np.zeros((n_s, d, len(self._sub_cols)))
-        d2u = np.zeros((n_s, d, d, len(self._sub_cols)))
+        d2u = np.zeros((n_s, d, d, len(self._sub_cols))) if second else None
         for a, (f, (out, idx)) in enumerate(zip(self.faults, self._channel)):
             src = y if out else u
             val, d1, d2 = f.apply(src[:, idx], th[a])
@@ -217,16 +218,19 @@ class FaultModel:
                 um[:, idx] = val
                 k = self._sub_cols.index(idx)
                 du[:, a, k] = d1
-                d2u[:, a, a, k] = d2
+                if d2u is not None:
+                    d2u[:, a, a, k] = d2
         if not (np.all(np.isfinite(ym)) and np.all(np.isfinite(um))):
             raise MonitoringError("the fault transformation produced NaN or inf")
         yc = ym - m.output_offset
-        w = m.model_inputs(um)
+        w = self._inputs(um)
         # Derivatives of the (sub-basis) terms, scaled and delayed.
         jt = self._terms
         if jt:
-            dT, d2T = self._sub_basis.derivatives(um[:, self._sub_cols], du,
-                                                  d2u if second else None)
+            if second or not self._monomial:
+                dT, d2T = self._sub_basis.derivatives(um[:, self._sub_cols], du, d2u)
+            else:
+                dT, d2T = self._monomial_derivatives(um, du), None
             scale = m.term_scale[jt]
             dT = self._delay(dT / scale, jt)
             d2T = self._delay(d2T / scale, jt) if second else None
@@ -237,38 +241,38 @@ class FaultModel:
         Bw_j = self._Bw[:, jt]
         K = m.K
         # Records: nominal, first derivatives, second derivatives (a <= b).
-        records: list[tuple[np.ndarray, np.ndarray]] = []
+        records: list[list[tuple[np.ndarray, np.ndarray]]] = []
         direct: list[np.ndarray] = []
-        records.append((np.hstack([self._Bw, K]), np.hstack([w, yc])))
-        direct.append(yc - w @ m.A.T)
+        records.append([(self._Bw, w), (K, yc)])
+        direct.append(yc - w @ m.A.T if np.any(m.A) else yc)
         for a in range(d):
-            cols_b, cols_v = [Bw_j], [dT[:, a, :]]
+            rec = [(Bw_j, dT[:, a, :])] if jt else []
             dirc = -dT[:, a, :] @ A_j.T
             if a in dy:
                 idx, d1 = dy[a]
-                cols_b.append(K[:, [idx]])
-                cols_v.append(d1[:, None])
-                dirc = dirc.copy()
+                rec.append((K[:, [idx]], d1[:, None]))
                 dirc[:, idx] += d1
-            records.append((np.hstack(cols_b), np.hstack(cols_v)))
+            if not rec:
+                rec = [(K[:, :1], np.zeros((n_s, 1)))]
+            records.append(rec)
             direct.append(dirc)
         pairs = [(a, b) for a in range(d) for b in range(a, d)] if second else []
         for a, b in pairs:
             assert d2T is not None
-            cols_b, cols_v = [Bw_j], [d2T[:, a, b, :]]
+            rec = [(Bw_j, d2T[:, a, b, :])] if jt else []
             dirc = -d2T[:, a, b, :] @ A_j.T
             if a == b and a in d2y:
                 idx, d2 = d2y[a]
-                cols_b.append(K[:, [idx]])
-                cols_v.append(d2[:, None])
-                dirc = dirc.copy()
+                rec.append((K[:, [idx]], d2[:, None]))
                 dirc[:, idx] += d2
-            records.append((np.hstack(cols_b), np.hstack(cols_v)))
+            if not rec:
+                rec = [(K[:, :1], np.zeros((n_s, 1)))]
+            records.append(rec)
             direct.append(dirc)
         nus, logdet, linv_t = self._filter(records, direct, n_s, p)
         nu = nus[0]
         if linv_t is None:
-            e_all = nus @ self._linv.T
+            e_all = nus * self._linv[0, 0] if p == 1 else nus @ self._linv.T
             logdet_arr = np.full(n_s, logdet)
         else:
             e_all = np.einsum("tij,ktj->kti", linv_t, nus)
@@ -284,6 +288,75 @@ class FaultModel:
         used = np.zeros(n_s, dtype=bool)
         used[self.burn_in:] = True
         return Evaluation(e=e, de=de, d2e=d2e, logdet=logdet_arr, used=used, nu=nu)
+
+    def _inputs(self, um: np.ndarray) -> np.ndarray:
+        """Scaled and delayed model inputs ``w`` (n, m), as ``InnovationsModel.model_inputs``.
+
+        Built term by term into a channel-first buffer (contiguous reads and
+        writes) and returned as its (n, m) transpose view.  Monomial terms
+        are formed here by repeated multiplication (the same values as
+        :meth:`Basis.evaluate`); other terms through the basis.
+        """
+        m = self.model
+        n = um.shape[0]
+        wt = np.empty((m.n_inputs, n))
+        if self._monomial:
+            ut = np.ascontiguousarray(um.T)
+            col = {c: i for i, c in enumerate(m.input_channels)}
+            tmp = np.empty(n)
+            for j, (t, dl) in enumerate(zip(m.basis.terms, m.input_delays)):
+                first = True
+                for c, pw in t.powers:
+                    for _ in range(pw):
+                        if first:
+                            tmp[:] = ut[col[c]]
+                            first = False
+                        else:
+                            tmp *= ut[col[c]]
+                dl = min(dl, n)
+                wt[j, :dl] = 0.0
+                dst = wt[j, dl:]
+                if m.term_offset[j] != 0.0:
+                    np.subtract(tmp[:n - dl], m.term_offset[j], out=dst)
+                    if m.term_scale[j] != 1.0:
+                        dst /= m.term_scale[j]
+                elif m.term_scale[j] != 1.0:
+                    np.divide(tmp[:n - dl], m.term_scale[j], out=dst)
+                else:
+                    dst[:] = tmp[:n - dl]
+            return wt.T
+        terms = m.basis.evaluate(um)
+        for j, dl in enumerate(m.input_delays):
+            dl = min(dl, n)
+            wt[j, :dl] = 0.0
+            np.subtract(terms[:n - dl, j], m.term_offset[j], out=wt[j, dl:])
+            wt[j, dl:] /= m.term_scale[j]
+        return wt.T
+
+    def _monomial_derivatives(self, um: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """First theta-derivatives of the sub-basis monomials, (n, d, n_sub_terms).
+
+        ``d/dtheta_a prod_c u_c^p_c = p_c u_c^(p_c - 1) prod_(c' != c) u_c'^p_c' du_c/dtheta_a``
+        for the channel c of fault a (one fault per channel).  Agrees with
+        :meth:`Basis.derivatives` (tested); used when no second derivatives
+        are needed because it avoids the Hessians of every term.
+        """
+        n, d = um.shape[0], du.shape[1]
+        col = {c: i for i, c in enumerate(self.model.input_channels)}
+        sub = {c: k for k, c in enumerate(self._sub_basis.channels)}
+        out = np.zeros((n, d, len(self._terms)))
+        for k, t in enumerate(self._sub_basis.terms):
+            for a in range(d):
+                for c, pw in t.powers:
+                    dua = du[:, a, sub[c]]
+                    if not np.any(dua):
+                        continue
+                    g = pw * um[:, col[c]] ** (pw - 1) if pw > 1 else np.ones(n)
+                    for c2, pw2 in t.powers:
+                        if c2 != c:
+                            g = g * um[:, col[c2]] ** pw2
+                    out[:, a, k] += g * dua
+        return out
 
     def _delay(self, z: np.ndarray, cols: list[int]) -> np.ndarray:
         """Delay the last axis' terms (global indices ``cols``) by their input delays."""
@@ -385,13 +458,20 @@ class FaultModel:
 
 
 def _score_obs(ev: Evaluation) -> np.ndarray:
-    s = -np.einsum("tap,tp->ta", ev.de, ev.e)
+    if ev.e.shape[1] == 1:
+        s = -ev.de[:, :, 0] * ev.e
+    else:
+        s = -np.einsum("tap,tp->ta", ev.de, ev.e)
     s[~ev.used] = 0.0
     return s
 
 
 def _information_obs(ev: Evaluation, kind: str) -> np.ndarray:
-    info = np.einsum("tap,tbp->tab", ev.de, ev.de)
+    if ev.e.shape[1] == 1:
+        g = ev.de[:, :, 0]
+        info = g[:, :, None] * g[:, None, :]
+    else:
+        info = np.einsum("tap,tbp->tab", ev.de, ev.de)
     if kind == "observed":
         assert ev.d2e is not None
         info = info + np.einsum("tabp,tp->tab", ev.d2e, ev.e)

@@ -40,22 +40,19 @@ def quad_inv(U: np.ndarray, info: np.ndarray) -> np.ndarray:
     n, d = U.shape
     if d == 1:
         i11 = info[:, 0, 0]
-        ok = i11 > 0
-        out = np.full(n, np.nan)
-        out[ok] = U[ok, 0] ** 2 / i11[ok]
-        return out
-    diag = np.einsum("tii->ti", info)
-    ok = np.all(diag > 0, axis=1)
-    out = np.full(n, np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(i11 > 0, U[:, 0] ** 2 / i11, np.nan)
     if d == 2:
         a, b, c = info[:, 0, 0], info[:, 0, 1], info[:, 1, 1]
         det = a * c - b * b
         with np.errstate(invalid="ignore", divide="ignore"):
-            ok &= det > SINGULAR_TOL * a * c
+            ok = (a > 0) & (c > 0) & (det > SINGULAR_TOL * a * c)
             u1, u2 = U[:, 0], U[:, 1]
             val = (c * u1 * u1 - 2 * b * u1 * u2 + a * u2 * u2) / det
-        out[ok] = val[ok]
-        return out
+        return np.where(ok, val, np.nan)
+    diag = np.einsum("tii->ti", info)
+    ok = np.all(diag > 0, axis=1)
+    out = np.full(n, np.nan)
     if not np.any(ok):
         return out
     sd = np.sqrt(diag[ok])
@@ -122,17 +119,14 @@ def glr_statistic(s: np.ndarray, info: np.ndarray, max_window: int,
     cI = np.concatenate([np.zeros((1,) + info.shape[1:]), np.cumsum(info, axis=0)])
     best = np.full(n, -np.inf)
     onset = np.full(n, -1, dtype=np.int64)
-    hi = np.arange(1, n + 1)
-    for length in range(min_window, max_window + 1):
-        if length > n:
-            break
-        h = hi[length - 1:]
-        lo = h - length
-        w = quad_inv(cU[h] - cU[lo], cI[h] - cI[lo])
-        better = np.nan_to_num(w, nan=-np.inf) > best[length - 1:]
-        idx = np.flatnonzero(better) + length - 1
-        best[idx] = w[better]
-        onset[idx] = lo[better]
+    for length in range(min_window, min(max_window, n) + 1):
+        # segments ending at t = length-1 .. n-1 start at k = t - length + 1
+        w = quad_inv(cU[length:] - cU[:n + 1 - length], cI[length:] - cI[:n + 1 - length])
+        np.nan_to_num(w, copy=False, nan=-np.inf)
+        tail = best[length - 1:]
+        better = w > tail
+        np.copyto(tail, w, where=better)
+        np.copyto(onset[length - 1:], np.arange(n + 1 - length), where=better)
     stat = np.where(np.isfinite(best), best, np.nan)
     return stat, onset
 

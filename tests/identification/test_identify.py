@@ -178,3 +178,32 @@ def test_saved_identified_model_round_trips(open_loop, tmp_path):
     back = InnovationsModel.load(res.model.save(tmp_path / "m.json"))
     np.testing.assert_array_equal(back.Phi, res.model.Phi)
     assert back.info["delays"] == res.delays
+
+
+def test_delay_tests_find_every_delay_30k():
+    tc = simulate_truth(30000, rng=33)
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
+    assert res.delays == dict(zip(NAMES, TRUE_DELAYS))
+    assert res.model.input_delays == truth_system().input_delays
+    assert res.order == 7
+    assert res.delay_test is not None and len(res.delay_test.delays) == 14
+    assert "delay_test" in res.to_json_dict()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("feedback_gain", [0.0, 0.1])
+def test_truth_recovery_117k_ten_seeds(feedback_gain):
+    """The acceptance case: N = 117,230, delays by the LR tests, order by AIC, 10 seeds."""
+    orders, h2, var_ratio = [], [], []
+    fresh = simulate_truth(117230, rng=1000, feedback_gain=feedback_gain)
+    for seed in range(10):
+        tc = simulate_truth(117230, rng=seed, feedback_gain=feedback_gain)
+        res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
+        assert res.delays == dict(zip(NAMES, TRUE_DELAYS)), f"seed {seed}"
+        orders.append(res.order)
+        h2.append(_h2_error(res.model, tc.model))
+        nu = res.model.innovations(fresh.y, fresh.u)[500:]
+        var_ratio.append(nu.var() / 0.25)
+    assert sum(o == 7 for o in orders) >= 9, orders
+    assert max(h2) < 0.05, h2
+    assert max(abs(r - 1) for r in var_ratio) < 0.02, var_ratio

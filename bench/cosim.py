@@ -199,35 +199,54 @@ class Bench:
             buf[:, col[f"B:{name}"]] = exc.column(name)
 
         stop = (n - 1) * h
-        engine.setup(0.0, stop)
-        engine.set_values({**scenario.engine.parameters(), **engine_fault_parameters(in_loop),
-                           "seed": seeds.noise_seed, "noise_enable": scenario.noise,
-                           "rpm_start": float(buf[0, col["A:rpm_setpoint"]])}, 0.0)
-        ecu.setup(0.0, stop)
+        engine_params = {**scenario.engine.parameters(), **engine_fault_parameters(in_loop),
+                         "seed": seeds.noise_seed, "noise_enable": scenario.noise,
+                         "rpm_start": float(buf[0, col["A:rpm_setpoint"]]),
+                         # the FMU initialises its manifold at steady state for these inputs
+                         **{name: float(buf[0, col[f"A:{name}"]])
+                            for name in ("TPS", "rpm_setpoint", "VIgnition")}}
         ecu_params: dict[str, Any] = dict(scenario.ecu.parameters())
         if "task_period" in ecu.variables:
             ecu_params["task_period"] = h
-        ecu.set_values(ecu_params, 0.0)
-
         row = buf.strides[0]
         base = buf.ctypes.data
         e_in, e_out = engine.vr_array(_ENGINE_IN), engine.vr_array(lay.engine_out)
         c_in, c_out = ecu.vr_array(_ECU_IN), ecu.vr_array(lay.ecu_out)
+        afr_col = col["B:afr"]
 
-        # Initialization at t = 0: engine first (its outputs feed the ECU), then the ECU.
-        engine.enter_initialization(0.0)
-        engine.exit_initialization(0.0)
-        e = engine.raw()
-        engine.check(e.set_real(e.component, _addr(e_in), len(e_in), base), "fmi2SetReal", 0.0)
-        engine.check(e.get_real(e.component, _addr(e_out), len(e_out), base + lay.off_engine_out),
-                     "fmi2GetReal", 0.0)
-        ecu.enter_initialization(0.0)
-        c = ecu.raw()
-        ecu.check(c.set_real(c.component, _addr(c_in), len(c_in), base + lay.off_ecu_in),
-                  "fmi2SetReal", 0.0)
-        ecu.exit_initialization(0.0)
-        ecu.check(c.get_real(c.component, _addr(c_out), len(c_out), base + lay.off_ecu_out),
-                  "fmi2GetReal", 0.0)
+        def init_engine(fuel: dict[str, float]) -> Any:
+            engine.setup(0.0, stop)
+            engine.set_values({**engine_params, **fuel}, 0.0)
+            engine.enter_initialization(0.0)
+            engine.exit_initialization(0.0)
+            e = engine.raw()
+            engine.check(e.get_real(e.component, _addr(e_out), len(e_out),
+                                    base + lay.off_engine_out), "fmi2GetReal", 0.0)
+            return e
+
+        def init_ecu() -> Any:
+            ecu.setup(0.0, stop)
+            ecu.set_values(ecu_params, 0.0)
+            ecu.enter_initialization(0.0)
+            c = ecu.raw()
+            ecu.check(c.set_real(c.component, _addr(c_in), len(c_in), base + lay.off_ecu_in),
+                      "fmi2SetReal", 0.0)
+            ecu.exit_initialization(0.0)
+            ecu.check(c.get_real(c.component, _addr(c_out), len(c_out), base + lay.off_ecu_out),
+                      "fmi2GetReal", 0.0)
+            return c
+
+        # Consistent start at t = 0 in two passes: the engine's initial state (manifold, film,
+        # exhaust afr) depends on the first fpw, which the ECU computes from the engine's outputs.
+        # Pass 1: engine with its start fpw -> ECU feed-forward with afr at target -> fpw0, SA0.
+        # Pass 2: reset; engine initialised with fpw0, SA0 -> ECU with the real outputs.
+        init_engine({})
+        measured = buf[0, afr_col]
+        buf[0, afr_col] = scenario.ecu.afr_target
+        init_ecu()
+        buf[0, afr_col] = measured
+        e = init_engine({"fpw": float(buf[0, col["A:fpw"]]), "SA": float(buf[0, col["A:SA"]])})
+        c = init_ecu()
 
         _loop(e, c, engine.check, ecu.check, (e_in, e_out), (c_in, c_out), lay, base, row, n,
               h, progress)

@@ -1,11 +1,17 @@
 /*
  * model.c - ecu FMU: a production-style 10 ms fuel and spark task (engine-model.md 2).
  *
- *   2.1 MAF feed-forward  m_air,cyl = maf 120/(N n_cyl), m_f,des = m_air/afr_target x f_CLT
+ *   2.1 MAF feed-forward  m_air,cyl = mdot_cyl,est 120/(N n_cyl). mdot_cyl,est comes from the
+ *       ECU's manifold observer dp/dt = (R T_m/V_m)(maf - k(N, p) p), mdot_cyl,est = k(N, p) p with
+ *       the speed-density pumping coefficient k = eta_v(N, p) V_d N/(120 R T_m) (1.3). At steady
+ *       state mdot_cyl,est = maf exactly, whatever the VE calibration; in a tip-in the throttle-flow
+ *       surge that fills the manifold is not fuelled as cylinder air (air_observer = false: raw maf).
+ *       m_f,des = m_air/afr_target x f_CLT
  *       x (1+trim_total), X-tau wall-wetting compensation (1.5, ECU X = wallwet_X_factor x plant X),
  *       then fuel_multiplier, then fpw = m/k_inj + t_dead,ECU(V) (Bosch table, 1.4).
  *   2.2 STFT: PI on e = (afr - afr_target)/afr_target, Ki(N) = ki_scale/(2 theta(N)),
- *       theta = t_d,ECU(N, maf) + tau_s, conditional-integration anti-windup.
+ *       theta = t_d,ECU(N, maf) + tau_s; anti-windup stops the integrator where the TOTAL trim
+ *       reaches +-trim_limit.
  *   2.3 LTFT: rpm x MAP block-learn table absorbing the STFT with time constant ltft_tau,
  *       bumpless transfer so the product (1+stft)(1+ltft) is unchanged by learning.
  *   Total trim (1+stft)(1+ltft)-1 clamped to +-trim_limit; closed_loop = false holds both trims at 0.
@@ -35,6 +41,7 @@ typedef struct {
     double I;                          /* STFT integrator */
     double ltft_tab[LTFT_NR * LTFT_NL];
     double film;                       /* film estimate [g] */
+    double p_obs;                      /* air-observer manifold pressure [Pa] */
     long long k;                       /* tasks run */
 } ModelData;
 
@@ -123,6 +130,31 @@ static double spark_base(double N, double ma_g, double map)
     return mbt - r_idle - r_knock;
 }
 
+/* 1.3 the ECU's VE calibration: eta_N(N) table x eta_p(p) with p_em = 101.3 kPa */
+static const double ETAN_RPM[7] = {600, 1000, 2000, 3000, 4000, 5200, 6500};
+static const double ETAN_VAL[7] = {0.69, 0.75, 0.85, 0.895, 0.92, 0.90, 0.85};
+
+/* speed-density pumping coefficient k = eta_v V_d N/(120 R T_m) [kg/(s Pa)] */
+static double pump_coeff(double N, double p)
+{
+    double pp = p > 500.0 ? p : 500.0;
+    double ep = (9.5 - exp(log(P_EM_ECU / pp) * (1.0 / 1.35))) / 8.5;
+    if (ep < 0.05) ep = 0.05;
+    return ep * interp(ETAN_RPM, ETAN_VAL, 7, N) * V_D_ECU * N / (120.0 * RT_M_ECU);
+}
+
+/* manifold pressure at which the cylinders draw maf [g/s] (k(p) p is increasing in p): bisection */
+static double p_for_flow(double N, double maf)
+{
+    double lo = 500.0, hi = 200000.0;
+    int i;
+    for (i = 0; i < 60; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (pump_coeff(N, mid) * mid * 1e3 < maf) lo = mid; else hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
 static int ltft_cell_of(double N, double map)
 {
     int r = 0, l = 0;
@@ -142,7 +174,7 @@ static void task(ModelData *m, int update)
     int cell = ltft_cell_of(N, map);
     double ltft = v->closed_loop ? m->ltft_tab[cell] : 0.0;
     double lim = v->trim_limit;
-    double stft = 0.0, total, m_air, m_des, mdot_des, mdot_cmd, X, tau, m_cmd, tdead;
+    double stft = 0.0, total, m_air, mcyl, m_des, mdot_des, mdot_cmd, X, tau, m_cmd, tdead;
 
     tdead = interp(BOSCH_V, BOSCH_T, 8, v->VIgnition);
     v->t_dead_ecu = tdead;
@@ -159,8 +191,26 @@ static void task(ModelData *m, int update)
         v->trim_total = 0.0;
         return;
     }
-    m_air = maf * 120.0 / (N * N_CYL);                   /* [g] per cylinder per cycle */
-    v->theta = td_ecu(N, maf) + TAU_S_ECU;
+    {
+        double k_obs;
+        if (m->k == 0 && !update) m->p_obs = p_for_flow(N, maf);   /* start in steady state */
+        if (update && v->air_observer) {
+            /* sub-steps with k frozen, each exact for the then linear manifold equation */
+            const double hs = Ts / OBS_SUBSTEPS;
+            int i;
+            for (i = 0; i < OBS_SUBSTEPS; i++) {
+                double kk = pump_coeff(N, m->p_obs);
+                double pss = maf * 1e-3 / kk;
+                m->p_obs = pss + (m->p_obs - pss) * exp(-hs * RT_M_ECU * kk / V_M_ECU);
+            }
+        }
+        k_obs = pump_coeff(N, m->p_obs);
+        mcyl = v->air_observer ? k_obs * m->p_obs * 1e3 : maf;
+        v->map_est = m->p_obs * 1e-3;
+    }
+    v->maf_cyl_est = mcyl;
+    m_air = mcyl * 120.0 / (N * N_CYL);                  /* [g] per cylinder per cycle */
+    v->theta = td_ecu(N, mcyl) + TAU_S_ECU;
 
     if (v->closed_loop) {
         double e = (v->afr - v->afr_target) / v->afr_target; /* lean -> e > 0 -> more fuel (2.2) */

@@ -415,7 +415,7 @@ static fmi2Status check_parameters(Instance *comp)
     const char *bad = NULL;
     double val = 0.0;
 #define REQUIRE(cond, name) if (!bad && !(cond)) { bad = #name; val = v->name; }
-    REQUIRE(v->internal_step > 0.0 && v->internal_step <= 0.01, internal_step)
+    REQUIRE(v->internal_step >= 1e-5 && v->internal_step <= 0.01, internal_step)
     REQUIRE(v->rpm_start >= 0.0 && v->rpm_start <= 8000.0, rpm_start)
     REQUIRE(v->deadtime_scale > 0.0, deadtime_scale)
     REQUIRE(v->wallwet_X >= 0.0 && v->wallwet_X < 4.0, wallwet_X)

@@ -94,3 +94,22 @@ def test_both_faults_closed_loop(engine_sim, ecu_sim, coupled):
     assert tail(r, "afr") == pytest.approx(14.7, abs=0.05)
     assert tail(r, "afr_true") == pytest.approx(14.5, abs=0.05)
     assert tail(r, "trim_total") == pytest.approx(14.7 / 14.5 / 0.7 - 1, abs=0.01)
+
+
+def test_tip_in_wall_wetting_signature(engine_sim, ecu_sim, coupled):
+    """Check 14: ECU compensation off -> a tip-in runs lean by ~X (15-30 %), decaying with tau_f;
+    with the (deliberately imperfect, 75 % of X) compensation the excursion is smaller."""
+    def tip_in(comp):
+        engine_sim.start(**IDLE, noise_enable=False, deadtime_scale=1.0)
+        ecu_sim.start(maf=engine_sim.get("maf"), rpm=engine_sim.get("rpm"), map=engine_sim.get("map"),
+                      closed_loop=False, wallwet_comp=comp)
+        return coupled(engine_sim, ecu_sim, 4.0, ["lambda_cyl", "afr_true"],
+                       engine_inputs=lambda t: {"TPS": 30.0 if t >= 1.0 - 1e-9 else 0.0})
+    off, on = tip_in(False), tip_in(True)
+    win = (off["t"] > 1.05) & (off["t"] < 2.0)  # after the one-task fuelling latency
+    peak_off, peak_on = off["lambda_cyl"][win].max(), on["lambda_cyl"][win].max()
+    assert 1.15 < peak_off < 1.4
+    assert 1.0 < peak_on < peak_off - 0.05
+    assert off["lambda_cyl"][-1] == pytest.approx(1.0, abs=0.03)  # the film tail has decayed
+    # the lean excursion reaches the sensor one transport delay later
+    assert np.argmax(off["afr_true"] > 15.5) > np.argmax(off["lambda_cyl"] > 1.05) + 10

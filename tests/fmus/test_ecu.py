@@ -98,17 +98,38 @@ def test_ltft_learns_from_stft_in_its_cell(ecu_sim):
 
 
 def test_wall_wetting_compensation(ecu_sim):
-    """1.5: a maf step gives an extra (film-filling) pulse with compensation, none without."""
+    """1.5: after a load step the compensation adds the film-filling fuel, none without it."""
     def step_run(comp):
         ecu_sim.start(closed_loop=False, wallwet_comp=comp, maf=10.0, rpm=1500.0, map=35.0)
         ecu_sim.step(H, 100)
-        return ecu_sim.run(2.0, H, ["fuel_cmd", "m_film_est"], lambda t: {"maf": 30.0, "map": 70.0})
+        return ecu_sim.run(3.0, H, ["fuel_cmd", "m_film_est", "maf_cyl_est"],
+                           lambda t: {"maf": 30.0, "map": 70.0})
     on, off = step_run(True), step_run(False)
     final = off["fuel_cmd"][-1]
-    assert np.allclose(off["fuel_cmd"], final)
-    assert on["fuel_cmd"][0] > 1.1 * final
+    assert np.array_equal(on["maf_cyl_est"], off["maf_cyl_est"])  # same air estimate
+    assert np.max(on["fuel_cmd"] - off["fuel_cmd"]) > 0.05 * final
     assert on["fuel_cmd"][-1] == pytest.approx(final, rel=0.01)
-    assert on["m_film_est"][-1] > on["m_film_est"][0]
+    assert on["m_film_est"][-1] > 2.0 * on["m_film_est"][0]
+
+
+@pytest.mark.parametrize("rpm,maf", [(650.0, 6.2), (2000.0, 38.8), (4000.0, 179.0), (5200.0, 227.0)])
+def test_air_observer_steady_state_is_maf(ecu_sim, rpm, maf):
+    """The observer's cylinder air equals maf at steady state whatever its VE calibration."""
+    r = steady_ecu(ecu_sim, maf=maf, rpm=rpm, map=50.0)
+    assert ecu_sim.get("maf_cyl_est") == pytest.approx(maf, rel=1e-9)
+    assert r["m_air_cyl"] == pytest.approx(maf * 120 / (rpm * 8) * 1e3, rel=1e-9)
+    assert 20.0 < ecu_sim.get("map_est") < 101.0
+
+
+def test_air_observer_filters_the_tip_in_surge(ecu_sim):
+    """A throttle-flow surge fills the manifold first: fuelled air rises with the manifold lag."""
+    def surge(observer):
+        ecu_sim.start(closed_loop=False, air_observer=observer, maf=6.2, rpm=650.0, map=33.0)
+        return ecu_sim.run(2.0, H, ["maf_cyl_est"], lambda t: {"maf": 98.0 if t < 0.03 else 22.7})
+    obs, raw = surge(True), surge(False)
+    assert raw["maf_cyl_est"][0] == 98.0
+    assert 6.2 < obs["maf_cyl_est"][0] < 20.0
+    assert obs["maf_cyl_est"][-1] == pytest.approx(22.7, rel=0.01)
 
 
 def test_base_spark_reserve_at_idle(ecu_sim):

@@ -2,7 +2,11 @@
 
 Each module in :data:`COMMANDS` exposes ``NAME``, ``add_parser(subparsers)`` and
 ``run(args) -> int``; adding ``identify``, ``predict``, ``monitor`` or ``theory`` is one more module
-and one more entry here.  With no arguments the CLI runs the main job on its embedded default
+and one more entry here.  A module may also declare ``SCENARIO_FIELDS`` (a tuple of
+:class:`bench.schema.Field`): the top-level scenario sections it reads (``identification:``,
+``monitoring:``, ``expect:``).  :func:`scenario_schema` registers them all, and every command
+loads scenarios with that schema (``args.schema``), so a section is valid everywhere once one
+command declares it, and unknown sections stay errors.  With no arguments the CLI runs the main job on its embedded default
 (:func:`bench.cmd_simulate.default_job`).
 
 Every user mistake (:class:`~bench.errors.BenchError`, including argument errors) prints one line
@@ -18,8 +22,10 @@ from types import ModuleType
 
 from . import __version__, cmd_identify, cmd_predict, cmd_simulate
 from .errors import BenchError
+from .scenario import SCENARIO_SCHEMA
+from .schema import Section
 
-__all__ = ["COMMANDS", "build_parser", "main", "UsageError"]
+__all__ = ["COMMANDS", "build_parser", "main", "scenario_schema", "UsageError"]
 
 PROG = "enginebench"
 
@@ -38,6 +44,12 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+def scenario_schema() -> Section:
+    """:data:`bench.scenario.SCENARIO_SCHEMA` plus every command's ``SCENARIO_FIELDS``."""
+    extra = [f for module in COMMANDS for f in getattr(module, "SCENARIO_FIELDS", ())]
+    return SCENARIO_SCHEMA.with_fields(*extra)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :data:`COMMANDS`."""
     parser = _Parser(prog=PROG, description="FMU test bench for engine identification and fault "
@@ -46,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in COMMANDS:
         module.add_parser(sub)
+    parser.set_defaults(schema=scenario_schema())
     return parser
 
 
@@ -65,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         if not args_list:
-            return cmd_simulate.default_job()
+            return cmd_simulate.default_job(scenario_schema())
         args = build_parser().parse_args(args_list)
         if args.command is None:
             raise UsageError("a command is required")

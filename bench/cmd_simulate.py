@@ -13,7 +13,8 @@ from pathlib import Path
 
 from .dataset import FORMATS, check_output_path
 from .errors import FmuBuildError
-from .scenario import Scenario, default_scenario, load_scenario
+from .scenario import SCENARIO_SCHEMA, Scenario, default_scenario, load_scenario
+from .schema import Section
 
 __all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR"]
 
@@ -58,12 +59,12 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``simulate`` with parsed ``args``."""
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, schema=args.schema)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     return _simulate(scenario, Path(args.output) if args.output else None, args.progress)
 
 
-def default_job() -> int:
+def default_job(schema: Section = SCENARIO_SCHEMA) -> int:
     """The CLI with no arguments: the embedded default scenario to ``enginebench-out/``."""
-    return _simulate(default_scenario(), None, sys.stderr.isatty())
+    return _simulate(default_scenario(schema=schema), None, sys.stderr.isatty())

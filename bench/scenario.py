@@ -7,7 +7,8 @@ and the README's schema section is generated from them (:func:`schema_markdown`)
 
 Later sections (``identification:``, ``monitoring:``, ``expect:``) are registered by passing
 ``SCENARIO_SCHEMA.with_fields(Field(name=..., type="mapping", schema=Section(...)))`` as ``schema``
-to :func:`load_scenario`; their validated values land in :attr:`Scenario.sections`.
+to :func:`load_scenario` (the CLI does this for every command module's ``SCENARIO_FIELDS``, see
+:mod:`bench.cli`); their validated values land in :attr:`Scenario.sections`.
 """
 
 from __future__ import annotations
@@ -151,7 +152,7 @@ IDENTIFICATION_SECTION = Section(
               description="settle at the start of a block before the APRBS [s]"),
         Field(name="ramp_time", type="float", default=_ID.ramp_time, minimum=0.0,
               description="linear ramp to the new operating point, within the settle [s]"),
-        Field(name="levels", type="int", default=_ID.levels, minimum=3, maximum=15,
+        Field(name="levels", type="int", default=_ID.levels, minimum=5, maximum=7,
               description="APRBS amplitude levels (multi-level, never binary)"),
         Field(name="tps_amplitude", type="float", default=_ID.tps_amplitude, minimum=0.0,
               maximum=20.0, description="TPS APRBS half-range [% abs]"),
@@ -424,10 +425,10 @@ def load_scenario(path: str | Path, *, schema: Section = SCENARIO_SCHEMA) -> Sce
     return parse_scenario(text, str(p), schema=schema)
 
 
-def default_scenario() -> Scenario:
+def default_scenario(*, schema: Section = SCENARIO_SCHEMA) -> Scenario:
     """The embedded default scenario (package data ``bench/default_scenario.yaml``)."""
     text = resources.files("bench").joinpath(DEFAULT_SCENARIO_NAME).read_text(encoding="utf-8")
-    return parse_scenario(text, f"<embedded {DEFAULT_SCENARIO_NAME}>")
+    return parse_scenario(text, f"<embedded {DEFAULT_SCENARIO_NAME}>", schema=schema)
 
 
 def schema_markdown(schema: Section = SCENARIO_SCHEMA) -> str:

@@ -242,8 +242,22 @@ def test_base_tps_table_still_calibrated(bench: Bench) -> None:
 
 @pytest.mark.slow
 def test_default_dataset_full_size(bench: Bench) -> None:
-    d = bench.run(default_scenario())
+    """The paper-sized default: shape, finite, the 15 operating points reach their MAP targets
+    (mean of the last settle second, +- 1 kPa: the base-TPS table at work), the clog from 585 s."""
+    from bench.base_tps import base_tps
+
+    sc = default_scenario()
+    d = bench.run(sc)
     assert d.data.shape == (117_230, 17) and np.isfinite(d.data).all()
+    p = sc.profile
+    reached = set()
+    for j in range(p.n_blocks):
+        end = round((p.idle_time + j * p.block_time + p.settle_time) / sc.sample_time)
+        rpm, tps = d.column("rpm")[end - 1], d.column("TPS")[end - 1]
+        target = min(p.map_grid, key=lambda m: abs(base_tps(round(rpm, -2), m) - tps))
+        assert d.column("map")[end - 100:end].mean() == pytest.approx(target, abs=1.0)
+        reached.add((round(rpm, -2), target))
+    assert len(reached) == 15
     t = d.column("time")
     assert _before(d, "injector_gain", 585.0) == 1.0
     assert np.all(d.column("injector_gain")[t > 585.0] == pytest.approx(0.7, abs=1e-12))

@@ -202,6 +202,7 @@ typedef struct {
     double cyl_const; /* V_D/(120 R T_m) */
     /* frozen over one internal step */
     double p_em, etaN, X, tau_f, mdot_fi, Ti_del;
+    double p0, r0; /* manifold pressure at the step start and (p_em/p0)^(1/k_e) */
     double Kp, Ki;
 } Ctx;
 
@@ -212,10 +213,23 @@ static double friction_torque(double omega)
     return fmep * V_D / (4.0 * 3.141592653589793);
 }
 
+/* eta_vol inside the RK4 stages: (p_em/p)^(1/k_e) = r0 (p/p0)^(-1/k_e) about the step's start p0,
+ * by a 4-term binomial series when |p/p0 - 1| <= 0.02 (relative error < 2e-7 in r, i.e. far below
+ * the integration error), exactly otherwise. Saves an exp/log pair per stage (see Performance). */
+static double eta_vol_stage(const Ctx *c, double p_m)
+{
+    const double a = 1.0 / KAPPA_E;
+    double d = p_m / c->p0 - 1.0, r, ep;
+    if (d > 0.02 || d < -0.02) return eta_vol(p_m, c->p_em, c->etaN);
+    r = c->r0 * (1.0 + d * (-a + d * (0.5 * a * (a + 1.0) + d * (-a * (a + 1.0) * (a + 2.0) / 6.0))));
+    ep = (R_C - r) / (R_C - 1.0);
+    return ep > 0.0 ? ep * c->etaN : 0.0;
+}
+
 static double cyl_flow(const Ctx *c, double p_m, double omega, double *eta_out)
 {
     double N = omega * (60.0 / 6.283185307179586);
-    double ev = eta_vol(p_m, c->p_em, c->etaN);
+    double ev = eta_out ? eta_vol(p_m, c->p_em, c->etaN) : eta_vol_stage(c, p_m);
     if (eta_out) *eta_out = ev;
     return ev * p_m * c->cyl_const * (N > 0.0 ? N : 0.0);
 }
@@ -283,6 +297,8 @@ static void freeze_step(ModelData *m, Ctx *c, double t)
     if (fpw_eff < 0.0) fpw_eff = 0.0;
     c->p_em = c->p_amb + K_EXH * mexh * mexh;
     c->etaN = interp(ETAN_RPM, ETAN_VAL, 7, N);
+    c->p0 = m->p_m > 100.0 ? m->p_m : 100.0;
+    c->r0 = exp(log(c->p_em / c->p0) * (1.0 / KAPPA_E));
     c->X = v->wallwet_X * interp_uniform(WW_BETA_CLT, 8, -40.0, 20.0, m->tcool) *
            interp_uniform(WW_BETA_MAP, 8, 10.0, 10.0, pk);
     c->tau_f = v->wallwet_tau * interp_uniform(WW_TAU_CLT, 8, -40.0, 20.0, m->tcool) *
@@ -447,7 +463,7 @@ fmi2Status model_exit_initialization(Instance *comp)
     Vars *v = &m->v;
     Ctx c;
     size_t need, i;
-    double lo, hi, omega0;
+    double lo, hi, omega0, ev0; /* ev0: exact eta_v path of cyl_flow */
     int it, outer;
 
     if (check_parameters(comp) != fmi2OK) return fmi2Error;
@@ -484,11 +500,11 @@ fmi2Status model_exit_initialization(Instance *comp)
         hi = c.p_amb;
         for (it = 0; it < 80; it++) {
             double mid = 0.5 * (lo + hi);
-            double f = orifice(c.cda_th + c.cda_iac, c.p_amb, c.sqrt_RTa, mid, c.sqrt_RTm) - cyl_flow(&c, mid, omega0, NULL);
+            double f = orifice(c.cda_th + c.cda_iac, c.p_amb, c.sqrt_RTa, mid, c.sqrt_RTm) - cyl_flow(&c, mid, omega0, &ev0);
             if (f > 0.0) lo = mid; else hi = mid;
         }
         m->p_m = 0.5 * (lo + hi);
-        m->mdot_cyl = cyl_flow(&c, m->p_m, omega0, NULL);
+        m->mdot_cyl = cyl_flow(&c, m->p_m, omega0, &ev0);
     }
     /* film at its steady state X tau mdot_fi, buffers filled with the initial values */
     m->m_film = 0.0;

@@ -7,12 +7,13 @@ Also the CLI's default job: with no arguments, simulate the embedded default sce
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from pathlib import Path
 
 from .dataset import FORMATS, check_output_path
-from .errors import FmuBuildError
+from .errors import FmuBuildError, OutputError
 from .scenario import SCENARIO_SCHEMA, Scenario, default_scenario, load_scenario
 from .schema import Section
 
@@ -41,16 +42,22 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
 
     from .cosim import simulate
 
+    default = output is None
     if output is None:
         output = DEFAULT_OUTPUT_DIR / f"{scenario.name}.csv"
-        output.parent.mkdir(parents=True, exist_ok=True)
-    output = check_output_path(output)
+        # the directory is made only once there is data to write (nothing left on failure)
+        if not output.parent.is_dir() and not os.access(".", os.W_OK | os.X_OK):
+            raise OutputError(f"{output}: the current directory is not writable")
+    else:
+        output = check_output_path(output)
     try:
         engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
     except fmus.FmuBuildError as exc:
         raise FmuBuildError(f"cannot build the FMUs: {exc}") from None
     data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
                     command=shlex.join(["enginebench", *sys.argv[1:]]))
+    if default:
+        output.parent.mkdir(parents=True, exist_ok=True)
     data.write(output)
     print(f"wrote {output} ({data.n_samples} samples x {len(data.channels)} channels, "
           f"scenario {scenario.name!r}, seed {scenario.seed})")

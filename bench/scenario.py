@@ -319,8 +319,9 @@ SCENARIO_SCHEMA = Section(
         Field(name="seed", type="int", default=0, minimum=0,
               description="seed of every random stream (excitation inputs, sensor noise)"),
         Field(name="duration", type="float", default=None, minimum=0.0, exclusive_minimum=True,
+              maximum=50_000.0,
               description="recorded time [s]; samples = duration / sample_time"),
-        Field(name="samples", type="int", default=None, minimum=1, maximum=100_000_000,
+        Field(name="samples", type="int", default=None, minimum=1, maximum=5_000_000,
               description="number of recorded samples"),
         Field(name="sample_time", type="float", default=0.01, minimum=0.0, exclusive_minimum=True,
               maximum=1.0, description="sample = communication step [s]"),
@@ -367,6 +368,9 @@ def _build(values: Mapping[str, Any], text: str, source: str, v: Any) -> Scenari
         samples, length_field = profile.default_samples, "profile"
     else:
         raise v.error(f"the {profile.kind} profile needs duration or samples", "profile")
+    cap = int(SCENARIO_SCHEMA.field_named("samples").maximum or 0)
+    if samples > cap:
+        raise v.error(f"at most {cap} samples; got {samples}", length_field)
     need = profile.minimum_time()
     if samples * h < need - 1e-9:
         raise v.error(f"the {profile.kind} profile needs at least {need:.6g} s; got "

@@ -62,20 +62,17 @@ static int state_ok(Instance *comp, const char *fn, int mask)
 
 static const VarInfo *find_var(Instance *comp, fmi2ValueReference vr, VarType type, const char *fn)
 {
-    size_t n, i;
-    const VarInfo *t = model_variables(&n);
-    for (i = 0; i < n; i++) {
-        if (t[i].vr == vr) {
-            if (t[i].type != type) {
-                glue_log(comp, fmi2Error, "logStatusError",
-                         "%s: value reference %u (%s) is not of this type", fn, vr, t[i].name);
-                return NULL;
-            }
-            return &t[i];
-        }
+    const VarInfo *v = vr < comp->n_vr ? comp->by_vr[vr] : NULL;
+    if (v == NULL) {
+        glue_log(comp, fmi2Error, "logStatusError", "%s: unknown value reference %u", fn, vr);
+        return NULL;
     }
-    glue_log(comp, fmi2Error, "logStatusError", "%s: unknown value reference %u", fn, vr);
-    return NULL;
+    if (v->type != type) {
+        glue_log(comp, fmi2Error, "logStatusError", "%s: value reference %u (%s) is not of this type", fn, vr,
+                 v->name);
+        return NULL;
+    }
+    return v;
 }
 
 static int may_set(Instance *comp, const VarInfo *v, const char *fn)
@@ -155,9 +152,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     len = strlen(instanceName);
     comp->instanceName = (char *)functions->allocateMemory(len + 1, 1);
     comp->model = functions->allocateMemory(1, model_data_size());
-    if (comp->instanceName == NULL || comp->model == NULL) {
+    {
+        /* direct value-reference lookup table, so get/set cost O(1) per variable */
+        size_t n, i;
+        const VarInfo *t = model_variables(&n);
+        comp->n_vr = 0;
+        for (i = 0; i < n; i++)
+            if (t[i].vr + 1 > comp->n_vr) comp->n_vr = t[i].vr + 1;
+        comp->by_vr = (const VarInfo **)functions->allocateMemory(comp->n_vr, sizeof(VarInfo *));
+        if (comp->by_vr != NULL)
+            for (i = 0; i < n; i++) comp->by_vr[t[i].vr] = &t[i];
+    }
+    if (comp->instanceName == NULL || comp->model == NULL || comp->by_vr == NULL) {
         if (comp->instanceName) functions->freeMemory(comp->instanceName);
         if (comp->model) functions->freeMemory(comp->model);
+        if (comp->by_vr) functions->freeMemory((void *)comp->by_vr);
         functions->freeMemory(comp);
         return NULL;
     }
@@ -180,6 +189,7 @@ void fmi2FreeInstance(fmi2Component c)
     cb = comp->cb;
     model_free(comp);
     cb->freeMemory(comp->model);
+    cb->freeMemory((void *)comp->by_vr);
     cb->freeMemory(comp->instanceName);
     cb->freeMemory(comp);
 }

@@ -47,6 +47,8 @@ typedef struct Instance {
     double stopTime;
     int stopTimeDefined;
     void *model;         /* model data block (size model_data_size()) */
+    const VarInfo **by_vr; /* value reference -> variable (NULL where unused) */
+    fmi2ValueReference n_vr; /* length of by_vr (max value reference + 1) */
 } Instance;
 
 /* --- provided by each FMU's model.c ------------------------------------------------ */

@@ -173,6 +173,9 @@ class Bench:
         if self._engine is None or self._ecu is None:
             raise RuntimeError("Bench.run needs an open bench: use 'with Bench(...) as bench'")
         engine, ecu = self._engine, self._ecu
+        clash = [c for c in extra_channels if c in CHANNELS or extra_channels.count(c) > 1]
+        if clash:
+            raise BenchError(f"extra channels {clash} repeat a recorded channel")
         known = set(_ENGINE_IN) | set(_ECU_OUT) | set(_ECU_EXC) | set(_ENGINE_OUT)
         extra = tuple(c for c in extra_channels if c not in known)
         for c in extra:

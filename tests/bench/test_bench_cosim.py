@@ -261,3 +261,32 @@ def test_default_dataset_full_size(bench: Bench) -> None:
     t = d.column("time")
     assert _before(d, "injector_gain", 585.0) == 1.0
     assert np.all(d.column("injector_gain")[t > 585.0] == pytest.approx(0.7, abs=1e-12))
+
+
+def test_extra_channels_validated(bench: Bench, scenario) -> None:
+    sc = scenario(POINT, duration=1.0)
+    d = bench.run(sc, extra_channels=("fpw_eff", "trim_total", "SA_offset", "rpm_setpoint"))
+    assert d.channels[-4:] == ("fpw_eff", "trim_total", "SA_offset", "rpm_setpoint")
+    np.testing.assert_array_equal(d.column("rpm_setpoint"), 2000.0)
+    from bench.errors import BenchError
+
+    for bad in [("afr",), ("fpw_eff", "fpw_eff"), ("no_such_output",), ("injector_gain",)]:
+        with pytest.raises(BenchError):
+            bench.run(sc, extra_channels=bad)
+
+
+def test_slave_reports_unusable_fmu_files(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import tempfile
+
+    from bench.errors import BenchError
+    from bench.fmi import Slave
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where Slave extracts
+
+    with pytest.raises(BenchError, match="FMU not found"):
+        Slave(tmp_path / "absent.fmu", "engine").open()
+    junk = tmp_path / "junk.fmu"
+    junk.write_bytes(b"not a zip")
+    with pytest.raises(BenchError, match="cannot read FMU"):
+        Slave(junk, "engine").open()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["junk.fmu"]  # extraction removed

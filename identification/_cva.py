@@ -99,8 +99,9 @@ class LaggedMoments:
         z, n = self.z, self.n_samples
         if max_lag >= n:
             raise DataError(f"need more than {max_lag} samples for lag {max_lag}; got {n}")
-        for k in range(len(self._prod), max_lag + 1):
-            self._prod.append(z[k:].T @ z[: n - k])
+        k0 = len(self._prod)
+        if max_lag >= k0:
+            self._prod.extend(_lag_products(z, k0, max_lag))
         width = max_lag + 1
         if width > self._width or self._head.shape[0] < max_lag + 1:
             c = self.n_channels
@@ -118,6 +119,35 @@ class LaggedMoments:
     @property
     def _prod_array(self) -> np.ndarray:
         return np.asarray(self._prod)
+
+
+def _lag_products(z: np.ndarray, k0: int, k1: int, block: int = 4096) -> list[np.ndarray]:
+    """``P_k = sum_{s=0}^{N-1-k} z(s+k) z(s)^T`` for ``k = k0..k1``.
+
+    One GEMM per block of ``block`` samples against the lagged copies
+    ``[z(s+k0), ..., z(s+k1)]`` of that block (a ``(block, (k1-k0+1) c)``
+    window, never the whole Hankel matrix), over the common range
+    ``s < N - k1``; the short remainders ``N - k1 <= s <= N - 1 - k`` are added
+    per lag.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    n, c = z.shape
+    nl = k1 - k0 + 1
+    m = n - k1
+    acc = np.zeros((c, nl * c))
+    for s0 in range(0, m, block):
+        s1 = min(m, s0 + block)
+        win = sliding_window_view(z[s0 + k0: s1 + k1], nl, axis=0)  # (s1-s0, c, nl)
+        acc += z[s0:s1].T @ win.transpose(0, 2, 1).reshape(s1 - s0, nl * c)
+    prods = acc.reshape(c, nl, c).transpose(1, 2, 0)
+    out = []
+    for i, k in enumerate(range(k0, k1 + 1)):
+        pk = prods[i].copy()
+        if k1 > k:
+            pk += z[m + k: n].T @ z[m: n - k]
+        out.append(pk)
+    return out
 
 
 def window_covariance(moments: LaggedMoments, n_past: int, n_future: int) -> tuple[np.ndarray, int]:

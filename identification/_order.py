@@ -250,7 +250,8 @@ def one_step_innovations(est: StateSpaceEstimate, y: np.ndarray, w: np.ndarray) 
     ``q^-1 / (1 - lambda q^-1)`` applied to ``u @ (C_i Bt_i)``, and that of a
     complex pair is the real second-order section
     ``q^-1 (2 g_r(t) - 2 (Re(lambda) g_r(t-1) + Im(lambda) g_i(t-1))) / (1 - 2 Re(lambda) q^-1 + |lambda|^2 q^-2)``
-    with ``g = u @ (C_i Bt_i)``.  Only the ``p`` outputs are formed, so one
+    with ``g = u @ (C_i Bt_i)`` (the numerator is folded into the rows of
+    the one matrix product).  Only the ``p`` outputs are formed, so one
     order costs one ``(N, m+p) x (m+p, ~n p)`` product and ``~n p / 2``
     compiled recursions, instead of the ``(N, n) x (n, n)`` rotations of a
     full state pass.  With an ill-conditioned eigenvector matrix the full
@@ -282,18 +283,20 @@ def _innovations(est: StateSpaceEstimate, y: np.ndarray, w: np.ndarray,
         for o in range(p):
             beta = cmat[o, i] * bt[i]
             plan.append((o, li, len(cols)))
-            cols.append(beta.real)
-            if li.imag > 0:
-                cols.append(beta.imag)
+            if li.imag == 0:
+                cols.append(beta.real)
+            else:
+                # numerator 2 Re(beta) - 2 Re(conj(lambda) beta) q^-1, folded into the rows of g
+                cols.append(2.0 * beta.real)
+                cols.append(-2.0 * (li.real * beta.real + li.imag * beta.imag))
     g = np.array(cols) @ u_t  # (n_cols, N), rows contiguous
     hx = np.zeros((y.shape[1], y.shape[0]))
     for o, li, row in plan:
         if li.imag == 0:
             hx[o] += scipy.signal.lfilter([0.0, 1.0], [1.0, -li.real], g[row])
         else:
-            gr, gi = g[row], g[row + 1]
-            s = 2.0 * gr
-            s[1:] -= 2.0 * (li.real * gr[:-1] + li.imag * gi[:-1])
+            s = g[row]
+            s[1:] += g[row + 1, :-1]
             hx[o] += scipy.signal.lfilter([0.0, 1.0], [1.0, -2.0 * li.real, abs(li) ** 2], s)
     return direct - hx.T
 

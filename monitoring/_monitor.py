@@ -181,8 +181,14 @@ class MonitorResult:
         ``outlier_threshold``.
     huber_c : float or None
     W_robust : (n_samples,) ndarray or None
-        Huber statistic ``U~' I~^-1 U~`` with ``s~_t = -de_t' psi_c(e_t)``
-        and ``I~_t = kappa(c) I_t``.
+        Robust statistic ``U~' I~^-1 U~``: the whitened innovations are
+        Huber-clipped, ``s~_t = -de_t' psi_c(e_t)``, ``psi_c(e) = clip(e, -c, c)``,
+        and the flagged samples (``outliers``) get weight zero; the
+        information is adjusted consistently, ``I~ = kappa(c) sum_(t not
+        flagged) I_t`` with ``kappa(c) = E psi_c(Z)^2`` (given the inputs,
+        ``Var s~_t = kappa(c) I_t`` exactly under Gaussian H0), so ``W~`` stays
+        chi-square(d) under H0 while any one sample moves ``U~`` by at most
+        ``c |de_t|``.
     robust_alarm : Detection or None
     """
 
@@ -430,6 +436,7 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
                             onset_index=k, onset_time=float(t_arr[k]))
         kw.update(glr_max_window=int(glr_window), glr_min_window=int(glr_min_window), W_glr=Wg,
                   glr_onset=onset, glr_threshold=gthr, glr_alarm=det)
+    flagged = None
     if robust:
         if information != "expected":
             raise MonitoringError("the robust statistic uses the expected information; "
@@ -438,10 +445,14 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         e_clip = np.clip(ev.e, -huber_c, huber_c)
         s_rob = -np.einsum("tap,tp->ta", ev.de, e_clip)
         s_rob[~ev.used] = 0.0
-        Wr = quad_inv(np.cumsum(s_rob, axis=0), kappa * info)
+        flagged = _outliers(s, info_t, Is, ev.used, outlier_threshold)
+        i_rob = info_t.copy()
+        s_rob[flagged.flagged] = 0.0
+        i_rob[flagged.flagged] = 0.0
+        Wr = quad_inv(np.cumsum(s_rob, axis=0), kappa * np.cumsum(i_rob, axis=0))
         kw.update(huber_c=float(huber_c), W_robust=Wr,
                   robust_alarm=_detection("robust", Wr, thr, t_arr))
-    return MonitorResult(
+    res = MonitorResult(
         fault_names=fm.names, fault_descriptions=tuple(f.description for f in fm.faults),
         time=t_arr, burn_in=fm.burn_in, n_used=n_used, information_kind=information,
         score_obs=s, information_obs=info_t, U=U, information=info, W_U=W, W_marginal=W_marg,
@@ -451,6 +462,9 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         pvalue_marginal=scipy.stats.chi2.sf(W_marg[-1], 1),
         pvalue_projected=scipy.stats.chi2.sf(np.maximum(W_proj[-1], 0.0), 1),
         alarm=alarm, outlier_threshold=float(outlier_threshold), **kw)
+    if flagged is not None:  # already computed: keep it
+        res.__dict__["outliers"] = flagged
+    return res
 
 
 def _detection(name: str, stat: np.ndarray, thr: float, t: np.ndarray) -> Detection:

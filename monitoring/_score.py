@@ -384,7 +384,6 @@ class FaultModel:
         nus = np.empty((k, n_s, p))
         linv_t = np.empty((n_s, p, p))
         logdet = np.empty(n_s)
-        bs = [b for b, _ in records]
         scale = max(1.0, float(np.abs(P).max()))
         t = 0
         while t < n_s:
@@ -400,12 +399,13 @@ class FaultModel:
                 nus[j, t] = nu_j
                 # x+ = Phi x + G w + K_t nu; the drive b_j v_j is (G - K A) w + K y_c, so
                 # G w = b_j v_j - K (y_c - A w) = b_j v_j - K direct_j.
-                x[j] = Phi @ x[j] + bs[j] @ records[j][1][t] - K @ direct[j][t] + Kt @ nu_j
+                drive = sum(b @ v[t] for b, v in records[j])
+                x[j] = Phi @ x[j] + drive - K @ direct[j][t] + Kt @ nu_j
             P = Phi @ P @ Phi.T + K @ R @ K.T - Kt @ Rt @ Kt.T
             P = (P + P.T) / 2
             t += 1
         if t < n_s:
-            rest = [(b, v[t:]) for b, v in records]
+            rest = [[(b, v[t:]) for b, v in rec] for rec in records]
             hx = lti_outputs_many(self._F, H, rest, x0=x)
             for j in range(k):
                 nus[j, t:] = direct[j][t:] - hx[j]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal
 
 from identification import Basis, InnovationsModel
 
@@ -31,8 +32,4 @@ def linear_model(*, quadratic: bool = False, delays: tuple[int, ...] | None = No
 def inputs(n: int, rng: np.random.Generator) -> np.ndarray:
     """Raw inputs: a smooth-ish random signal around 1 (so gains are visible)."""
     e = rng.standard_normal((n, 2))
-    u = np.empty_like(e)
-    u[0] = e[0]
-    for t in range(1, n):
-        u[t] = 0.7 * u[t - 1] + e[t]
-    return 1.0 + 0.5 * u
+    return 1.0 + 0.5 * scipy.signal.lfilter([1.0], [1.0, -0.7], e, axis=0)

@@ -1,0 +1,92 @@
+"""StreamingMonitor == batch monitor (to 1e-10), C kernel == Python oracle engine."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from _systems import inputs, linear_model
+from monitoring import (
+    StreamingMonitor,
+    input_bias,
+    input_gain,
+    monitor,
+    output_bias,
+    transform,
+)
+
+FAULTS = [output_bias("y"), input_gain("b"), input_bias("a")]
+
+
+def _data(model, n, seed):
+    rng = np.random.default_rng(seed)
+    u = inputs(n, rng)
+    y = model.simulate(u, rng=rng, noise=True) + 0.05
+    return y, u
+
+
+def _rel(a, b):
+    ok = np.isfinite(b)
+    assert np.array_equal(np.isfinite(a), ok)
+    return np.max(np.abs(a[ok] - b[ok]) / np.maximum(1.0, np.abs(b[ok])))
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_streaming_equals_batch(engine, d):
+    model = linear_model(quadratic=True, delays=(0, 2, 1, 3))
+    y, u = _data(model, 700, seed=d)
+    faults = FAULTS[:d]
+    res = monitor(model, faults, y, u, window=50)
+    sm = StreamingMonitor(model, faults, window=50, engine=engine)
+    W = np.array([sm.update(y[t], u[t]) for t in range(y.shape[0])])
+    assert _rel(W, res.W_U) < 1e-10
+    assert sm.t == 700
+    np.testing.assert_allclose(sm.U, res.U[-1], rtol=1e-10)
+    np.testing.assert_allclose(sm.information, res.information[-1], rtol=1e-10)
+    np.testing.assert_allclose(sm.score, res.score_obs[-1], rtol=1e-9, atol=1e-12)
+    assert sm.W_window == pytest.approx(res.W_window[-1], rel=1e-9)
+
+
+def test_update_many_equals_update_and_batch():
+    model = linear_model(quadratic=True)
+    y, u = _data(model, 900, seed=5)
+    res = monitor(model, FAULTS[:2], y, u, window=40)
+    a = StreamingMonitor(model, FAULTS[:2], window=40)
+    out1 = a.update_many(y[:300], u[:300])
+    out2 = a.update_many(y[300:], u[300:])
+    W = np.concatenate([out1["W_U"], out2["W_U"]])
+    Ww = np.concatenate([out1["W_window"], out2["W_window"]])
+    assert _rel(W, res.W_U) < 1e-10
+    assert _rel(Ww, res.W_window) < 1e-9
+    s = np.concatenate([out1["score"], out2["score"]])
+    np.testing.assert_allclose(s, res.score_obs, rtol=1e-9, atol=1e-12)
+
+
+def test_python_engine_covers_user_transforms():
+    model = linear_model(quadratic=True)
+    y, u = _data(model, 300, seed=6)
+    f = transform("a", lambda x, t: x + t, lambda x, t: np.ones_like(x),
+                  lambda x, t: np.zeros_like(x), null_value=0.0, name="shift")
+    res = monitor(model, [f, output_bias("y")], y, u)
+    sm = StreamingMonitor(model, [f, output_bias("y")])
+    assert sm.engine == "python"
+    W = np.array([sm.update(y[t], u[t]) for t in range(300)])
+    assert _rel(W, res.W_U) < 1e-10
+
+
+def test_streaming_speed_figure():
+    # The acceptance figure is >= 100,000 samples/s for the 7-state, 14-input engine
+    # model (benchmarks/bench_monitoring.py); here a generous floor on a small model so
+    # that a regression to numpy-per-sample (~5,000/s) fails on any machine.
+    model = linear_model(quadratic=True)
+    y, u = _data(model, 20000, seed=7)
+    sm = StreamingMonitor(model, FAULTS[:2])
+    yl, ul = y[:, 0].tolist(), u.tolist()
+    t0 = time.perf_counter()
+    for t in range(20000):
+        sm.update(yl[t], ul[t])
+    rate = 20000 / (time.perf_counter() - t0)
+    assert rate > 30000, rate

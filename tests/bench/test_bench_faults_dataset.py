@@ -166,3 +166,23 @@ def test_read_errors(tmp_path: Path) -> None:
     (tmp_path / "plain.csv").write_text("a,b\n1,2\n")
     with pytest.raises(OutputError, match="not an enginebench dataset"):
         read_dataset(tmp_path / "plain.csv")
+
+
+def test_permission_denied_dir_leaves_nothing(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """An unwritable directory (simulated: the tests may run as root, which ignores modes)."""
+    import tempfile
+
+    import bench.dataset as mod
+
+    def denied(*args: object, **kwargs: object) -> tuple[int, str]:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(mod.os, "access", lambda path, mode: False)
+    with pytest.raises(OutputError, match="not writable"):
+        _dataset().write(tmp_path / "d.csv")
+    monkeypatch.undo()
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
+    with pytest.raises(OutputError, match="Permission denied"):
+        _dataset().write(tmp_path / "d.parquet")
+    assert list(tmp_path.iterdir()) == []

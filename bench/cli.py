@@ -20,7 +20,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from . import __version__, cmd_identify, cmd_predict, cmd_simulate
+from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_simulate, cmd_theory
 from .errors import BenchError
 from .scenario import SCENARIO_SCHEMA
 from .schema import Section
@@ -30,7 +30,7 @@ __all__ = ["COMMANDS", "build_parser", "main", "scenario_schema", "UsageError"]
 PROG = "enginebench"
 
 #: Subcommand modules, in the order of ``enginebench --help``.
-COMMANDS: tuple[ModuleType, ...] = (cmd_simulate, cmd_identify, cmd_predict)
+COMMANDS: tuple[ModuleType, ...] = (cmd_simulate, cmd_identify, cmd_predict, cmd_monitor, cmd_theory)
 
 
 class UsageError(BenchError):

@@ -245,7 +245,8 @@ class Bench:
         # Pass 2: reset; engine initialised with fpw0, SA0 -> ECU with the real outputs.
         init_engine({})
         measured = buf[0, afr_col]
-        buf[0, afr_col] = scenario.ecu.afr_target
+        buf[0, afr_col] = (scenario.ecu.afr_target if scenario.ecu.afr_target is not None
+                           else ecu.start("afr_target"))
         init_ecu()
         buf[0, afr_col] = measured
         e = init_engine({"fpw": float(buf[0, col["A:fpw"]]), "SA": float(buf[0, col["A:SA"]])})
@@ -268,6 +269,9 @@ class Bench:
                 "scenario_source": scenario.source, "seed": scenario.seed,
                 "noise_seed": seeds.noise_seed, "sample_time": h, "samples": n,
                 "injection": scenario.injection, "fmu_sha256": dict(self._sha),
+                "engine_parameters": {k: v for k, v in engine_params.items()
+                                      if k not in ("TPS", "rpm_setpoint", "VIgnition")},
+                "ecu_parameters": ecu_params,
                 "package_version": __version__,
                 "command": command if command is not None else shlex.join(sys.argv)}
         return Dataset(channels=names, data=data, metadata=meta)

@@ -81,6 +81,7 @@ class Variable:
     vr: int
     type: str
     causality: str
+    start: str | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,8 +152,8 @@ class Slave:
             self._cleanup_dir()
             raise BenchError(f"{self.name}: {self.fmu} is not a co-simulation FMU")
         self.model_identifier = md.coSimulation.modelIdentifier
-        self.variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality)
-                          for v in md.modelVariables}
+        self.variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality,
+                                           v.start) for v in md.modelVariables}
         try:
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
                                   modelIdentifier=self.model_identifier,
@@ -275,6 +276,14 @@ class Slave:
         except KeyError:
             raise BenchError(f"{self.name}: the FMU {self.fmu.name} has no variable {name!r} "
                              "(see fmus/INTERFACE.md)") from None
+
+    def start(self, name: str) -> float:
+        """The start value of Real variable ``name`` in the model description."""
+        var = self.variables.get(name)
+        if var is None or var.start is None:
+            raise BenchError(f"{self.name}: the FMU {self.fmu.name} has no start value for "
+                             f"{name!r}")
+        return float(var.start)
 
     def set_values(self, values: dict[str, float | int | bool], time: float) -> None:
         """Set variables by name, grouped by type, each call checked."""

@@ -34,38 +34,55 @@ DEFAULT_SCENARIO_NAME = "default_scenario.yaml"
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class EcuSettings:
-    """ECU FMU parameters (fmus/INTERFACE.md); names are the FMU's."""
+    """ECU FMU parameters (fmus/INTERFACE.md); names are the FMU's.
+
+    ``closed_loop`` and ``trim_limit`` are always set; ``None`` leaves the FMU's own default.
+    """
 
     closed_loop: bool = True
     trim_limit: float = 0.25
-    kp: float = 0.25
-    ki_scale: float = 1.0
-    ltft_tau: float = 30.0
-    ltft_enable: bool = True
-    wallwet_comp: bool = True
-    wallwet_X_factor: float = 0.75
-    afr_target: float = 14.7
+    kp: float | None = None
+    ki_scale: float | None = None
+    ltft_tau: float | None = None
+    ltft_enable: bool | None = None
+    wallwet_comp: bool | None = None
+    wallwet_X_factor: float | None = None
+    afr_target: float | None = None
+    k_inj: float | None = None
+    air_observer: bool | None = None
 
     def parameters(self) -> dict[str, float | bool]:
-        """``{FMU variable name: value}``."""
-        return {f.name: getattr(self, f.name) for f in dc_fields(self)}
+        """``{FMU variable name: value}`` of the parameters to set (not ``None``)."""
+        return {f.name: getattr(self, f.name) for f in dc_fields(self)
+                if getattr(self, f.name) is not None}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class EngineSettings:
-    """Engine FMU parameters and ambient inputs (fmus/INTERFACE.md); names are the FMU's."""
+    """Engine FMU parameters and ambient inputs (fmus/INTERFACE.md); names are the FMU's.
 
-    deadtime_scale: float = 1.1
-    wallwet_X: float = 1.0
-    wallwet_tau: float = 1.0
-    Tcool_start: float = 90.0
+    ``internal_step`` is always set (``sample_time`` must be a multiple); ``None`` leaves the
+    FMU's own default.
+    """
+
     internal_step: float = 0.001
-    p_amb: float = 101.325
-    T_amb: float = 25.0
+    deadtime_scale: float | None = None
+    wallwet_X: float | None = None
+    wallwet_tau: float | None = None
+    Tcool_start: float | None = None
+    A_iac: float | None = None
+    eta_scale: float | None = None
+    afr_noise_std: float | None = None
+    map_noise_std: float | None = None
+    maf_noise_rel: float | None = None
+    texh_noise_std: float | None = None
+    p_amb: float | None = None
+    T_amb: float | None = None
 
     def parameters(self) -> dict[str, float]:
-        """``{FMU variable name: value}`` (``p_amb`` / ``T_amb`` are constant inputs)."""
-        return {f.name: getattr(self, f.name) for f in dc_fields(self)}
+        """``{FMU variable name: value}`` to set (``p_amb`` / ``T_amb`` are constant inputs)."""
+        return {f.name: getattr(self, f.name) for f in dc_fields(self)
+                if getattr(self, f.name) is not None}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -264,50 +281,62 @@ FAULT_CHOICE = Choice(
             + _timing_fields()),
     })
 
-_ECU = EcuSettings()
+def _opt(name: str, type_: str, description: str, **bounds: Any) -> Field:
+    """An optional FMU parameter: absent = the FMU's default (shown from INTERFACE.md)."""
+    return Field(name=name, type=type_, default=None, description=description, **bounds)
+
+
 ECU_SECTION = Section(
-    name="ecu", factory=EcuSettings, description="ECU FMU parameters (fmus/INTERFACE.md).",
+    name="ecu", factory=EcuSettings,
+    description="ECU FMU parameters (fmus/INTERFACE.md). An absent optional key keeps the FMU's "
+                "default, given in brackets.",
     fields=(
-        Field(name="closed_loop", type="bool", default=_ECU.closed_loop,
-              description="lambda feedback on"),
-        Field(name="trim_limit", type="float", default=_ECU.trim_limit, minimum=0.0, maximum=1.0,
+        Field(name="closed_loop", type="bool", default=True, description="lambda feedback on"),
+        Field(name="trim_limit", type="float", default=0.25, minimum=0.0, maximum=1.0,
               description="bound on the total trim (1+stft)(1+ltft)-1, both signs"),
-        Field(name="kp", type="float", default=_ECU.kp, minimum=0.0, maximum=5.0,
-              description="proportional gain of the STFT loop"),
-        Field(name="ki_scale", type="float", default=_ECU.ki_scale, minimum=0.0, maximum=10.0,
-              description="Ki(N) = ki_scale / (2 θ(N))"),
-        Field(name="ltft_tau", type="float", default=_ECU.ltft_tau, minimum=0.0,
-              exclusive_minimum=True, description="LTFT learning time constant [s]"),
-        Field(name="ltft_enable", type="bool", default=_ECU.ltft_enable,
-              description="long-term trim learning on"),
-        Field(name="wallwet_comp", type="bool", default=_ECU.wallwet_comp,
-              description="wall-wetting compensation on"),
-        Field(name="wallwet_X_factor", type="float", default=_ECU.wallwet_X_factor, minimum=0.0,
-              maximum=2.0, description="ECU's X = factor x nominal plant X"),
-        Field(name="afr_target", type="float", default=_ECU.afr_target, minimum=8.0,
-              maximum=20.0, description="closed-loop afr target"),
+        _opt("kp", "float", "proportional gain of the STFT loop [0.25]", minimum=0.0,
+             maximum=5.0),
+        _opt("ki_scale", "float", "Ki(N) = ki_scale / (2 θ(N)) [1.0]", minimum=0.0,
+             maximum=10.0),
+        _opt("ltft_tau", "float", "LTFT learning time constant [s] [30]", minimum=0.0,
+             exclusive_minimum=True),
+        _opt("ltft_enable", "bool", "long-term trim learning on [true]"),
+        _opt("wallwet_comp", "bool", "wall-wetting compensation on [true]"),
+        _opt("wallwet_X_factor", "float", "ECU's X = factor x nominal plant X [0.75]",
+             minimum=0.0, maximum=2.0),
+        _opt("afr_target", "float", "closed-loop afr target [14.7]", minimum=8.0, maximum=20.0),
+        _opt("k_inj", "float", "ECU injector calibration [g/s] [3.15]", minimum=0.0,
+             exclusive_minimum=True, maximum=20.0),
+        _opt("air_observer", "bool", "cylinder air from the ECU's maf-driven manifold observer "
+             "[true]"),
     ))
 
-_ENG = EngineSettings()
 ENGINE_SECTION = Section(
     name="engine", factory=EngineSettings,
-    description="Engine FMU parameters and ambient conditions (fmus/INTERFACE.md).",
+    description="Engine FMU parameters and ambient conditions (fmus/INTERFACE.md). An absent "
+                "optional key keeps the FMU's default, given in brackets.",
     fields=(
-        Field(name="deadtime_scale", type="float", default=_ENG.deadtime_scale, minimum=0.1,
-              maximum=3.0, description="plant injector dead time = scale x ECU table"),
-        Field(name="wallwet_X", type="float", default=_ENG.wallwet_X, minimum=0.0, maximum=3.0,
-              description="scale of the plant's wall-wetting fraction X"),
-        Field(name="wallwet_tau", type="float", default=_ENG.wallwet_tau, minimum=0.0,
-              maximum=3.0, description="scale of the plant's film time constant τ"),
-        Field(name="Tcool_start", type="float", default=_ENG.Tcool_start, minimum=-40.0,
-              maximum=130.0, description="initial coolant temperature [°C]"),
-        Field(name="internal_step", type="float", default=_ENG.internal_step, minimum=1e-5,
-              maximum=0.01, description="engine integration step [s]; sample_time must be a "
-              "multiple"),
-        Field(name="p_amb", type="float", default=_ENG.p_amb, minimum=50.0, maximum=110.0,
-              description="ambient pressure [kPa]"),
-        Field(name="T_amb", type="float", default=_ENG.T_amb, minimum=-40.0, maximum=50.0,
-              description="ambient temperature [°C]"),
+        Field(name="internal_step", type="float", default=0.001, minimum=1e-5, maximum=0.01,
+              description="engine integration step [s]; sample_time must be a multiple"),
+        _opt("deadtime_scale", "float", "plant injector dead time = scale x ECU table [1.1]",
+             minimum=0.1, maximum=3.0),
+        _opt("wallwet_X", "float", "scale of the plant's wall-wetting fraction X [1.0]",
+             minimum=0.0, maximum=3.0),
+        _opt("wallwet_tau", "float", "scale of the plant's film time constant τ [1.0]",
+             minimum=0.0, maximum=3.0),
+        _opt("Tcool_start", "float", "initial coolant temperature [°C] [90]", minimum=-40.0,
+             maximum=130.0),
+        _opt("A_iac", "float", "idle-air bypass area [mm²] [26]", minimum=0.0, maximum=500.0),
+        _opt("eta_scale", "float", "indicated-efficiency scale [-] [1.112]", minimum=0.1,
+             maximum=3.0),
+        _opt("afr_noise_std", "float", "afr sensor noise s.d. [AFR] [0.03]", minimum=0.0),
+        _opt("map_noise_std", "float", "MAP sensor noise s.d. [kPa] [0.3]", minimum=0.0),
+        _opt("maf_noise_rel", "float", "relative MAF sensor noise s.d. [-] [0.005]",
+             minimum=0.0),
+        _opt("texh_noise_std", "float", "exhaust-temperature noise s.d. [K] [2.0]",
+             minimum=0.0),
+        _opt("p_amb", "float", "ambient pressure [kPa] [101.325]", minimum=50.0, maximum=110.0),
+        _opt("T_amb", "float", "ambient temperature [°C] [25]", minimum=-40.0, maximum=50.0),
     ))
 
 SCENARIO_SCHEMA = Section(

@@ -121,11 +121,15 @@ def test_defaults_are_the_interface_defaults() -> None:
     sc = parse_scenario("name: d\nprofile: identification\n")
     assert sc.samples == 117_230 and sc.sample_time == 0.01 and sc.seed == 0
     assert sc.injection == "in_loop" and sc.noise is True and sc.faults == ()
-    assert sc.ecu.parameters() == {"closed_loop": True, "trim_limit": 0.25, "kp": 0.25,
-                                   "ki_scale": 1.0, "ltft_tau": 30.0, "ltft_enable": True,
-                                   "wallwet_comp": True, "wallwet_X_factor": 0.75,
-                                   "afr_target": 14.7}
-    assert sc.engine.deadtime_scale == 1.1 and sc.engine.internal_step == 0.001
+    # the bench sets the two calibration keys of the issue; the rest stay the FMU's defaults
+    assert sc.ecu.parameters() == {"closed_loop": True, "trim_limit": 0.25}
+    assert sc.engine.parameters() == {"internal_step": 0.001}
+    full = parse_scenario("name: d\nprofile: identification\necu: {kp: 0.3, ltft_enable: false, "
+                          "air_observer: false}\nengine: {deadtime_scale: 1.0, p_amb: 95}\n")
+    assert full.ecu.parameters() == {"closed_loop": True, "trim_limit": 0.25, "kp": 0.3,
+                                     "ltft_enable": False, "air_observer": False}
+    assert full.engine.parameters() == {"internal_step": 0.001, "deadtime_scale": 1.0,
+                                        "p_amb": 95.0}
     assert isinstance(sc.profile, IdentificationProfile)
 
 
@@ -185,3 +189,26 @@ def test_readme_section_matches_declarations() -> None:
     assert section == render_section(), "run: python -m bench.readme"
     for f in SCENARIO_SCHEMA.fields:
         assert f"| `{f.name}` |" in schema_markdown()
+
+
+def test_documented_fmu_defaults_match_the_fmus(fmu_paths) -> None:
+    """Each optional engine/ecu key documents the FMU default in brackets; it must be the start
+    value in the FMU's modelDescription.xml (and the key must be an FMU parameter/input)."""
+    from fmpy import read_model_description
+
+    from bench.scenario import ECU_SECTION, ENGINE_SECTION
+
+    for section, path in [(ENGINE_SECTION, fmu_paths[0]), (ECU_SECTION, fmu_paths[1])]:
+        starts = {v.name: (v.causality, v.start)
+                  for v in read_model_description(str(path)).modelVariables}
+        for f in section.fields:
+            causality, start = starts[f.name]
+            assert causality in ("parameter", "input"), f.name
+            if f.default is None:
+                doc = re.search(r"\[([^\]]+)\]$", f.description)
+                assert doc, f.name
+                value = {"true": True, "false": False}.get(doc.group(1), None)
+                if value is None:
+                    assert float(doc.group(1)) == pytest.approx(float(start)), f.name
+                else:
+                    assert value == (start == "true"), f.name

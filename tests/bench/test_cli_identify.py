@@ -133,3 +133,15 @@ def test_predict_rejects_data_without_model_channels(capsys, dataset_path, tmp_p
     Dataset(channels=("time", "y"), data=np.zeros((10, 2)), metadata={}).write(other)
     assert main(["predict", str(model_path), str(other), "-o", str(tmp_path / "p.csv")]) == 2
     assert "no channel(s) ['u1'" in capsys.readouterr().err
+
+
+def test_identify_with_delay_tests(capsys, dataset_path, tmp_path):
+    rc = main(["identify", str(dataset_path), "-o", str(tmp_path / "m.json"), "--output", "y",
+               "--inputs", ",".join(NAMES), "--basis", "linear", "--delays", "auto",
+               "--max-order", "9", "--json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    fig = json.loads(out.out)
+    assert fig["delays"] == {n: 1 for n in NAMES}
+    assert fig["delay_test"]["delays"] == [1] * 14
+    assert fig["order"] == 7

@@ -17,15 +17,16 @@ MAP_GRID = np.array([35.0, 38.0, 55.0, 80.0])
 # TPS [%] at (RPM_GRID[i], MAP_GRID[j]); output of `python -m bench.calibrate` (steady noise-free
 # map_true, closed loop, Brent root to 1e-3 % TPS).
 TPS_TABLE = np.array([
-    [0.454, 0.993, 3.664, 8.440],
-    [0.910, 1.471, 4.252, 9.236],
-    [4.926, 5.686, 9.469, 16.280],
+    [0.454, 0.993, 3.664, 8.442],
+    [0.910, 1.471, 4.254, 9.235],
+    [4.926, 5.686, 9.468, 16.280],
     [8.951, 9.915, 14.723, 23.417],
     [12.872, 14.038, 19.858, 30.426],
     [16.264, 17.605, 24.312, 36.534],
 ])
 PROVENANCE = ("python -m bench.calibrate, 2026-12-14, engine.fmu sha256 "
-              "764d207164ad873c80ffe16cc6f9d997dd037b30071d2fc138a7cafb7a023c92")
+              "559ac7c240f430c702b97ab2ff8b2fbe2e2d4186834c730ba4a966769b8107bc "
+              "(three FMU revisions that day gave the same table to 2e-3 % TPS)")
 
 
 def base_tps(rpm: float, map_kpa: float) -> float:

@@ -120,7 +120,7 @@ def order_with_without_delays(tc) -> None:
 
 def markov_vs_n(seeds: int, sizes) -> None:
     print("== 3. Markov-parameter relative H2 error vs N (true delays given; AIC order) ==")
-    print(f"mean over {seeds} seeds; 'fed' = u1, u1^2 (the fed-back input), 'other' = the 12 others")
+    print(f"median over {seeds} seeds; 'fed' = u1, u1^2 (the fed-back input), 'other' = the 12 others")
     header = (f"{'loop':<22}{'N':>8} | {'predictor: all':>15}{'fed':>8}{'other':>8}{'order':>7} | "
               f"{'regression: all':>16}{'fed':>8}{'other':>8}{'order':>7}")
     print(header)
@@ -139,7 +139,7 @@ def markov_vs_n(seeds: int, sizes) -> None:
                                  delays=true_delays, correction=corr)
                     vals.append((h2_error(r.model, tc.model), h2_error(r.model, tc.model, FED),
                                  h2_error(r.model, tc.model, others), r.order))
-                row[corr] = np.mean(np.array(vals), axis=0)
+                row[corr] = np.median(np.array(vals), axis=0)
             p, g = row["predictor"], row["regression"]
             print(f"{label:<22}{n:>8} | {p[0]:>15.4f}{p[1]:>8.4f}{p[2]:>8.4f}{p[3]:>7.1f} | "
                   f"{g[0]:>16.4f}{g[1]:>8.4f}{g[2]:>8.4f}{g[3]:>7.1f}")

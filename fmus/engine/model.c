@@ -338,8 +338,11 @@ static void algebraics(ModelData *m, const Ctx *c)
     if (n < 0.2) n = 0.2;
     pb = p_m * 1e-5;
     eta_i = v->eta_scale * 0.558 * (1.0 - 0.392 * exp(-0.36 * log(n))) * (0.9301 + 0.2154 * pb - 0.1657 * pb * pb);
+    /* The two published branches give 0.968 (rich) and 0.9755 (lean) at lambda = 1; the lean one is
+     * scaled by 0.968/0.9755 so that eta_lambda is continuous: a 0.8 % torque step at stoichiometry
+     * makes the dyno speed loop limit-cycle whenever the mixture sits at lambda = 1. */
     if (lam <= 1.0) eta_lam = -1.299 + 3.599 * lam - 1.332 * lam * lam;
-    else eta_lam = -0.0205 + 1.741 * lam - 0.745 * lam * lam;
+    else eta_lam = (0.968 / 0.9755) * (-0.0205 + 1.741 * lam - 0.745 * lam * lam);
     if (eta_lam < 0.0) eta_lam = 0.0;
     /* S3 (Crossley & Cook) MBT: N in rad/s, m_a in g per cylinder per cycle */
     ma = (N > 1.0) ? m->mdot_cyl * 1000.0 * 120.0 / (N * N_CYL) : 0.0;

@@ -254,3 +254,19 @@ def test_texh_rises_with_air_flow(engine_sim):
         settle(engine_sim, tps, rpm, t_fuel=25.0)
         temps.append(engine_sim.get("Texh_true"))
     assert temps[0] < temps[1] < temps[2]
+
+
+def test_torque_continuous_through_stoichiometry(engine_sim):
+    """eta_lambda must be continuous at lambda = 1: a step there makes the dyno loop limit-cycle."""
+    r0 = settle(engine_sim, 15.0, 2000.0, SA=28.0)
+    torques, lams = [], []
+    for k in range(-4, 5):
+        engine_sim.set(fpw=r0["fpw_eff"] * (1.0 + 2e-4 * k) + r0["t_dead"])
+        engine_sim.step(H, 300)
+        torques.append(engine_sim.get("torque"))
+        lams.append(engine_sim.get("lambda_cyl"))
+    assert min(lams) < 1.0 < max(lams)
+    steps = np.abs(np.diff(torques))
+    assert steps.max() < 3 * np.median(steps) + 1e-3, steps  # no jump at the crossing
+    rpm = engine_sim.run(3.0, H, ["rpm"])["rpm"]
+    assert np.ptp(rpm) < 1e-3

@@ -8,7 +8,7 @@ afr model (inputs of Table I), the chosen order, and the model chosen overall
 Data: a dataset written by ``enginebench simulate scenarios/nominal.yaml -o
 /tmp/nominal.csv`` (the default path; another may be given).
 
-Run:  python benchmarks/engine_aic_curves.py [DATA] [--output afr] [--max-order 30]
+Run:  python benchmarks/engine_aic_curves.py [DATA] [--output afr] [--max-order 30] [--max-past-lag 40]
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ def main() -> int:
     ap.add_argument("data", nargs="?", default="/tmp/nominal.csv")
     ap.add_argument("--output", default="afr", help="output channel(s), comma-separated")
     ap.add_argument("--max-order", type=int, default=30)
+    ap.add_argument("--max-past-lag", type=int, default=40)
     args = ap.parse_args()
     ds = read_dataset(args.data)
     outputs = args.output.split(",")
@@ -48,7 +49,8 @@ def main() -> int:
         for delays in ("auto", "none"):
             t0 = time.perf_counter()
             r = identify(data, output_names=outputs, input_names=INPUTS, basis=basis,
-                         delays=delays, max_order=args.max_order, sample_time=st)
+                         delays=delays, max_order=args.max_order, sample_time=st,
+                         max_past_lag=args.max_past_lag)
             results[(basis, delays)] = r
             label = "delays removed" if delays == "auto" else "no delays removed"
             print(f"{basis:<9} {label:<18} order {r.order:>2}  past lag {r.past_lag:>2}  "

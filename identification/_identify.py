@@ -11,15 +11,17 @@ AIC/BIC on the NARX -> CVA between the past and the corrected future (§III)
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from ._basis import Basis
 from ._cva import CvaResult, LaggedMoments, cva
-from ._errors import DataError, IdentificationError
+from ._errors import DataError, IdentifiabilityWarning, IdentificationError
 from ._model import InnovationsModel
 from ._order import OrderSelection, select_order
 
@@ -173,6 +175,38 @@ def _check_finite(arr: np.ndarray, names: Sequence[str], what: str) -> None:
         raise DataError(f"{what} contain NaN or inf in channel(s) {bad}")
 
 
+def _dependent_terms(z: np.ndarray, tol: float = 1e-8) -> list[int]:
+    """Terms whose part not explained by the earlier kept terms has relative variance < tol.
+
+    Sequential Gram-Schmidt on the correlation matrix in the basis order
+    (linear terms first), so it is the higher-degree duplicate that goes.
+    """
+    n = z.shape[0]
+    corr = z.T @ z / n
+    kept: list[int] = []
+    dropped: list[int] = []
+    chol = np.zeros((0, 0))
+    for j in range(corr.shape[0]):
+        c = corr[kept, j]
+        if kept:
+            v = scipy.linalg.solve_triangular(chol, c, lower=True)
+            resid = corr[j, j] - v @ v
+        else:
+            v = np.zeros(0)
+            resid = corr[j, j]
+        if resid < tol * corr[j, j]:
+            dropped.append(j)
+            continue
+        k = len(kept)
+        new = np.zeros((k + 1, k + 1))
+        new[:k, :k] = chol
+        new[k, :k] = v
+        new[k, k] = np.sqrt(resid)
+        chol = new
+        kept.append(j)
+    return dropped
+
+
 # --------------------------------------------------------------- pipeline
 def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names: Sequence[str],
              basis: str | Basis = "linear", criterion: str = "aic",
@@ -278,6 +312,14 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     if const:
         raise DataError(f"input term(s) {const} are constant over the data")
     z = (terms - offset) / scale
+    dependent = _dependent_terms(z)
+    if dependent:
+        warnings.warn(
+            f"input term(s) {[cand.names[j] for j in dependent]} are linear combinations of "
+            "earlier terms over these data (e.g. a channel with few distinct values) and are "
+            "left out", IdentifiabilityWarning, stacklevel=2)
+        kept = [j for j in range(cand.n_terms) if j not in set(dependent)]
+        cand, z, offset, scale = cand.select(kept), z[:, kept], offset[kept], scale[kept]
     y_off = yv.mean(axis=0)
     ys = np.std(yv, axis=0)
     if np.any(ys <= 0):

@@ -207,3 +207,18 @@ def test_truth_recovery_117k_ten_seeds(feedback_gain):
     assert sum(o == 7 for o in orders) >= 9, orders
     assert max(h2) < 0.05, h2
     assert max(abs(r - 1) for r in var_ratio) < 0.02, var_ratio
+
+
+def test_collinear_terms_are_dropped_with_a_warning():
+    from identification import IdentifiabilityWarning
+
+    rng = np.random.default_rng(14)
+    n = 8000
+    u = np.column_stack([rng.choice([12.0, 13.5, 14.0], size=n), rng.uniform(-1, 1, n)])
+    y = np.zeros(n)
+    for t in range(1, n):
+        y[t] = 0.5 * y[t - 1] + 0.3 * u[t - 1, 0] + u[t - 1, 1] ** 2 + 0.1 * rng.standard_normal()
+    with pytest.warns(IdentifiabilityWarning, match=r"\['v\^3'\] are linear combinations"):
+        res = identify(y, u, output_names=["y"], input_names=["v", "x"], basis="cubic",
+                       delays="none", max_order=4)
+    assert res.selected_terms == ("v", "x", "v^2", "x^2", "x^3")

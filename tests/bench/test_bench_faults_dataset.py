@@ -98,6 +98,9 @@ def test_round_trip_is_exact(tmp_path: Path, ext: str) -> None:
     assert dict(back.metadata) == dict(ds.metadata)
     assert back.channels == ds.channels
     assert sorted(os.listdir(tmp_path)) == [f"d{ext}"]  # no temporary left
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's 0600
 
 
 def test_csv_layout(tmp_path: Path) -> None:

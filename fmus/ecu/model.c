@@ -146,7 +146,7 @@ static double pump_coeff(double N, double p)
 /* manifold pressure at which the cylinders draw maf [g/s] (k(p) p is increasing in p): bisection */
 static double p_for_flow(double N, double maf)
 {
-    double lo = 500.0, hi = 200000.0;
+    double lo = 500.0, hi = 2.0e6; /* wide enough for any maf, even an implausible one */
     int i;
     for (i = 0; i < 60; i++) {
         double mid = 0.5 * (lo + hi);

@@ -220,7 +220,8 @@ class FaultModel:
                 du[:, a, k] = d1
                 if d2u is not None:
                     d2u[:, a, a, k] = d2
-        if not (np.all(np.isfinite(ym)) and np.all(np.isfinite(um))):
+        if any(f.kind == "transform" for f in self.faults) and not (
+                np.all(np.isfinite(ym)) and np.all(np.isfinite(um))):
             raise MonitoringError("the fault transformation produced NaN or inf")
         yc = ym - m.output_offset
         w = self._inputs(um)
@@ -247,7 +248,7 @@ class FaultModel:
         direct.append(yc - w @ m.A.T if np.any(m.A) else yc)
         for a in range(d):
             rec = [(Bw_j, dT[:, a, :])] if jt else []
-            dirc = -dT[:, a, :] @ A_j.T
+            dirc = -dT[:, a, :] @ A_j.T if np.any(A_j) else np.zeros((n_s, p))
             if a in dy:
                 idx, d1 = dy[a]
                 rec.append((K[:, [idx]], d1[:, None]))
@@ -303,27 +304,24 @@ class FaultModel:
         if self._monomial:
             ut = np.ascontiguousarray(um.T)
             col = {c: i for i, c in enumerate(m.input_channels)}
-            tmp = np.empty(n)
             for j, (t, dl) in enumerate(zip(m.basis.terms, m.input_delays)):
-                first = True
-                for c, pw in t.powers:
-                    for _ in range(pw):
-                        if first:
-                            tmp[:] = ut[col[c]]
-                            first = False
-                        else:
-                            tmp *= ut[col[c]]
                 dl = min(dl, n)
                 wt[j, :dl] = 0.0
                 dst = wt[j, dl:]
-                if m.term_offset[j] != 0.0:
-                    np.subtract(tmp[:n - dl], m.term_offset[j], out=dst)
-                    if m.term_scale[j] != 1.0:
-                        dst /= m.term_scale[j]
-                elif m.term_scale[j] != 1.0:
-                    np.divide(tmp[:n - dl], m.term_scale[j], out=dst)
+                factors = [ut[col[c], :n - dl] for c, pw in t.powers for _ in range(pw)]
+                if len(factors) == 1:
+                    if m.term_offset[j] != 0.0:
+                        np.subtract(factors[0], m.term_offset[j], out=dst)
+                    else:
+                        dst[:] = factors[0]
                 else:
-                    dst[:] = tmp[:n - dl]
+                    np.multiply(factors[0], factors[1], out=dst)
+                    for f in factors[2:]:
+                        dst *= f
+                    if m.term_offset[j] != 0.0:
+                        dst -= m.term_offset[j]
+                if m.term_scale[j] != 1.0:
+                    dst *= 1.0 / m.term_scale[j]
             return wt.T
         terms = m.basis.evaluate(um)
         for j, dl in enumerate(m.input_delays):
@@ -459,10 +457,10 @@ class FaultModel:
 
 def _score_obs(ev: Evaluation) -> np.ndarray:
     if ev.e.shape[1] == 1:
-        s = -ev.de[:, :, 0] * ev.e
+        s = ev.de[:, :, 0] * -ev.e
     else:
         s = -np.einsum("tap,tp->ta", ev.de, ev.e)
-    s[~ev.used] = 0.0
+    s[:_n_unused(ev.used)] = 0.0
     return s
 
 
@@ -475,5 +473,10 @@ def _information_obs(ev: Evaluation, kind: str) -> np.ndarray:
     if kind == "observed":
         assert ev.d2e is not None
         info = info + np.einsum("tabp,tp->tab", ev.d2e, ev.e)
-    info[~ev.used] = 0.0
+    info[:_n_unused(ev.used)] = 0.0
     return info
+
+
+def _n_unused(used: np.ndarray) -> int:
+    """Length of the unused prefix (the burn-in); ``used`` is always ``prefix False, rest True``."""
+    return int(used.shape[0] - np.count_nonzero(used))

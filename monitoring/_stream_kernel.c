@@ -9,6 +9,8 @@
  * State st: [0] t, x (n), dx (d*n), zring (ring*m), dzring (ring*d*m),
  *   U (d), I (d*d), cring ((window+1)*(d+d*d)).
  * Output per sample (nout = 2 + p + d + d*d): W, W_window, nu, s, I_t.
+ * Returns 0, or r + 1 when sample r holds NaN/inf (samples before it are
+ * processed, the state is left as it was before sample r).
  * The recursions are those of the batch computation (monitoring/_score.py):
  *   nu = y - yoff - H x - A w,  x+ = F x + Bw w + K (y - yoff),
  *   dnu_a = dy_a - H dx_a - A dw_a,  dx_a+ = F dx_a + Bw dw_a + K dy_a.
@@ -81,6 +83,10 @@ int eb_stream_run(const int *ip, const double *dp, double *st, long nsamp,
     for (long r = 0; r < nsamp; ++r) {
         const double *u = Uin + r * nc, *y = Y + r * p;
         double *o = out + r * nout;
+        for (int c = 0; c < nc; ++c)
+            if (!isfinite(u[c])) return (int)(r + 1);
+        for (int k = 0; k < p; ++k)
+            if (!isfinite(y[k])) return (int)(r + 1);
         long t = (long)st[0];
         int slot = (int)(t % ring);
         double *zs = zr + slot * m, *dzs = dzr + (long)slot * d * m;

@@ -151,12 +151,18 @@ class StreamingMonitor:
         self._st = np.zeros(1 + n + d * n + ring * nt + ring * d * nt + d + d * d
                             + (L + 1) * (d + d * d))
         self._nout = 2 + p + d + d * d
-        self._ybuf = np.zeros(p)
-        self._ubuf = np.zeros(nc)
+        self._yarr = (ctypes.c_double * p)()
+        self._uarr = (ctypes.c_double * nc)()
+        self._ybuf = np.frombuffer(self._yarr, dtype=float)
+        self._ubuf = np.frombuffer(self._uarr, dtype=float)
         self._obuf = np.zeros(self._nout)
         self._run = lib.eb_stream_run
-        self._args = (self._ip.ctypes.data, self._dp.ctypes.data, self._st.ctypes.data)
-        self._one = (self._ybuf.ctypes.data, self._ubuf.ctypes.data, self._obuf.ctypes.data)
+        vp = ctypes.c_void_p
+        self._args = (vp(self._ip.ctypes.data), vp(self._dp.ctypes.data), vp(self._st.ctypes.data))
+        # Pre-built ctypes arguments: the per-sample call converts nothing.
+        self._call1 = self._args + (ctypes.c_long(1), vp(ctypes.addressof(self._yarr)),
+                                    vp(ctypes.addressof(self._uarr)), vp(self._obuf.ctypes.data))
+        self._p1 = p == 1
         self._u_off = 1 + n + d * n + ring * nt + ring * d * nt
 
     # ------------------------------------------------------------ updating
@@ -177,14 +183,22 @@ class StreamingMonitor:
             ``W_U`` after this sample (NaN while the information is singular).
         """
         if self.engine == "c":
-            yb = self._ybuf
-            yb[:] = y
-            self._ubuf[:] = u
-            if not (math.isfinite(yb.sum()) and math.isfinite(self._ubuf.sum())):
-                raise MonitoringError(f"sample {int(self._st[0])}: NaN or inf in the data")
-            ip, dp, st = self._args
-            yp, up, op = self._one
-            self._run(ip, dp, st, 1, yp, up, op)
+            try:
+                if self._p1 and isinstance(y, float):
+                    self._yarr[0] = y
+                else:
+                    self._ybuf[:] = y
+                self._uarr[:] = u
+            except (TypeError, ValueError):
+                try:
+                    self._ybuf[:] = y
+                    self._ubuf[:] = u
+                except ValueError:
+                    raise MonitoringError(
+                        f"sample {self.t}: y must have {self.model.n_outputs} value(s) and u "
+                        f"{self._ubuf.size}") from None
+            if self._run(*self._call1):
+                raise MonitoringError(f"sample {self.t}: NaN or inf in the data")
             return float(self._obuf[0])
         out = self._py.step(np.asarray(y, dtype=float).reshape(-1),
                             np.asarray(u, dtype=float).reshape(-1))
@@ -217,7 +231,10 @@ class StreamingMonitor:
             yc = np.ascontiguousarray(y2)
             uc = np.ascontiguousarray(u2)
             ip, dp, st = self._args
-            self._run(ip, dp, st, k, yc.ctypes.data, uc.ctypes.data, out.ctypes.data)
+            rc = self._run(ip, dp, st, k, yc.ctypes.data, uc.ctypes.data, out.ctypes.data)
+            if rc:
+                raise MonitoringError(f"sample {self.t}: NaN or inf in the data "
+                                      f"(row {rc - 1} of the chunk)")
             if k:
                 self._obuf[:] = out[-1]
         else:

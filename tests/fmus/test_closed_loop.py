@@ -113,3 +113,21 @@ def test_tip_in_wall_wetting_signature(engine_sim, ecu_sim, coupled):
     assert off["lambda_cyl"][-1] == pytest.approx(1.0, abs=0.03)  # the film tail has decayed
     # the lean excursion reaches the sensor one transport delay later
     assert np.argmax(off["afr_true"] > 15.5) > np.argmax(off["lambda_cyl"] > 1.05) + 10
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.1])
+def test_voltage_step_open_loop(engine_sim, ecu_sim, coupled, scale):
+    """Check 13: matched dead time -> a 14 -> 12 V step moves afr by < 0.02; with the plant/ECU
+    mismatch factor m the lean shift is the dead-time error (m - 1) dt_dead over fpw_eff."""
+    engine_sim.start(**CRUISE, noise_enable=False, deadtime_scale=scale, VIgnition=14.0)
+    ecu_sim.start(maf=engine_sim.get("maf"), rpm=engine_sim.get("rpm"), map=engine_sim.get("map"),
+                  closed_loop=False, VIgnition=14.0)
+    volts = lambda t: {"VIgnition": 14.0 if t < 5.0 - 1e-9 else 12.0}
+    r = coupled(engine_sim, ecu_sim, 10.0, ["afr", "fpw_eff"], engine_inputs=volts, ecu_inputs=volts)
+    before, after = r["afr"][499], r["afr"][-1]
+    shift_expected = 14.7 * (scale - 1.0) * (1.040 - 0.797) / r["fpw_eff"][-1]
+    if scale == 1.0:
+        assert abs(after - before) < 0.02
+    else:
+        assert after - before == pytest.approx(shift_expected, abs=0.01)
+        assert after - before > 0.03

@@ -212,3 +212,40 @@ def test_documented_fmu_defaults_match_the_fmus(fmu_paths) -> None:
                     assert float(doc.group(1)) == pytest.approx(float(start)), f.name
                 else:
                     assert value == (start == "true"), f.name
+
+
+def _numeric_fields():
+    from bench.scenario import ECU_SECTION, ENGINE_SECTION, IDENTIFICATION_SECTION
+
+    for prefix, section in [("ecu", ECU_SECTION), ("engine", ENGINE_SECTION),
+                            ("profile", IDENTIFICATION_SECTION)]:
+        for f in section.fields:
+            if f.type in ("int", "float") and (f.minimum is not None or f.maximum is not None):
+                yield prefix, f
+
+
+@pytest.mark.parametrize("prefix,f", list(_numeric_fields()),
+                         ids=lambda x: x if isinstance(x, str) else x.name)
+def test_every_declared_bound_is_enforced(prefix: str, f: Field) -> None:
+    """Meta-test over the declaration table: a value just outside each bound is rejected with
+    the field's path and line; the type is enforced (a string is rejected)."""
+    head = "name: b\n" + ("profile: identification\n" if prefix != "profile" else "")
+    opener = "profile:\n  kind: identification\n" if prefix == "profile" else f"{prefix}:\n"
+
+    def text(v: str) -> str:
+        return head + opener + f"  {f.name}: {v}\n"
+
+    line = 4  # the field's own line in both layouts
+    bad = []
+    if f.minimum is not None:
+        bad.append(f.minimum - (0 if f.exclusive_minimum else 1))
+    if f.maximum is not None:
+        bad.append(f.maximum + (0 if f.exclusive_maximum else 1))
+    for value in bad:
+        shown = int(value) if f.type == "int" else float(value)
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(text(repr(shown)), "b.yaml")
+        assert (info.value.line, info.value.field) == (line, f"{prefix}.{f.name}")
+        assert "out of range" in str(info.value)
+    with pytest.raises(ScenarioError, match=f"expected {f.type}"):
+        parse_scenario(text("'12'"), "b.yaml")

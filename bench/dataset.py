@@ -83,6 +83,20 @@ class Dataset:
         except ValueError:
             raise KeyError(f"no channel {name!r}; channels: {', '.join(self.channels)}") from None
 
+    def summary(self) -> str:
+        """A few lines: size, provenance and per-channel min / mean / max."""
+        m = self.metadata
+        lines = [f"Dataset {m.get('scenario_name', '?')!r}: {self.n_samples} samples x "
+                 f"{len(self.channels)} channels, seed {m.get('seed', '?')}, "
+                 f"injection {m.get('injection', '?')}"]
+        if self.n_samples:
+            lo, mean, hi = (np.nanmin(self.data, 0), np.nanmean(self.data, 0),
+                            np.nanmax(self.data, 0))
+            width = max(len(c) for c in self.channels)
+            lines += [f"  {c:<{width}}  min {a:12.6g}  mean {b:12.6g}  max {d:12.6g}"
+                      for c, a, b, d in zip(self.channels, lo, mean, hi)]
+        return "\n".join(lines)
+
     def identical(self, other: Dataset) -> bool:
         """Same channels and bit-identical data (NaNs included); metadata is not compared."""
         return (self.channels == other.channels and self.data.shape == other.data.shape

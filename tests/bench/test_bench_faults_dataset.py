@@ -123,6 +123,9 @@ def test_dataset_is_immutable_and_validated() -> None:
     with pytest.raises(ValueError, match="JSON"):
         Dataset(channels=("a",), data=np.zeros((3, 1)), metadata={"x": object()})
     assert ds.column("afr").shape == (500,)
+    text = ds.summary().splitlines()
+    assert text[0] == "Dataset 's': 500 samples x 4 channels, seed 5, injection ?"
+    assert len(text) == 5 and text[2].split()[0] == "afr"
     with pytest.raises(KeyError, match="no channel"):
         ds.column("nope")
 

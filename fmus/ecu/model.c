@@ -206,7 +206,7 @@ static void task(ModelData *m, int update)
         }
         k_obs = pump_coeff(N, m->p_obs);
         mcyl = v->air_observer ? k_obs * m->p_obs * 1e3 : maf;
-        v->map_est = m->p_obs * 1e-3;
+        v->map_est = v->air_observer ? m->p_obs * 1e-3 : map; /* no observer: report the measurement */
     }
     v->maf_cyl_est = mcyl;
     m_air = mcyl * 120.0 / (N * N_CYL);                  /* [g] per cylinder per cycle */

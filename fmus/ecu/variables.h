@@ -34,5 +34,5 @@ VAR(Real, t_dead_ecu, 108, output, discrete, calculated, 0.0, "ms", "(added) ECU
 VAR(Real, theta, 109, output, discrete, calculated, 0.0, "s", "(added) ECU loop dead time estimate t_d(N) + tau_s (2.2)")
 VAR(Real, m_film_est, 110, output, discrete, calculated, 0.0, "g", "(added) ECU film-mass estimate (1.5)")
 VAR(Real, maf_cyl_est, 112, output, discrete, calculated, 0.0, "g/s", "(added) ECU estimate of the cylinder air flow used for fuelling")
-VAR(Real, map_est, 113, output, discrete, calculated, 0.0, "kPa", "(added) manifold pressure state of the ECU air observer")
+VAR(Real, map_est, 113, output, discrete, calculated, 0.0, "kPa", "(added) manifold pressure state of the ECU air observer (the map input when air_observer is false)")
 VAR(Integer, ltft_cell, 111, output, discrete, calculated, 0, "", "(added) index of the active LTFT cell")

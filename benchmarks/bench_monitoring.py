@@ -13,12 +13,19 @@ parameters (afr bias, fpw gain).  Prints:
 
 from __future__ import annotations
 
-import argparse
-import sys
-import time
-from pathlib import Path
+import os
 
-import numpy as np
+# Single-threaded BLAS for the setup (simulation): on 2 shared cores OpenBLAS threads make one
+# small matmul cost ~40 ms.  The monitoring hot path itself calls no BLAS.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

@@ -111,10 +111,11 @@ class Slave:
 
     Notes
     -----
-    Lifecycle: ``open()`` (extract, load, instantiate) -> for each run ``setup()``,
-    ``set_values(...)``, ``enter_initialization()``, ``exit_initialization()``, stepping,
-    ``terminate()``; a further run starts with ``reset()`` (done by ``setup`` when needed) ->
-    ``close()`` (terminate if needed, free the instance, unload, delete the extracted files).
+    Lifecycle: ``open()`` (extract, load, instantiate, once) -> for each run ``setup()``
+    (``fmi2Terminate`` / ``fmi2Reset`` first when the instance has run or failed before, then
+    ``fmi2SetupExperiment``), ``set_values(...)``, ``enter_initialization()``,
+    ``exit_initialization()``, stepping through :meth:`raw`, ``terminate()`` -> ``close()``
+    (terminate if needed, free the instance, unload, delete the extracted files).
     """
 
     def __init__(self, fmu: str | Path, instance_name: str) -> None:

@@ -66,9 +66,10 @@ class IdentificationResult:
     order : int
         Chosen state order.
     delays : dict of str to int
-        Estimated (or given) delay of each selected term, in samples: the lag
-        of its first effect on the outputs.  The model's delay blocks hold
-        ``max(delay - 1, 0)`` (one sample stays in the state-space part).
+        Estimated (or given) delay of each input channel, in samples: the
+        lag of its first effect on the outputs.  A term's delay block in the
+        model is ``max(d - 1, 0)`` with ``d`` the smallest delay of its
+        channels (one sample stays in the state-space part).
     aic : list of (int, float)
         Criterion per order (named ``aic`` also when the criterion is BIC).
     criterion : str
@@ -112,10 +113,12 @@ class IdentificationResult:
             f"{self.n_samples} samples",
             "innovation covariance: " + np.array2string(self.innovation_covariance, precision=6),
             "",
-            f"{'term':<24}{'delay':>6}{'block':>7}",
+            "delays (samples): " + ", ".join(f"{c} {d}" for c, d in self.delays.items()),
+            "",
+            f"{'term':<24}{'block':>6}",
         ]
         for name, d in zip(m.basis.names, m.input_delays):
-            lines.append(f"{name:<24}{self.delays.get(name, d + 1):>6}{d:>7}")
+            lines.append(f"{name:<24}{d:>6}")
         lines.append("")
         lines.append(self.order_selection.summary())
         return "\n".join(lines)
@@ -229,18 +232,21 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         ``cross`` terms by leaps and bounds with ``criterion`` on the NARX.
     criterion : {"aic", "bic"}
         For the state order, the past lag and the term selection.
-    delays : "auto", "none", sequence of int or mapping of term to int
-        ``"auto"``: likelihood-ratio tests at level ``alpha``; ``"none"``:
-        no delay removed (every term delay 1); otherwise the delay of every
-        term (first lag at which it acts, >= 1).
+    delays : "auto", "none", sequence of int or mapping of input to int
+        Delay of each raw input channel (the first lag at which it acts on
+        the outputs, >= 1).  ``"auto"``: sequential likelihood-ratio tests
+        on a NARX of the standardised channels (§II); ``"none"``: no delay
+        removed (every channel delay 1); otherwise the delays, in the order
+        of ``input_names``.  A basis term takes the smallest delay of the
+        channels it uses (``TPS*rpm``: min of the two).
     max_order : int
         Largest state order scored (capped by what the data support).
     past_lag : int, optional
         CVA past; default by AIC of ARX fits up to ``max_past_lag``.
     alpha : float
-        Level of the sequence of delay tests of one term: each of its
+        Level of the sequence of delay tests of one input: each of its
         ``max_delay - 1`` sequential LR tests (lags 1, 2, ...) runs at
-        ``alpha / (max_delay - 1)`` (Bonferroni), so a term is declared
+        ``alpha / (max_delay - 1)`` (Bonferroni), so an input is declared
         too early with probability at most ``alpha`` whatever its delay.
     sample_time : float
         Seconds per sample (stored in the model).
@@ -327,12 +333,14 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     yc = yv - y_off
     timings["basis"] = time.perf_counter() - t_start
 
-    # ---- delays (first lag of effect, >= 1)
+    # ---- delays per input channel (first lag of effect, >= 1); a term takes the
+    # smallest delay of the channels it uses
     t0 = time.perf_counter()
     delay_test = None
+    nch = len(input_names)
     if isinstance(delays, str):
         if delays == "none":
-            term_delays = [1] * cand.n_terms
+            chan_delays = [1] * nch
         elif delays == "auto":
             from ._delays import estimate_delays
 
@@ -340,26 +348,29 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
             if md < 1:
                 raise IdentificationError(f"max_delay must be >= 1; got {max_delay}")
             n_tests = max(md - 1, 1)
-            delay_test = estimate_delays(yc, z, na=narx_lags, nb=md + narx_lags // 2,
+            u_std = (uv - uv.mean(axis=0)) / uv.std(axis=0)
+            delay_test = estimate_delays(yc, u_std, na=narx_lags, nb=md + narx_lags // 2,
                                          alpha=alpha / n_tests, max_delay=md, first_lag=1,
-                                         names=cand.names, output_names=output_names)
-            term_delays = [int(d) for d in delay_test.delays]
+                                         names=input_names, output_names=output_names)
+            chan_delays = [int(d) for d in delay_test.delays]
         else:
             raise IdentificationError(
                 f"delays must be 'auto', 'none' or a sequence of int; got {delays!r}")
     elif isinstance(delays, Mapping):
-        missing = [n for n in cand.names if n not in delays]
+        missing = [c for c in input_names if c not in delays]
         if missing:
-            raise IdentificationError(f"delays: no delay given for term(s) {missing}")
-        term_delays = [int(delays[n]) for n in cand.names]
+            raise IdentificationError(f"delays: no delay given for input(s) {missing}")
+        chan_delays = [int(delays[c]) for c in input_names]
     else:
-        term_delays = [int(d) for d in delays]
-        if len(term_delays) != cand.n_terms:
+        chan_delays = [int(d) for d in delays]
+        if len(chan_delays) != nch:
             raise IdentificationError(
-                f"delays must give {cand.n_terms} values (one per term {list(cand.names)}); "
-                f"got {len(term_delays)}")
-    if any(d < 0 for d in term_delays):
-        raise IdentificationError(f"delays must be >= 0; got {term_delays}")
+                f"delays must give {nch} values (one per input {list(input_names)}); "
+                f"got {len(chan_delays)}")
+    if any(d < 0 for d in chan_delays):
+        raise IdentificationError(f"delays must be >= 0; got {chan_delays}")
+    chan_index = {c: i for i, c in enumerate(input_names)}
+    term_delays = [min(chan_delays[chan_index[c]] for c in t.channels) for t in cand.terms]
     blocks = [max(d - 1, 0) for d in term_delays]
     timings["delays"] = time.perf_counter() - t0
 
@@ -401,7 +412,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     timings["order"] = time.perf_counter() - t0
     est = sel.chosen
     names = sel_basis.names
-    delay_map = {names[i]: term_delays[j] for i, j in enumerate(keep)}
+    delay_map = dict(zip(input_names, chan_delays))
     info = {
         "criterion": criterion,
         "criterion_curve": sel.curve(),

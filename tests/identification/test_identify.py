@@ -119,7 +119,7 @@ def test_auto_basis_selects_the_terms_that_act():
     for t in range(2, n):
         y[t] = 0.7 * y[t - 1] + u[t - 1, 0] + 0.8 * u[t - 2, 1] ** 2 + e[t]
     res = identify(y, u, output_names=["y"], input_names=["a", "b"], basis="auto",
-                   delays=[1] * 7, max_order=6)
+                   delays=[1, 1], max_order=6)
     assert "a" in res.selected_terms and "b^2" in res.selected_terms
     assert len(res.selected_terms) < 7
     assert res.subset is not None

@@ -192,3 +192,20 @@ def test_permission_denied_dir_leaves_nothing(tmp_path: Path,
     with pytest.raises(OutputError, match="Permission denied"):
         _dataset().write(tmp_path / "d.parquet")
     assert list(tmp_path.iterdir()) == []
+
+
+@settings(max_examples=30, deadline=None)
+@given(values=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=3,
+                       max_size=60))
+def test_csv_round_trip_is_bit_exact_for_any_float(values: list[float],
+                                                   tmp_path_factory: pytest.TempPathFactory
+                                                   ) -> None:
+    n = len(values) // 3
+    data = np.array(values[: 3 * n]).reshape(n, 3)
+    ds = Dataset(channels=("a", "b", "c"), data=data, metadata={"k": 1})
+    back = read_dataset(ds.write(tmp_path_factory.mktemp("rt") / "d.csv"))
+    # text keeps every bit of every non-NaN value (sign of zero included); a NaN stays a NaN
+    # (its payload bits are not representable in CSV)
+    nan = np.isnan(ds.data)
+    assert np.array_equal(np.isnan(back.data), nan)
+    assert np.array_equal(back.data[~nan].view(np.uint64), ds.data[~nan].view(np.uint64))

@@ -255,7 +255,10 @@ def _identification(p: IdentificationProfile, n: int, h: float, seeds: Seeds) ->
         exc = slice(a + n_settle, a + n_block)
         u[block, 0] = _ramp(prev_tps, tps, n_ramp, n_block)
         u[block, 1] = _ramp(prev_rpm, rpm, n_ramp, n_block)
-        u[exc, 0] += aprbs(g_tps, n_exc, p.tps_amplitude * sym, hold(p.tps_hold))
+        # TPS levels span [base - A, base + A] cut to [0, 100] % and re-spread evenly, so a
+        # low-load point keeps all its distinct levels instead of piling clipped ones at 0 %.
+        lo, hi = max(0.0, tps - p.tps_amplitude), min(100.0, tps + p.tps_amplitude)
+        u[exc, 0] = aprbs(g_tps, n_exc, np.linspace(lo, hi, p.levels), hold(p.tps_hold))
         u[exc, 3] = aprbs(g_sa, n_exc, p.sa_amplitude * sym, hold(p.sa_hold))
         u[exc, 4] = 1.0 + aprbs(g_fuel, n_exc, p.fuel_amplitude * sym, hold(p.fuel_hold))
         u[exc, 2] = aprbs(g_vign, n_exc, np.asarray(p.vignition_levels), hold(p.vignition_hold))

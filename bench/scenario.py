@@ -172,7 +172,8 @@ IDENTIFICATION_SECTION = Section(
         Field(name="levels", type="int", default=_ID.levels, minimum=5, maximum=7,
               description="APRBS amplitude levels (multi-level, never binary)"),
         Field(name="tps_amplitude", type="float", default=_ID.tps_amplitude, minimum=0.0,
-              maximum=20.0, description="TPS APRBS half-range [% abs]"),
+              maximum=20.0, description="TPS APRBS half-range [% abs]; levels cut at 0 % and "
+              "re-spread evenly at low-load points"),
         _hold("tps_hold", _ID.tps_hold, "TPS"),
         Field(name="sa_amplitude", type="float", default=_ID.sa_amplitude, minimum=0.0,
               maximum=15.0, description="spark-offset APRBS half-range [deg]"),

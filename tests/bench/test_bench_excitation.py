@@ -93,6 +93,9 @@ def test_low_cross_correlation(ident: np.ndarray) -> None:
 def test_aprbs_is_multilevel_not_binary(ident: np.ndarray) -> None:
     for w in _windows(P):
         seg = ident[w]
+        tps = np.unique(seg[:, 0])
+        assert tps.size == P.levels and tps.min() >= 0.0  # never clipped onto one level
+        assert np.allclose(np.diff(tps), np.diff(tps)[0])  # evenly spread
         sa = np.unique(np.round(seg[:, 3], 9))
         fuel = np.unique(np.round(seg[:, 4], 9))
         assert 3 <= sa.size <= P.levels and 3 <= fuel.size <= P.levels
@@ -117,7 +120,7 @@ def test_layout_follows_section_4(ident: np.ndarray) -> None:
         visited.add((rpm, maps[0]))
         seg = ident[w]
         assert np.all(np.abs(seg[:, 1] - rpm) <= P.rpm_amplitude + 1e-9)
-        assert np.all(np.abs(seg[:, 0] - np.clip(tps, 0, 100)) <= P.tps_amplitude + 1e-9)
+        assert np.all(np.abs(seg[:, 0] - tps) <= P.tps_amplitude + 1e-9)
         assert np.all(np.abs(seg[:, 3]) <= P.sa_amplitude + 1e-12)
         assert np.all(np.abs(seg[:, 4] - 1) <= P.fuel_amplitude + 1e-12)
     assert len(visited) == 15  # every grid point exactly once

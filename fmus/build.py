@@ -37,7 +37,7 @@ from typing import Iterator, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 __all__ = ["FmuBuildError", "FMU_NAMES", "ensure_fmu", "fmu_output_dir", "sha256_of", "parse_variables",
-           "Variable", "main"]
+           "model_description_xml", "Variable", "main"]
 
 FMU_NAMES: tuple[str, ...] = ("engine", "ecu")
 _HERE = pathlib.Path(__file__).resolve().parent
@@ -321,7 +321,10 @@ def fmu_output_dir() -> pathlib.Path:
     except OSError:
         pass
     d = pathlib.Path.home() / ".cache" / "enginebench" / "fmus"
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise FmuBuildError(f"no writable FMU output directory ({local} and {d}): {e}") from e
     return d
 
 
@@ -356,7 +359,10 @@ def _is_stale(fmu: pathlib.Path, sources: Sequence[pathlib.Path], guid: str) -> 
 
 
 def _fmi_include_dir() -> pathlib.Path:
-    import fmpy
+    try:
+        import fmpy
+    except ImportError as e:
+        raise FmuBuildError(f"FMPy is needed for the FMI 2.0 headers (fmpy/c-code): {e}") from e
     d = pathlib.Path(os.path.dirname(fmpy.__file__)) / "c-code"
     if not (d / "fmi2Functions.h").exists():
         raise FmuBuildError(f"FMI 2.0 headers not found in {d} (FMPy installation incomplete?)")
@@ -438,9 +444,12 @@ def ensure_fmu(name: str, *, force: bool = False) -> pathlib.Path:
     fmu = out / f"{name}.fmu"
     if not force and not _is_stale(fmu, sources, guid):
         return fmu
-    with _locked(out / f".{name}.lock"):
-        if force or _is_stale(fmu, sources, guid):
-            _build(name, out, sources, guid)
+    try:
+        with _locked(out / f".{name}.lock"):
+            if force or _is_stale(fmu, sources, guid):
+                _build(name, out, sources, guid)
+    except OSError as e:
+        raise FmuBuildError(f"building the {name} FMU in {out} failed: {e}") from e
     return fmu
 
 

@@ -290,3 +290,18 @@ def test_slave_reports_unusable_fmu_files(tmp_path, monkeypatch: pytest.MonkeyPa
     with pytest.raises(BenchError, match="cannot read FMU"):
         Slave(junk, "engine").open()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["junk.fmu"]  # extraction removed
+
+
+def test_extreme_throttle_stays_finite(bench: Bench, scenario) -> None:
+    """§5.20 on the coupled bench: closed throttle, WOT, then a tip-out to idle (brief fuel cut),
+    with noise: every channel finite, fpw = 0 only in the tip-out, MAP low at closed throttle."""
+    d = bench.run(scenario("profile: {kind: steps, steps: [{time: 0, rpm: 2000, TPS: 12}, "
+                           "{time: 5, TPS: 0}, {time: 10, TPS: 100}, {time: 15, TPS: 0, "
+                           "rpm: 700}]}\n", duration=20.0, noise=True))
+    assert np.isfinite(d.data).all()
+    t = d.column("time")
+    overrun = (t > 6.0) & (t < 10.0)
+    assert d.column("map")[overrun].max() < 40.0
+    assert d.column("map")[(t > 12.0) & (t < 15.0)].mean() > 90.0  # WOT: near ambient
+    cut = t[d.column("fpw") == 0.0]
+    assert cut.size > 0 and cut.min() >= 15.0 and cut.max() < 16.0

@@ -114,11 +114,14 @@ def glr_statistic(s: np.ndarray, info: np.ndarray, max_window: int,
     if not (1 <= min_window <= max_window):
         raise MonitoringError(
             f"need 1 <= min_window <= max_window; got {min_window}, {max_window}")
-    n = s.shape[0]
+    n, d = s.shape
     cU = np.concatenate([np.zeros((1,) + s.shape[1:]), np.cumsum(s, axis=0)])
     cI = np.concatenate([np.zeros((1,) + info.shape[1:]), np.cumsum(info, axis=0)])
     best = np.full(n, -np.inf)
     onset = np.full(n, -1, dtype=np.int64)
+    if d <= 2:
+        _glr_small(cU, cI, n, d, min_window, max_window, best, onset)
+        return np.where(np.isfinite(best), best, np.nan), onset
     for length in range(min_window, min(max_window, n) + 1):
         # segments ending at t = length-1 .. n-1 start at k = t - length + 1
         w = quad_inv(cU[length:] - cU[:n + 1 - length], cI[length:] - cI[:n + 1 - length])
@@ -129,6 +132,35 @@ def glr_statistic(s: np.ndarray, info: np.ndarray, max_window: int,
         np.copyto(onset[length - 1:], np.arange(n + 1 - length), where=better)
     stat = np.where(np.isfinite(best), best, np.nan)
     return stat, onset
+
+
+def _glr_small(cU, cI, n, d, lo_len, hi_len, best, onset) -> None:
+    """GLR for d <= 2 on contiguous 1-D cumulative sums (same rule as :func:`quad_inv`)."""
+    u0 = np.ascontiguousarray(cU[:, 0])
+    a_ = np.ascontiguousarray(cI[:, 0, 0])
+    if d == 2:
+        u1 = np.ascontiguousarray(cU[:, 1])
+        b_ = np.ascontiguousarray(cI[:, 0, 1])
+        c_ = np.ascontiguousarray(cI[:, 1, 1])
+    ks = np.arange(n + 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for length in range(lo_len, min(hi_len, n) + 1):
+            m = n + 1 - length
+            a = a_[length:] - a_[:m]
+            x = u0[length:] - u0[:m]
+            if d == 1:
+                w = np.where(a > 0, x * x / a, -np.inf)
+            else:
+                b = b_[length:] - b_[:m]
+                c = c_[length:] - c_[:m]
+                y = u1[length:] - u1[:m]
+                det = a * c - b * b
+                ok = (a > 0) & (c > 0) & (det > SINGULAR_TOL * a * c)
+                w = np.where(ok, (c * x * x - 2 * b * x * y + a * y * y) / det, -np.inf)
+            tail = best[length - 1:]
+            better = w > tail
+            np.copyto(tail, w, where=better)
+            np.copyto(onset[length - 1:], ks[:m], where=better)
 
 
 def projected_statistics(U: np.ndarray, info: np.ndarray, joint: np.ndarray) -> np.ndarray:

@@ -137,7 +137,16 @@ def input_bias(channel: str, *, name: str | None = None) -> Fault:
 
 
 def input_gain(channel: str, *, name: str | None = None) -> Fault:
-    """Gain ``gamma`` on a raw input: the engine sees ``gamma * u_c``; theta0 = 1 (eqs. 15-17)."""
+    """Gain ``gamma`` on a raw input: the engine sees ``gamma * u_c``; theta0 = 1 (eqs. 15-17).
+
+    Recorded data ``u_c / gamma*`` (the paper's simulated clog, fpw / 0.7)
+    have the true parameter ``gamma*``: the score points below one, the
+    one-step estimate ``1 + I^-1 U`` is near ``gamma*`` and, to first order,
+    ``W_U`` grows with slope ``(gamma* - 1)^2 I_s``.  Through a term like
+    ``(gamma fpw)^2`` the log-likelihood is not quadratic in ``gamma``, so
+    the measured slope departs from that first-order value (§VII: 0.25
+    measured against 0.117).
+    """
     return Fault(name=name or f"gain[{channel}]", kind="input_gain", channel=channel,
                  null_value=1.0, on_output=False)
 

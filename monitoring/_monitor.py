@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -27,7 +28,7 @@ import scipy.stats
 
 from identification import InnovationsModel
 
-from ._errors import MonitoringError
+from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault
 from ._score import FaultModel, _information_obs, _score_obs
 from ._stats import (
@@ -41,6 +42,8 @@ from ._stats import (
 )
 
 __all__ = ["monitor", "MonitorResult", "Detection", "OutlierReport", "check_information"]
+
+NEAR_SINGULAR_TOL = 1e-6
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -295,8 +298,10 @@ def check_information(info: np.ndarray, faults: Sequence[Fault]) -> None:
     """Raise :class:`MonitoringError` naming the faults the data cannot see.
 
     A fault with zero information, or a set whose information matrix is
-    singular (condition of the correlation form beyond ``1 / SINGULAR_TOL``),
-    makes ``W_U`` undefined.
+    singular (smallest eigenvalue of the correlation form below
+    ``SINGULAR_TOL = 1e-10``), makes ``W_U`` undefined: error.  Below
+    ``NEAR_SINGULAR_TOL = 1e-6`` a :class:`SingularInformationWarning` is
+    issued (the joint test is fine, the projected tests have no power).
     """
     d = info.shape[0]
     diag = np.diag(info)
@@ -310,11 +315,16 @@ def check_information(info: np.ndarray, faults: Sequence[Fault]) -> None:
         sd = np.sqrt(diag)
         corr = info / np.outer(sd, sd)
         w, v = np.linalg.eigh(corr)
+        involved = [faults[i].description for i in np.flatnonzero(np.abs(v[:, 0]) > 0.1)]
         if w[0] <= SINGULAR_TOL:
-            involved = [faults[i].description for i in np.flatnonzero(np.abs(v[:, 0]) > 0.1)]
             raise MonitoringError(
                 f"singular information: faults {involved} are not distinguishable on these "
                 f"data (smallest eigenvalue of the information correlation {w[0]:.3g})")
+        if w[0] <= NEAR_SINGULAR_TOL:
+            warnings.warn(
+                f"nearly singular information: faults {involved} are barely distinguishable "
+                f"(smallest eigenvalue of the information correlation {w[0]:.3g}); the "
+                "projected tests have little power", SingularInformationWarning, stacklevel=3)
 
 
 def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: np.ndarray, *,

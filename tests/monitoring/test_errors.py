@@ -101,3 +101,16 @@ def test_statistics_are_never_silently_nan(data):
     assert np.all(np.isfinite(res.W_U[first:]))
     assert np.all(np.isfinite(res.W_window[first + 1:]))
     assert np.isfinite(res.statistic) and np.isfinite(res.pvalue)
+
+
+def test_nearly_singular_information_warns_and_singular_raises():
+    from monitoring import SingularInformationWarning
+    from monitoring._monitor import check_information
+
+    faults = [output_bias("y"), input_gain("b")]
+    near = np.array([[1.0, 1 - 1e-8], [1 - 1e-8, 1.0]]) * 50.0
+    with pytest.warns(SingularInformationWarning, match="barely distinguishable"):
+        check_information(near, faults)
+    with pytest.raises(MonitoringError, match="not distinguishable"):
+        check_information(np.ones((2, 2)), faults)
+    check_information(np.array([[2.0, 0.5], [0.5, 1.0]]), faults)  # fine: no warning

@@ -187,3 +187,22 @@ def test_time_varying_startup_matches_plain_kalman_loop():
     h = 1e-5
     fd = (fm.loglike(y, u, [h, 1]) - fm.loglike(y, u, [-h, 1])) / (2 * h)
     assert fm.score(y, u)[0] == pytest.approx(fd, rel=1e-6)
+
+
+def test_monitor_with_observed_information_and_time_varying_startup():
+    import warnings
+
+    from monitoring import monitor
+
+    model = linear_model(quadratic=True)
+    y, u = _data(model, n=400, seed=12)
+    faults = [output_bias("y"), input_gain("b")]
+    res = monitor(model, faults, y, u, information="observed")
+    fm = FaultModel(model, faults)
+    J = fm.information(y, u, kind="observed")
+    U = fm.score(y, u)
+    assert res.statistic == pytest.approx(U @ np.linalg.solve(J, U), rel=1e-10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tv = monitor(model, faults, y, u, initial_covariance=np.eye(3) * 0.5)
+    assert tv.burn_in == 0 and np.isfinite(tv.statistic)

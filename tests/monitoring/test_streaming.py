@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from _systems import inputs, linear_model
+from identification import Basis, InnovationsModel
 from monitoring import (
+    MonitoringError,
+    SingularInformationWarning,
     StreamingMonitor,
     input_bias,
     input_gain,
@@ -90,3 +96,36 @@ def test_streaming_speed_figure():
         sm.update(yl[t], ul[t])
     rate = 20000 / (time.perf_counter() - t0)
     assert rate > 30000, rate
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 6), delays=st.lists(
+    st.integers(0, 4), min_size=4, max_size=4), d=st.integers(1, 3))
+def test_streaming_equals_batch_on_random_models(seed, n, delays, d):
+    rng = np.random.default_rng(seed)
+    basis = Basis.polynomial(["a", "b"], degree=2)
+    phi = rng.standard_normal((n, n))
+    phi *= 0.9 / max(1e-9, np.max(np.abs(np.linalg.eigvals(phi))))
+    K = rng.standard_normal((n, 1)) * 0.3
+    H = rng.standard_normal((1, n))
+    # Keep the predictor stable (F = Phi - K H) by shrinking K if needed.
+    while np.max(np.abs(np.linalg.eigvals(phi - K @ H))) >= 0.95:
+        K *= 0.5
+    model = InnovationsModel(
+        Phi=phi, G=rng.standard_normal((n, 4)), H=H,
+        A=np.where(np.array(delays) == 0, rng.standard_normal(4), 0.0)[None],
+        K=K, R=np.array([[0.3]]), output_names=("y",), basis=basis,
+        input_delays=tuple(delays), term_offset=rng.standard_normal(4),
+        term_scale=1 + rng.random(4), output_offset=np.array([1.0]))
+    u = 1 + 0.5 * rng.standard_normal((120, 2))
+    y = model.simulate(u, rng=rng, noise=True)
+    faults = FAULTS[:d]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularInformationWarning)
+            res = monitor(model, faults, y, u, burn_in=5)
+    except MonitoringError:
+        return  # a random model whose information is singular: not a streaming question
+    sm = StreamingMonitor(model, faults, burn_in=5)
+    out = sm.update_many(y, u)
+    assert _rel(out["W_U"], res.W_U) < 1e-9

@@ -85,6 +85,22 @@ def speed(repeats: int) -> None:
         return res, select_order(res, y, w, max_order=30)
 
     t_cva, (res, sel) = best_of(cva_and_curve, repeats)
+    # the same AIC with the state-regression residual in place of the model's own innovations
+    from identification._order import estimate_system
+
+    n_e = sel.n_effective
+    resid_aic = [n_e * np.log(np.linalg.det(estimate_system(res, k).R)) + 2 * sel.n_parameters[k - 1]
+                 for k in sel.orders]
+    k_resid = sel.orders[int(np.argmin(resid_aic))]
+    fresh = simulate_truth(50000, rng=998)
+    fy, fw = advanced(fresh)
+    from identification._order import one_step_innovations
+
+    v_own = one_step_innovations(sel.chosen, fy, fw)[500:].var()
+    v_res = one_step_innovations(sel.estimates[k_resid - 1], fy, fw)[500:].var()
+    print(f"AIC on the models' own innovations picks order {sel.order} (fresh one-step variance "
+          f"{v_own:.4f}); AIC on the state-regression residual would pick {k_resid} "
+          f"({v_res:.4f}); true innovation variance 0.25")
     print(f"CVA + AIC curve over orders 1..{sel.orders[-1]}: {t_cva:.3f} s "
           f"(past lag {res.past_lag}, future {res.future_horizon}; AIC order {sel.order})  "
           f"[target < 1.5 s]")
@@ -149,22 +165,38 @@ def markov_vs_n(seeds: int, sizes) -> None:
 
 
 def sippy(tc, t_cva: float) -> None:
-    print("== 4. SIPPY comparison ==")
+    print("== 4. SIPPY comparison (N = 117,230, true delays removed, order fixed at 7) ==")
     try:
         from sippy_unipi.OLSims_methods import OLSims
     except ImportError:
         print("sippy_unipi is not installed (pip install 'enginebench[compare]'); SIPPY part skipped")
         return
-    y, w = advanced(tc)
-    t0 = time.perf_counter()
-    out = OLSims(y.T, w.T, 20, weights="CVA", fixed_order=7)
-    t_sippy = time.perf_counter() - t0
-    a = out[0]
-    print(f"SIPPY OLSims(weights='CVA', f=20, fixed order 7) on the same advanced data: "
-          f"{t_sippy:.2f} s (one order, no AIC curve)")
-    print(f"enginebench CVA + AIC curve over 30 orders: {t_cva:.3f} s -> SIPPY / enginebench = "
-          f"{t_sippy / t_cva:.1f}x")
-    print(f"SIPPY poles |lambda|: {np.round(np.sort(np.abs(np.linalg.eigvals(a))), 3)}")
+    true_delays = [b + 1 for b in truth_system().input_delays]
+    for label, gain in (("open loop", 0.0), ("feedback + reference", 0.1)):
+        case = tc if gain == 0.0 else simulate_truth(N_FULL, rng=100, feedback_gain=gain)
+        y, w = advanced(case)
+        sd = case.model.delay(case.u)[case.model.max_delay:].std(0)
+        t0 = time.perf_counter()
+        a, b, c, d = OLSims(y.T, w.T, 20, weights="CVA", fixed_order=7)[:4]
+        t_sippy = time.perf_counter() - t0
+        n_lags = 300
+        he = np.empty((n_lags, 1, 14))
+        he[0] = d
+        pg = b.copy()
+        for k in range(1, n_lags):
+            he[k] = c @ pg
+            pg = a @ pg
+        he = he / sd
+        ht = case.model.impulse_response(n_lags, include_delays=False)
+        err = np.linalg.norm(he - ht) / np.linalg.norm(ht)
+        t0 = time.perf_counter()
+        ours = identify(case.y, case.u, output_names=["y"], input_names=NAMES, delays=true_delays)
+        t_ours = time.perf_counter() - t0
+        print(f"{label:<22} SIPPY OLSims(weights='CVA', f=20, order 7): {t_sippy:6.2f} s, Markov "
+              f"error {err:.4f} | enginebench identify(): {t_ours:.2f} s (order {ours.order}), "
+              f"Markov error {h2_error(ours.model, case.model):.4f}")
+    print(f"time ratio SIPPY CVA (one order) / enginebench CVA + AIC curve (30 orders, "
+          f"{t_cva:.3f} s): {t_sippy / t_cva:.1f}x")
 
 
 def main() -> int:

@@ -6,6 +6,25 @@ information, the cumulative score statistic W_U = U' I^-1 U, isolation of
 simultaneous faults, outliers in the per-sample gradient and detection-time
 theory.  Knows nothing of FMUs, YAML or the CLI; imports the model type from
 :mod:`identification`.
+
+Public API
+----------
+Faults (Table II): :func:`output_bias`, :func:`input_bias`, :func:`input_gain`,
+:func:`transform` (user map with derivatives), :func:`parse_fault` (``NAME:KIND:CHANNEL``),
+:class:`Fault`.
+
+Model functions (eqs. 4-8): :class:`FaultModel` with ``loglike``, ``loglike_obs``,
+``score``, ``score_obs``, ``information``, ``information_obs`` (expected or observed) and
+``evaluate`` (whitened innovations and their theta-derivatives, :class:`Evaluation`).
+
+Monitoring: :func:`monitor` -> :class:`MonitorResult` (cumulative joint / marginal /
+projected ``W_U``, windowed and GLR statistics with :class:`Detection` alarms, outliers
+:class:`OutlierReport`, Huber-robust statistic); :class:`StreamingMonitor` (one sample at a
+time, C kernel); helpers :func:`quad_inv`, :func:`window_statistic`, :func:`glr_statistic`,
+:func:`huber_kappa`.
+
+Theory (eqs. 12, 19-20): :func:`noncentrality`, :func:`detection_sample_size` ->
+:class:`DetectionTime`.
 """
 
 from __future__ import annotations

@@ -116,8 +116,13 @@ class StreamingMonitor:
                                   "input_bias, input_gain faults only; use engine='python'")
         self.engine = "c" if (engine == "c" or (engine == "auto" and covered)) else "python"
         if self.engine == "c":
-            self._setup_c()
-        else:
+            try:
+                self._setup_c()
+            except MonitoringError:
+                if engine == "c":
+                    raise
+                self.engine = "python"  # no compiler: same numbers, slower
+        if self.engine == "python":
             self._py = _PythonEngine(model, self.faults, self.burn_in, self.window)
         self._last = np.full(2 + model.n_outputs + self.n_params + self.n_params ** 2, np.nan)
 

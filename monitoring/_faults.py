@@ -125,13 +125,37 @@ class Fault:
 
 
 def output_bias(channel: str, *, name: str | None = None) -> Fault:
-    """Additive bias ``b`` on an output: recorded ``y_c = y_c,nominal + b``; theta0 = 0."""
+    """Additive bias ``b`` on an output: recorded ``y_c = y_c,nominal + b``; theta0 = 0.
+
+    Parameters
+    ----------
+    channel : str
+        The output channel.
+    name : str, optional
+        Label of the parameter (default ``bias[channel]``).
+
+    Returns
+    -------
+    Fault
+    """
     return Fault(name=name or f"bias[{channel}]", kind="output_bias", channel=channel,
                  null_value=0.0, on_output=True)
 
 
 def input_bias(channel: str, *, name: str | None = None) -> Fault:
-    """Additive bias ``c`` on a raw input: recorded ``u_c = u_c,nominal + c``; theta0 = 0."""
+    """Additive bias ``c`` on a raw input: recorded ``u_c = u_c,nominal + c``; theta0 = 0.
+
+    Parameters
+    ----------
+    channel : str
+        The raw input channel.
+    name : str, optional
+        Label of the parameter (default ``bias[channel]``).
+
+    Returns
+    -------
+    Fault
+    """
     return Fault(name=name or f"bias[{channel}]", kind="input_bias", channel=channel,
                  null_value=0.0, on_output=False)
 
@@ -146,6 +170,17 @@ def input_gain(channel: str, *, name: str | None = None) -> Fault:
     ``(gamma fpw)^2`` the log-likelihood is not quadratic in ``gamma``, so
     the measured slope departs from that first-order value (§VII: 0.25
     measured against 0.117).
+
+    Parameters
+    ----------
+    channel : str
+        The raw input channel.
+    name : str, optional
+        Label of the parameter (default ``gain[channel]``).
+
+    Returns
+    -------
+    Fault
     """
     return Fault(name=name or f"gain[{channel}]", kind="input_gain", channel=channel,
                  null_value=1.0, on_output=False)
@@ -159,13 +194,39 @@ def transform(channel: str, func: Callable[[np.ndarray, float], np.ndarray],
 
     ``func(x, null_value)`` must return ``x`` (the identity at the null);
     this is checked on the data when the fault is used.
+
+    Parameters
+    ----------
+    channel : str
+        An output or raw input channel of the model.
+    func, dfunc, d2func : callable
+        ``(x, theta) -> (n_samples,)``: the map and its first and second
+        theta-derivatives.
+    null_value : float
+        ``theta0``.
+    name : str, optional
+        Label of the parameter (default ``transform[channel]``).
+
+    Returns
+    -------
+    Fault
     """
     return Fault(name=name or f"transform[{channel}]", kind="transform", channel=channel,
                  null_value=float(null_value), func=func, dfunc=dfunc, d2func=d2func)
 
 
 def parse_fault(spec: str) -> Fault:
-    """Parse ``NAME:KIND:CHANNEL`` (the CLI's ``--fault``), e.g. ``clog:input_gain:fpw``."""
+    """Parse ``NAME:KIND:CHANNEL`` (the CLI's ``--fault``), e.g. ``clog:input_gain:fpw``.
+
+    Parameters
+    ----------
+    spec : str
+        ``NAME:KIND:CHANNEL`` with KIND ``output_bias``, ``input_bias`` or ``input_gain``.
+
+    Returns
+    -------
+    Fault
+    """
     parts = spec.split(":")
     if len(parts) != 3 or not all(parts):
         raise MonitoringError(

@@ -76,6 +76,20 @@ def window_statistic(s: np.ndarray, info: np.ndarray, window: int) -> np.ndarray
 
     ``W_L(t) = U_L' I_L^-1 U_L`` with ``U_L(t) = U(t) - U(t-L)``; under H0
     each value is chi-square(d) (the values at different t are correlated).
+
+    Parameters
+    ----------
+    s : (n, d) ndarray
+        Per-sample scores.
+    info : (n, d, d) ndarray
+        Per-sample information.
+    window : int
+        ``L``.
+
+    Returns
+    -------
+    (n,) ndarray
+        NaN where the window's information is singular.
     """
     if window < 1:
         raise MonitoringError(f"window must be a positive integer; got {window}")

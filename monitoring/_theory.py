@@ -113,6 +113,8 @@ def detection_sample_size(delta_s: float, *, df: int = 1, alpha: float | None = 
         Exactly one: the level (``h = chi2.isf(alpha, df)``) or ``h`` itself.
     power : float
         ``1 - beta`` in (0, 1).
+    max_samples : int
+        Give up (MonitoringError) beyond this many samples.
 
     Returns
     -------

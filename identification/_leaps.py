@@ -80,6 +80,11 @@ class SubsetResult:
         force evaluates.
     method : str
         ``"leaps-and-bounds"`` or ``"brute-force"``.
+    table_exact : bool
+        Whether ``subsets``/``rss`` are guaranteed best for every size (always
+        for brute force; for leaps and bounds unless run with ``table=False``,
+        when only ``chosen`` is guaranteed and the table lists the best
+        subsets met during the search).
 
     Notes
     -----
@@ -108,6 +113,7 @@ class SubsetResult:
     n_evaluated: int
     n_total: int
     method: str
+    table_exact: bool = True
 
     def best(self, size: int) -> tuple:
         """The best subset of ``size`` free groups."""
@@ -180,7 +186,8 @@ class _Search:
     """Leaps and bounds on the reduced problem (forced columns projected out)."""
 
     def __init__(self, A: np.ndarray, c: np.ndarray, S0: np.ndarray, cols: list[np.ndarray],
-                 n: int, base_coef: int, max_size: int, criterion: str | None, nbest: int):
+                 n: int, base_coef: int, max_size: int, criterion: str | None, nbest: int,
+                 table: bool = True):
         self.A, self.c, self.S0, self.cols = A, c, S0, cols
         self.n, self.p = n, S0.shape[0]
         self.G = len(cols)
@@ -189,9 +196,10 @@ class _Search:
         self.max_size = max_size
         self.pen = None if criterion is None else (2.0 if criterion == "aic" else math.log(n))
         self.nbest = nbest
-        self.table = True
+        self.table = table
         self.best: list[list[tuple[float, tuple[int, ...]]]] = [[] for _ in range(max_size + 1)]
         self.seen: list[set[tuple[int, ...]]] = [set() for _ in range(max_size + 1)]
+        self.thr = np.full(max_size + 1, math.inf)
         self.crit_best = (math.inf, None, math.nan)
         self.n_eval = 0
 
@@ -211,8 +219,9 @@ class _Search:
         b = self.best[s]
         return b[-1][0] if len(b) >= self.nbest else math.inf
 
-    def record(self, subset: tuple[int, ...], f: float) -> None:
-        self.n_eval += 1
+    def record(self, subset: tuple[int, ...], f: float, count: bool = True) -> None:
+        if count:
+            self.n_eval += 1
         s = len(subset)
         if s > self.max_size:
             return
@@ -223,6 +232,8 @@ class _Search:
             self.seen[s].add(subset)
             if len(b) > self.nbest:
                 self.seen[s].discard(b.pop()[1])
+            if len(b) >= self.nbest:
+                self.thr[s] = b[-1][0]
         if self.pen is not None:
             ncols = int(self.qs[list(subset)].sum()) if subset else 0
             v = self._crit(f, ncols)
@@ -267,7 +278,7 @@ class _Search:
     # ------------------------------------------------------ branch & bound
     def _drops(self, J: list[int], pos: dict[int, np.ndarray], free: list[int],
                V: np.ndarray, Bt: np.ndarray, S: np.ndarray
-               ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+               ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray], np.ndarray | None]:
         """Loss of B without each free group: f values, the S's and inv(V_PP)."""
         fs = np.empty(len(free))
         Ss: list[np.ndarray] = []
@@ -286,7 +297,7 @@ class _Search:
             else:
                 sign, ld = np.linalg.slogdet(Sall)
                 fs[:] = np.where(sign > 0, ld, -np.inf)
-            return fs, list(Sall), list(W)
+            return fs, list(Sall), list(W), P
         for r, g in enumerate(free):
             P = pos[g]
             W = np.linalg.inv(V[np.ix_(P, P)])
@@ -295,55 +306,115 @@ class _Search:
             fs[r] = self._logdet(Sg)
             Ss.append(Sg)
             Ws.append(W)
-        return fs, Ss, Ws
+        return fs, Ss, Ws, None
+
+    def _kappa(self, V: np.ndarray, P: np.ndarray | None, pos: dict[int, np.ndarray],
+               free: list[int], Ws: list[np.ndarray]) -> float:
+        """``kappa >= lambda_max(Delta^-1/2 V_ff Delta^-1/2)``, ``Delta = blockdiag(V_xx)``.
+
+        Then ``inv(V_DD) >= inv(Delta_D) / kappa`` for every set ``D`` of free
+        groups (interlacing), which makes the loss of dropping ``D`` at least
+        ``1/kappa`` times the sum of the single-group losses (see ``expand``).
+        """
+        if P is not None:  # equal group sizes: batched
+            F, q = P.shape
+            Cb = np.linalg.cholesky(np.asarray(Ws))  # (F, q, q), C C' = inv(V_xx)
+            Vff = V[P.reshape(-1)[:, None], P.reshape(-1)[None, :]].reshape(F, q, F, q)
+            N = np.einsum("fia,figj,gjb->fagb", Cb, Vff, Cb).reshape(F * q, F * q)
+        else:
+            idx = np.concatenate([pos[g] for g in free])
+            Vff = V[np.ix_(idx, idx)]
+            C = np.zeros_like(Vff)
+            off = 0
+            for W in Ws:
+                q = W.shape[0]
+                C[off:off + q, off:off + q] = np.linalg.cholesky(0.5 * (W + W.T))
+                off += q
+            N = C.T @ Vff @ C
+        lam = float(np.linalg.eigvalsh(0.5 * (N + N.T))[-1])
+        return max(lam * (1.0 + 1e-9) + 1e-12, 1.0)
 
     def expand(self, B: list[int], free: list[int], V: np.ndarray, Bt: np.ndarray,
                S: np.ndarray) -> None:
-        """Branch ``B \\ free ⊆ U ⊆ B``; ``V = inv(A_BB)``, ``Bt = V c_B``."""
-        # local column positions of each group of B inside V
+        """Branch ``B \\ free ⊆ U ⊆ B``; ``V = inv(A_BB)``, ``Bt = V c_B``.
+
+        Bounds for child ``i`` (branch ``R_i ⊆ U ⊆ B \\ {x_i}``), where ``U``
+        drops ``x_i`` and ``j`` more groups ``D'`` of the child's free list:
+        ``f(U) >= f(B \\ {x_i})`` (monotonicity) and
+        ``f(U) >= f(B) + ln(1 + (tau_{x_i} + sum_{D'} tau) / kappa)`` with
+        ``tau_x = tr(S_B^-1 T_x)``, ``T_x`` the single-drop increment of ``S``:
+        ``S(U) - S(B) = B_D' inv(V_DD) B_D >= sum_{x in D} T_x / kappa`` and
+        ``det(S + M) >= det(S) (1 + tr(S^-1 M))`` for ``M >= 0``.  The free
+        groups are ordered by decreasing ``tau``, so the ``j`` smallest ``tau``
+        of any child are the last ``j``: a bound for every size at once.
+        """
         pos: dict[int, np.ndarray] = {}
         off = 0
         for g in B:
             pos[g] = np.arange(off, off + self.qs[g])
             off += self.qs[g]
-        fs, Ss, Ws = self._drops(B, pos, free, V, Bt, S)
-        for r, g in enumerate(free):
-            self.record(tuple(x for x in B if x != g), float(fs[r]))
-        order = np.argsort(-fs, kind="stable")  # most important first
+        fs, Ss, Ws, P = self._drops(B, pos, free, V, Bt, S)
         nB = len(B)
-        nfixed0 = nB - len(free)
-        fixed_cols0 = int(sum(self.qs[g] for g in B if g not in set(free)))
-        ofree = [free[i] for i in order]
+        nF = len(free)
+        qf = self.qs[free]
+        cols_B = int(self.qs[B].sum())
+        # record the children B \ {x} that can enter a best list
+        self.n_eval += nF
+        if nB - 1 <= self.max_size:
+            good = fs < self.thr[nB - 1]
+            if self.pen is not None:
+                cr = self.n * (fs - self.p * math.log(self.n)) + self.pen * self.p * (
+                    self.base_coef + cols_B - qf)
+                good |= cr < self.crit_best[0]
+            for r in np.nonzero(good)[0]:
+                g = free[r]
+                self.record(tuple(x for x in B if x != g), float(fs[r]), count=False)
+        nfixed0 = nB - nF
+        hi = min(nB - 2, self.max_size)
+        if hi < nfixed0 or nF < 2:
+            return
+        fB = self._logdet(S)
+        if self.p == 1:
+            tau = np.expm1(fs - fB)
+        else:
+            Sinv = np.linalg.inv(S)
+            tau = np.einsum("ab,fba->f", Sinv, np.asarray(Ss) - S[None])
+        tau = np.maximum(tau, 0.0)
+        order = np.argsort(-tau, kind="stable")  # most important first
+        ofs, otau, oq = fs[order], tau[order], qf[order]
+        kappa = self._kappa(V, P, pos, free, Ws)
+        # LB[i, j]: child i, j further groups dropped (sizes nB-1-j), j = 1..nF-1
+        j = np.arange(1, nF)
+        suf = np.cumsum(otau[::-1])[:nF - 1]  # sum of the j smallest tau
+        LB = np.maximum(ofs[:nF - 1, None],
+                        fB + np.log1p((otau[:nF - 1, None] + suf[None, :]) / kappa)) - 1e-10
+        ii = np.arange(nF - 1)
+        valid = (j[None, :] <= (nF - 1 - ii)[:, None]) & (j[None, :] >= nB - 1 - hi)
+        sizes = nB - 1 - j
+        qd = np.cumsum(np.sort(qf)[::-1])[:nF - 1]
+        if self.pen is not None:
+            crit = self.n * (LB - self.p * math.log(self.n)) + self.pen * self.p * (
+                self.base_coef + cols_B - oq[:nF - 1, None] - qd[None, :])
+        ofree = [free[k] for k in order]
         # visit the smallest subtrees (last children) first
-        for i in range(len(ofree) - 1, -1, -1):
-            child_free = ofree[i + 1:]
-            if not child_free:
+        for i in range(nF - 2, -1, -1):
+            row = valid[i]
+            if not row.any():
                 continue
-            lo = nfixed0 + i
-            hi = min(nB - 2, self.max_size)
-            if lo > hi:
+            alive = self.table and bool(np.any(LB[i, row] < self.thr[np.clip(sizes[row], 0, None)]))
+            if not alive and self.pen is not None:
+                alive = bool(np.any(crit[i, row] < self.crit_best[0]))
+            if not alive:
                 continue
             r = order[i]
-            fx = float(fs[r])
-            if self._prunable(fx, lo, hi, fixed_cols0 + int(sum(self.qs[g] for g in ofree[:i]))):
-                continue
             x = ofree[i]
-            P = pos[x]
+            Px = pos[x]
             keep = np.concatenate([pos[g] for g in B if g != x])
             W = Ws[r]
-            VkP = V[np.ix_(keep, P)]
+            VkP = V[np.ix_(keep, Px)]
             Vn = V[np.ix_(keep, keep)] - VkP @ W @ VkP.T
-            Btn = Bt[keep] - VkP @ (W @ Bt[P])
-            self.expand([g for g in B if g != x], child_free, Vn, Btn, Ss[r])
-
-    def _prunable(self, f: float, lo: int, hi: int, min_cols: int) -> bool:
-        if self.table:
-            for s in range(lo, hi + 1):
-                if f < self._thresh(s):
-                    return False
-        if self.pen is not None and self._crit(f, min_cols) < self.crit_best[0]:
-            return False
-        return True
+            Btn = Bt[keep] - VkP @ (W @ Bt[Px])
+            self.expand([g for g in B if g != x], ofree[i + 1:], Vn, Btn, Ss[r])
 
     def run(self) -> None:
         self.forward()
@@ -363,12 +434,13 @@ class _Search:
         S = self.S0 - self.c.T @ Bt
         self.record(tuple(B), self._logdet(S))
         self.expand(B, list(B), V, Bt, S)
+        self.thr_final = self.thr.copy()
 
 
 def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_obs: int,
                         groups: Sequence[Hashable], forced: Sequence[Hashable] = (),
                         max_size: int | None = None, criterion: str | None = "aic",
-                        nbest: int = 1, extra_coef: int = 0) -> SubsetResult:
+                        nbest: int = 1, extra_coef: int = 0, table: bool = True) -> SubsetResult:
     """Leaps and bounds from cross-products (intercept, if any, already projected out).
 
     ``extra_coef`` is the number of coefficients per output outside ``XtX``
@@ -407,16 +479,30 @@ def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_
         raise IdentificationError(f"groups {bad} are explained exactly by the forced columns")
     A = A / np.outer(d, d)
     c = c / d[:, None]
+    from ._narx import collinear_columns
+
+    found = collinear_columns(A)
+    if found is not None:
+        col_group = [free[i] for i, ci in enumerate(cols_free) for _ in ci]
+        dep = list(dict.fromkeys(col_group[j] for j in found[0]))
+        inv = list(dict.fromkeys(col_group[j] for j in found[1]))
+        raise IdentificationError(
+            f"candidate groups are collinear (given the forced ones): {dep} are linear "
+            f"combinations of {inv}; remove the redundant columns")
     offs = np.cumsum([0] + [len(ci) for ci in cols_free])
     local = [np.arange(offs[i], offs[i + 1]) for i in range(len(free))]
     base_coef = F.size + extra_coef
-    search = _Search(A, c, 0.5 * (S0 + S0.T), local, n_obs, base_coef, ms, criterion, nbest)
+    if not table and criterion is None:
+        raise IdentificationError("table=False needs a criterion (nothing would be exact)")
+    search = _Search(A, c, 0.5 * (S0 + S0.T), local, n_obs, base_coef, ms, criterion, nbest,
+                     table=table)
     search.run()
-    return _result(search, free, forced_l, n_obs, criterion, ms, "leaps-and-bounds")
+    return _result(search, free, forced_l, n_obs, criterion, ms, "leaps-and-bounds",
+                   table_exact=table)
 
 
 def _result(search: _Search, free: list, forced: list, n: int, criterion: str | None,
-            ms: int, method: str) -> SubsetResult:
+            ms: int, method: str, table_exact: bool = True) -> SubsetResult:
     subsets = tuple(tuple(tuple(free[i] for i in sub) for _, sub in search.best[s])
                     for s in range(ms + 1))
     rss = tuple(tuple(math.exp(f) for f, _ in search.best[s]) for s in range(ms + 1))
@@ -431,14 +517,14 @@ def _result(search: _Search, free: list, forced: list, n: int, criterion: str | 
                         sizes=tuple(range(ms + 1)), subsets=subsets, rss=rss,
                         criterion=criterion, chosen=chosen, chosen_value=cv, chosen_rss=cr,
                         n_obs=n, n_outputs=search.p, n_evaluated=search.n_eval,
-                        n_total=n_total, method=method)
+                        n_total=n_total, method=method, table_exact=table_exact)
 
 
 # ============================================================ public API
 def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
                      forced: Sequence[Hashable] = (), max_size: int | None = None,
                      criterion: str | None = "aic", nbest: int = 1,
-                     intercept: bool = True) -> SubsetResult:
+                     intercept: bool = True, table: bool = True) -> SubsetResult:
     """Exact best subsets of groups of columns by leaps and bounds (Furnival & Wilson 1974).
 
     Parameters
@@ -460,6 +546,10 @@ def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
         Subsets kept per size.
     intercept : bool
         Every model includes a constant (not a group; counted in ``k``).
+    table : bool
+        Guarantee the best subsets of every size (default).  With ``False``
+        (needs a criterion) branches are pruned on the criterion alone: the
+        choice is still exact and the search much smaller.
 
     Returns
     -------
@@ -499,7 +589,7 @@ def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
     XtX, Xty, yty = _moments(Xa, ya, intercept)
     return _leaps_from_moments(XtX, Xty, yty, n_obs=Xa.shape[0], groups=labels,
                                forced=forced_l, max_size=ms, criterion=criterion,
-                               nbest=nbest, extra_coef=int(bool(intercept)))
+                               nbest=nbest, extra_coef=int(bool(intercept)), table=table)
 
 
 def best_subsets_brute_force(X: object, y: object, groups: Sequence[Hashable], *,

@@ -397,19 +397,19 @@ def lagged_moments(z: np.ndarray, max_lag: int, *, center: bool = True) -> _Mome
 
 
 # ============================================================ rank check
-def check_rank(gram: np.ndarray, names: Sequence[str], *, rtol: float = 1e-10,
-               context: str = "regressors") -> None:
-    """Warn with :class:`IdentifiabilityWarning` naming collinear columns.
+def collinear_columns(gram: np.ndarray, *, rtol: float = 1e-10
+                      ) -> tuple[list[int], list[int]] | None:
+    """Columns of a Gram matrix that are (nearly) linear combinations of others.
 
     A pivoted Cholesky (LAPACK ``dpstrf``, the Gram-matrix form of QR with
     column pivoting) of the correlation matrix orders the columns by how much
-    new information each adds; those past the numerical rank are (nearly)
-    linear combinations of the earlier ones, and the warning names them and
-    the columns they depend on.
+    new information each adds; those past the numerical rank (pivot below
+    ``rtol``) are the dependent ones.  Returns ``(dependent, involved)``
+    column indices, or None at full rank.
     """
     k = gram.shape[0]
     if k == 0:
-        return
+        return None
     d = np.sqrt(np.clip(np.diag(gram), 0.0, None))
     zero = d <= 0.0
     scale = np.where(zero, 1.0, d)
@@ -420,26 +420,38 @@ def check_rank(gram: np.ndarray, names: Sequence[str], *, rtol: float = 1e-10,
     try:  # fast path: numpy's LAPACK (scipy's own OpenBLAS would contend for threads)
         Lc = np.linalg.cholesky(C)
         if np.min(np.diag(Lc)) ** 2 > rtol:
-            return
+            return None
     except np.linalg.LinAlgError:
         pass
     U, piv, rank, info = scipy.linalg.lapack.dpstrf(C, lower=0, tol=rtol)
     if rank >= k:
-        return
+        return None
     piv = piv - 1
     dep = [int(i) for i in piv[rank:]]
     basis = [int(i) for i in piv[:rank]]
-    # Which of the independent columns each dependent column leans on.
     involved: set[int] = set()
     Cbb = C[np.ix_(basis, basis)]
     for j in dep:
         coef = np.linalg.lstsq(Cbb, C[basis, j], rcond=None)[0]
         big = np.abs(coef) > 1e-6 * max(1.0, np.abs(coef).max())
         involved.update(basis[i] for i in np.nonzero(big)[0])
+    return sorted(dep), sorted(involved)
+
+
+def check_rank(gram: np.ndarray, names: Sequence[str], *, rtol: float = 1e-10,
+               context: str = "regressors") -> None:
+    """Warn with :class:`IdentifiabilityWarning` naming collinear columns.
+
+    See :func:`collinear_columns` for the test.
+    """
+    found = collinear_columns(gram, rtol=rtol)
+    if found is None:
+        return
+    dep, involved = found
     warnings.warn(IdentifiabilityWarning(
-        f"{context} are collinear (numerical rank {rank} of {k}): columns "
-        f"{[names[j] for j in sorted(dep)]} are linear combinations of "
-        f"{[names[j] for j in sorted(involved)]}; their coefficients are not identified"),
+        f"{context} are collinear (numerical rank {gram.shape[0] - len(dep)} of "
+        f"{gram.shape[0]}): columns {[names[j] for j in dep]} are linear combinations of "
+        f"{[names[j] for j in involved]}; their coefficients are not identified"),
         stacklevel=3)
 
 
@@ -696,7 +708,7 @@ def fit_narx(y: object, w: object, *, na: int, nb: int,
         selection = _leaps_from_moments(
             XtX, Xty, yty, n_obs=mom.n_eff, groups=labels, forced=(-1,) if forced_idx.size else (),
             max_size=max_size, criterion=criterion, nbest=1,
-            extra_coef=int(bool(intercept)))
+            extra_coef=int(bool(intercept)), table=False)
         selected = sorted(forced_in + [int(g) for g in selection.chosen])
     else:
         selected = sorted(set(forced_in) | set(free))

@@ -49,7 +49,7 @@ are used, never inverse square roots of an ill-conditioned covariance.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -265,7 +265,6 @@ class CvaResult:
     feedthrough: tuple[bool, ...]
     n_windows: int
     max_order: int
-    timings: dict = field(default_factory=dict)
 
     def states(self, y: np.ndarray, w: np.ndarray, order: int | None = None) -> np.ndarray:
         """Canonical-variate states ``x(t) = J p_t`` for ``t = L .. N``.

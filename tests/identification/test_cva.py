@@ -179,3 +179,29 @@ def test_invariance_to_channel_scaling(scale_y, scales):
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(e1.Phi)),
                                np.sort_complex(np.linalg.eigvals(e2.Phi)), atol=1e-8)
     np.testing.assert_allclose(e2.markov(20), e1.markov(20) * scale_y / sc, rtol=1e-6, atol=1e-10)
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_state_basis_of_the_data_generator_does_not_matter(seed):
+    """The same system in another state basis gives the same eigenvalues and Markov parameters."""
+    import dataclasses
+
+    from identification._testsystems import truth_system
+
+    base = truth_system(delays=(0,) * 14)
+    t = np.eye(7) + 0.4 * np.random.default_rng(seed).standard_normal((7, 7))
+    if np.linalg.cond(t) > 50:
+        t = np.eye(7)
+    ti = np.linalg.inv(t)
+    other = dataclasses.replace(base, Phi=t @ base.Phi @ ti, G=t @ base.G, H=base.H @ ti,
+                                K=t @ base.K)
+    fits = []
+    for mdl in (base, other):
+        tc = simulate_truth(5000, rng=4, model=mdl)
+        w = tc.u - tc.u.mean(0)
+        y = tc.y - tc.y.mean(0)
+        fits.append(estimate_system(cva(y, w, past_lag=10, max_order=8), 7))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(fits[0].Phi)),
+                               np.sort_complex(np.linalg.eigvals(fits[1].Phi)), atol=1e-6)
+    np.testing.assert_allclose(fits[0].markov(30), fits[1].markov(30), rtol=1e-6, atol=1e-8)

@@ -3,15 +3,14 @@
 BLAS threads: the CI machine (and a developer's) has 2 cores; OpenBLAS's
 default thread pool oversubscribes them when pytest runs the many small
 matrix products of the identification and monitoring code, which made the
-identification tests about 7x slower.  The variables must be set before numpy
-is first imported, which is why this happens here, at conftest import time
-(pytest loads this file before it collects any test module).  An explicit
-setting in the environment wins.
+identification tests about 7x slower.  numpy is already imported when this
+file loads (pytest resolves the package warning classes named in
+``filterwarnings`` first), so environment variables would come too late;
+threadpoolctl limits the running pools instead, for the whole session.
 """
 
 from __future__ import annotations
 
-import os
+from threadpoolctl import threadpool_limits
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+_BLAS_LIMIT = threadpool_limits(limits=1)

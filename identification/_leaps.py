@@ -319,8 +319,13 @@ class _Search:
         if P is not None:  # equal group sizes: batched
             F, q = P.shape
             Cb = np.linalg.cholesky(np.asarray(Ws))  # (F, q, q), C C' = inv(V_xx)
-            Vff = V[P.reshape(-1)[:, None], P.reshape(-1)[None, :]].reshape(F, q, F, q)
-            N = np.einsum("fia,figj,gjb->fagb", Cb, Vff, Cb).reshape(F * q, F * q)
+            flat = P.reshape(-1)
+            Vff = V[flat[:, None], flat[None, :]]
+            C = np.zeros((F * q, F * q))
+            r = (np.arange(F)[:, None, None] * q + np.arange(q)[None, :, None])
+            cidx = (np.arange(F)[:, None, None] * q + np.arange(q)[None, None, :])
+            C[np.broadcast_to(r, Cb.shape), np.broadcast_to(cidx, Cb.shape)] = Cb
+            N = C.T @ (Vff @ C)
         else:
             idx = np.concatenate([pos[g] for g in free])
             Vff = V[np.ix_(idx, idx)]

@@ -291,7 +291,7 @@ def narx_design(y: object, w: object, *, na: int, nb: int, first_lag: int = 1,
 
     Examples
     --------
-    >>> d = narx_design(np.arange(6.0), np.arange(6.0) ** 2, na=1, nb=2)
+    >>> d = narx_design(np.arange(8.0), np.arange(8.0) ** 2, na=1, nb=2)
     >>> d.column_names
     ('y0[t-1]', 'w0[t-1]', 'w0[t-2]', 'const')
     >>> d.X[0], d.target[0]

@@ -68,7 +68,7 @@ def test_equals_brute_force_multi_output(seed):
 
 
 def test_equals_brute_force_15_groups_and_prunes():
-    X, y, labels = _problem(7, 15, n=300)
+    X, y, labels = _problem(7, 15, n=120)
     a = leaps_and_bounds(X, y, labels, criterion="bic")
     b = best_subsets_brute_force(X, y, labels, criterion="bic")
     _assert_same(a, b)

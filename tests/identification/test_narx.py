@@ -214,3 +214,13 @@ def test_collinear_inputs_warn_with_names():
     y = lfilter([1.0], [1.0, -0.5], w[:, 0] + rng.standard_normal(n))
     with pytest.warns(IdentifiabilityWarning, match=r"TPS\[t-1\].*(fpw|mix)|mix\[t-1\]"):
         fit_narx(y, w, na=1, nb=1, criterion=None, names=["TPS", "fpw", "mix"])
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    from identification import _delays, _leaps, _narx
+
+    for mod in (_narx, _leaps, _delays):
+        res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
+        assert res.attempted > 0 and res.failed == 0, mod.__name__

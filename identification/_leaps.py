@@ -22,7 +22,16 @@ partition the branch.  A child is discarded when its bound cannot beat the
 when ``n ln det(S(B_i)/n)`` plus the penalty of its smallest member cannot
 beat the best criterion found).  Children are visited smallest-subtree
 first (a greedy backward path), and the bounds are seeded by a forward
-stepwise path, so good subsets of every size are known early.
+stepwise path, so good subsets of every size are known early.  A second,
+additive bound (``kappa`` in ``_Search.expand``) makes the loss of dropping
+several groups at least ``1/kappa`` times the sum of their single losses.
+
+Cost (measured on 2 shared cores, benchmarks/bench_basis_selection.py): 15
+groups, full table: ~0.5 s and ~3,800 of 32,768 subsets; NARX selection over
+25 polynomial groups (nb = 3): BIC ~0.2 s, AIC median ~6 s; over 33 groups:
+BIC ~1 s, AIC ~80 s.  AIC is the hard case: its penalty (2 per coefficient)
+is close to the chi-square gain of a null group, so many subsets of null
+groups stay competitive and bounds built from RSS alone prune little.
 """
 
 from __future__ import annotations

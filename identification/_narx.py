@@ -27,11 +27,15 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
 from ._errors import DataError, IdentifiabilityWarning, IdentificationError
+
+if TYPE_CHECKING:
+    from ._leaps import SubsetResult
 
 __all__ = ["NarxDesign", "NarxResult", "narx_design", "fit_narx"]
 
@@ -532,7 +536,7 @@ class NarxResult:
     output_names: tuple[str, ...]
     input_names: tuple[str, ...]
     criterion: str | None
-    selection: object | None = field(default=None, repr=False)
+    selection: SubsetResult | None = field(default=None, repr=False)
 
     def predict(self, y: object, w: object) -> np.ndarray:
         """One-step predictions ``yhat_t`` for ``t = max_lag .. n-1``.

@@ -86,6 +86,14 @@ class IdentificationResult:
         Samples used after removing the delays.
     timings : dict of str to float
         Seconds per stage.
+    order_at_limit : bool
+        The criterion is smallest at the largest order scored (``max_order``
+        or what the data support): the curve has no interior minimum there
+        and a larger ``max_order`` may give a smaller criterion.
+    past_lag_at_limit : bool
+        The past lag was selected by the ARX criterion and is the largest lag
+        searched (``max_past_lag`` or what the data support): raise
+        ``max_past_lag``.
     """
 
     model: InnovationsModel
@@ -102,6 +110,8 @@ class IdentificationResult:
     subset: Any = None
     n_samples: int
     timings: dict[str, float] = field(default_factory=dict)
+    order_at_limit: bool = False
+    past_lag_at_limit: bool = False
 
     def summary(self) -> str:
         """A readable report: structure, delays, the criterion curve."""
@@ -112,6 +122,14 @@ class IdentificationResult:
             f"state order {self.order} ({self.criterion.upper()}), past lag {self.past_lag}, "
             f"{self.n_samples} samples",
             "innovation covariance: " + np.array2string(self.innovation_covariance, precision=6),
+        ]
+        if self.order_at_limit:
+            lines.append(f"warning: the {self.criterion.upper()} minimum is at the largest order "
+                         f"scored ({self.order}); raise max_order")
+        if self.past_lag_at_limit:
+            lines.append(f"warning: the past lag is at the largest lag searched ({self.past_lag}); "
+                         "raise max_past_lag")
+        lines += [
             "",
             "delays (samples): " + ", ".join(f"{c} {d}" for c, d in self.delays.items()),
             "",
@@ -138,6 +156,8 @@ class IdentificationResult:
             "delay_blocks": dict(zip(self.model.basis.names, self.model.input_delays)),
             "n_samples": self.n_samples,
             "timings": dict(self.timings),
+            "order_at_limit": self.order_at_limit,
+            "past_lag_at_limit": self.past_lag_at_limit,
         }
         if self.delay_test is not None:
             out["delay_test"] = _jsonable_delay_test(self.delay_test)
@@ -215,7 +235,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
              basis: str | Basis = "linear", criterion: str = "aic",
              delays: str | Sequence[int] | Mapping[str, int] = "auto", max_order: int = 30,
              past_lag: int | None = None, alpha: float = 0.01, sample_time: float = 1.0,
-             max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 40,
+             max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 60,
              correction: str = "predictor") -> IdentificationResult:
     """Identify an innovations model with delay blocks from input-output data (§II-III).
 
@@ -257,6 +277,10 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         AR and input lags of the NARX used by the delay tests and the term
         selection.
     max_past_lag : int
+        Largest past lag searched when ``past_lag`` is not given (60: the
+        engine's fuel-to-UEGO delay reaches 35 samples at idle, plus the
+        sensor lag and the manifold, so the 40 used before bound on the
+        engine data; see :attr:`IdentificationResult.past_lag_at_limit`).
     correction : {"predictor", "regression"}
         CVA future correction (see :func:`identification._cva.cva`).
 
@@ -432,8 +456,11 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         term_offset=offset[keep], term_scale=scale[keep], output_offset=y_off,
         sample_time=float(sample_time), info=info)
     timings["total"] = time.perf_counter() - t_start
+    order_at_limit = len(sel.orders) > 1 and sel.order == sel.orders[-1]
+    past_lag_at_limit = (past_lag is None and len(res.arx_aic) > 1
+                         and res.past_lag == res.arx_aic[-1][0])
     return IdentificationResult(
         model=model, order=sel.order, delays=delay_map, aic=sel.curve(), criterion=criterion,
         selected_terms=names, past_lag=res.past_lag, innovation_covariance=est.R,
         delay_test=delay_test, order_selection=sel, cva=res, subset=subset, n_samples=n,
-        timings=timings)
+        timings=timings, order_at_limit=order_at_limit, past_lag_at_limit=past_lag_at_limit)

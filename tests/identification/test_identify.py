@@ -222,3 +222,36 @@ def test_collinear_terms_are_dropped_with_a_warning():
         res = identify(y, u, output_names=["y"], input_names=["v", "x"], basis="cubic",
                        delays="none", max_order=4)
     assert res.selected_terms == ("v", "x", "v^2", "x^2", "x^3")
+
+
+def test_criterion_minimum_at_a_search_limit_is_flagged(open_loop):
+    tc, res = open_loop
+    assert not res.order_at_limit and not res.past_lag_at_limit
+    assert "raise max_" not in res.summary()
+    low = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
+                   max_order=3, max_past_lag=2)
+    assert low.order == 3 and low.order_at_limit
+    assert low.past_lag == 2 and low.past_lag_at_limit
+    assert "raise max_order" in low.summary() and "raise max_past_lag" in low.summary()
+    d = low.to_json_dict()
+    assert d["order_at_limit"] is True and d["past_lag_at_limit"] is True
+    given = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
+                     max_order=3, past_lag=2)
+    assert not given.past_lag_at_limit
+
+
+def test_default_past_covers_a_45_sample_delay_left_in():
+    # the engine's fuel->UEGO delay reaches 35 samples at idle; with the delays
+    # not removed the past must span it (the old default of 40 lags could not)
+    rng = np.random.default_rng(45)
+    n = 20000
+    u = rng.standard_normal(n)
+    e = 0.1 * rng.standard_normal(n)
+    y = np.zeros(n)
+    for t in range(45, n):
+        y[t] = 0.5 * y[t - 1] + u[t - 45] + e[t]
+    res = identify(y, u, output_names=["y"], input_names=["u"], delays="none", max_order=4)
+    assert 45 <= res.past_lag < 60 and not res.past_lag_at_limit
+    auto = identify(y, u, output_names=["y"], input_names=["u"], max_order=4, max_delay=50)
+    assert auto.delays == {"u": 45}
+    assert auto.order == 1

@@ -8,7 +8,11 @@ afr model (inputs of Table I), the chosen order, and the model chosen overall
 Data: a dataset written by ``enginebench simulate scenarios/nominal.yaml -o
 /tmp/nominal.csv`` (the default path; another may be given).
 
-Run:  python benchmarks/engine_aic_curves.py [DATA] [--output afr] [--max-order 30] [--max-past-lag 40]
+Orders up to 40 and past lags up to 60 are searched (with the old 30/40 both
+limits bound on the engine data); a curve whose minimum is at a limit is flagged.
+Why the curves differ from the paper: benchmarks/engine_investigation.py.
+
+Run:  python benchmarks/engine_aic_curves.py [DATA] [--output afr] [--max-order 40] [--max-past-lag 60]
 """
 
 from __future__ import annotations
@@ -35,15 +39,18 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", nargs="?", default="/tmp/nominal.csv")
     ap.add_argument("--output", default="afr", help="output channel(s), comma-separated")
-    ap.add_argument("--max-order", type=int, default=30)
-    ap.add_argument("--max-past-lag", type=int, default=40)
+    ap.add_argument("--max-order", type=int, default=40)
+    ap.add_argument("--max-past-lag", type=int, default=60)
     args = ap.parse_args()
     ds = read_dataset(args.data)
     outputs = args.output.split(",")
     data = {c: ds.column(c) for c in outputs + INPUTS}
     st = float(ds.metadata.get("sample_time", 1.0))
     print(f"data {args.data}: {ds.n_samples} samples, sample time {st} s; outputs {outputs}, "
-          f"inputs {INPUTS}\n")
+          f"inputs {INPUTS}")
+    sha = ds.metadata.get("fmu_sha256", {})
+    print("FMUs: " + ", ".join(f"{k} {str(v)[:12]}" for k, v in sorted(dict(sha).items()))
+          + f"; {ds.metadata.get('command', '')}\n")
     results = {}
     for basis in ("linear", "quadratic", "cubic", "cross"):
         for delays in ("auto", "none"):
@@ -55,7 +62,9 @@ def main() -> int:
             label = "delays removed" if delays == "auto" else "no delays removed"
             print(f"{basis:<9} {label:<18} order {r.order:>2}  past lag {r.past_lag:>2}  "
                   f"min AIC {min(v for _, v in r.aic):>14.1f}  {len(r.selected_terms)} terms  "
-                  f"({time.perf_counter() - t0:.1f} s)")
+                  f"({time.perf_counter() - t0:.1f} s)"
+                  + ("  [order at max-order]" if r.order_at_limit else "")
+                  + ("  [past lag at max-past-lag]" if r.past_lag_at_limit else ""))
             if delays == "auto":
                 dl = ", ".join(f"{k} {v}" for k, v in r.delays.items() if "^" not in k and "*" not in k)
                 print(f"{'':<9} delays (samples): {dl}")

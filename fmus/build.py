@@ -9,6 +9,8 @@ The ``.fmu`` archive holds ``modelDescription.xml``, ``binaries/linux64/<name>.s
 ``sources/`` (all C files plus the generated ``fmu_guid.h``), and lists the C files in
 ``<SourceFiles>`` so it is also a source-code FMU. The GUID is derived from the SHA-256 of the
 sources and of this file.
+The archive is reproducible: its entries carry a fixed date and fixed modes, so rebuilding
+the same sources gives the same bytes (the FMU SHA-256 that datasets record).
 
 Command line::
 
@@ -369,6 +371,26 @@ def _fmi_include_dir() -> pathlib.Path:
     return d
 
 
+# Fixed entry date (the ZIP epoch) and modes: the archive depends only on its contents, so a
+# rebuild of the same sources has the same SHA-256 (datasets record it as provenance).
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def _add(z: zipfile.ZipFile, arcname: str, data: bytes, *, mode: int = 0o644) -> None:
+    info = zipfile.ZipInfo(arcname, date_time=_ZIP_DATE)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o100000 | mode) << 16  # regular file
+    info.create_system = 3  # Unix, whatever the host
+    z.writestr(info, data)
+
+
+def _file_mode() -> int:
+    """0666 minus the umask: the mode ``open`` would give a new file."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _build(name: str, out: pathlib.Path, sources: Sequence[pathlib.Path], guid: str) -> None:
     gcc = shutil.which(os.environ.get("CC", "gcc"))
     if gcc is None:
@@ -394,12 +416,13 @@ def _build(name: str, out: pathlib.Path, sources: Sequence[pathlib.Path], guid: 
         fd, tmpzip = tempfile.mkstemp(prefix=f".{name}-", suffix=".fmu.tmp", dir=out)
         os.close(fd)
         try:
-            with zipfile.ZipFile(tmpzip, "w", compression=zipfile.ZIP_DEFLATED) as z:
-                z.writestr("modelDescription.xml", xml)
-                z.write(so, f"binaries/linux64/{name}.so")
+            with zipfile.ZipFile(tmpzip, "w") as z:
+                _add(z, "modelDescription.xml", xml.encode("utf-8"))
+                _add(z, f"binaries/linux64/{name}.so", so.read_bytes(), mode=0o755)
                 for p in sources:
-                    z.write(p, f"sources/{p.name}")
-                z.write(guid_h, "sources/fmu_guid.h")
+                    _add(z, f"sources/{p.name}", p.read_bytes())
+                _add(z, "sources/fmu_guid.h", guid_h.read_bytes())
+            os.chmod(tmpzip, _file_mode())  # mkstemp makes 0600; give what open() would
             os.replace(tmpzip, out / f"{name}.fmu")
         except BaseException:
             with contextlib.suppress(OSError):

@@ -123,3 +123,27 @@ def test_binary_exports_only_fmi2_functions(fmu_paths, tmp_path, name):
     nm = subprocess.run(["nm", "-D", "--defined-only", so], capture_output=True, text=True, check=True)
     names = {ln.split()[-1] for ln in nm.stdout.splitlines() if ln.strip()}
     assert names and all(n.startswith("fmi2") for n in names), sorted(names)
+
+
+def test_rebuild_of_the_same_sources_is_byte_identical(tmp_path, monkeypatch):
+    """The archive is reproducible: no build-time timestamps or checkout file modes inside, so
+    the FMU SHA-256 in a dataset's metadata names the sources, not the moment of the build."""
+    import time
+
+    monkeypatch.setenv("ENGINEBENCH_FMU_DIR", str(tmp_path / "a"))
+    first = build.sha256_of(build.ensure_fmu("ecu", force=True))
+    real_time = time.time
+    monkeypatch.setattr(time, "time", lambda: real_time() + 86_400.0)  # a build one day later
+    monkeypatch.setenv("ENGINEBENCH_FMU_DIR", str(tmp_path / "b"))
+    assert build.sha256_of(build.ensure_fmu("ecu", force=True)) == first
+
+
+def test_built_fmu_is_readable_like_a_normal_file(tmp_path, monkeypatch):
+    """Not mkstemp's 0600: a shared ENGINEBENCH_FMU_DIR or install must be readable by others."""
+    monkeypatch.setenv("ENGINEBENCH_FMU_DIR", str(tmp_path))
+    mask = os.umask(0o022)
+    try:
+        p = build.ensure_fmu("ecu", force=True)
+    finally:
+        os.umask(mask)
+    assert p.stat().st_mode & 0o777 == 0o644

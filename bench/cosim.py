@@ -18,6 +18,7 @@ else.
 from __future__ import annotations
 
 import ctypes
+import os
 import shlex
 import sys
 from dataclasses import dataclass
@@ -282,6 +283,16 @@ def _addr(arr: Any) -> int:
     return ctypes.addressof(arr)
 
 
+def _bar_size(stream: Any) -> dict[str, int]:
+    """tqdm size arguments for ``stream``: none when the terminal reports its size, 80 x 24 when
+    it reports 0 x 0 (a bare pty: ``script -c``, ``docker exec -t``), where tqdm draws nothing."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (AttributeError, OSError, ValueError):
+        return {}
+    return {} if size.columns and size.lines else {"ncols": 80, "nrows": 24}
+
+
 def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
           ecu_vrs: tuple[Any, Any], lay: _Layout, base: int, row: int, n: int, h: float,
           progress: bool) -> None:
@@ -299,7 +310,7 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
         from tqdm import tqdm
 
         bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr,
-                   disable=not sys.stderr.isatty())
+                   disable=not sys.stderr.isatty(), **_bar_size(sys.stderr))
     chunk = 2000 if bar is not None else max(steps, 1)
     warn = FMI2_WARNING
     try:

@@ -118,6 +118,51 @@ def test_progress_flag_is_silent_off_a_terminal(tmp_path: Path,
     assert read_dataset(tmp_path / "p.csv").n_samples == 300
 
 
+def _run_on_a_terminal(argv: list[str], cwd: Path, rows: int, columns: int) -> tuple[int, str]:
+    """Run ``python -m bench ARGV`` with stdin/stdout/stderr on a pseudo-terminal of the given
+    size (0 x 0: what a bare pty reports, e.g. under ``script -c`` or ``docker exec -t``)."""
+    import fcntl
+    import pty
+    import select
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, columns, 0, 0))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("COLUMNS", None)
+    proc = subprocess.Popen([sys.executable, "-m", "bench", *argv], stdin=slave, stdout=slave,
+                            stderr=slave, cwd=cwd, env=env, close_fds=True)
+    os.close(slave)
+    chunks = []
+    try:
+        while True:
+            ready, _, _ = select.select([master], [], [], 120)
+            if not ready:
+                break
+            try:
+                data = os.read(master, 4096)
+            except OSError:  # EIO: the child closed the terminal
+                break
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(master)
+        rc = proc.wait(timeout=120)
+    return rc, b"".join(chunks).decode("utf-8", "replace")
+
+
+@pytest.mark.parametrize("rows,columns", [(24, 100), (0, 0)])
+def test_progress_bar_is_drawn_on_a_terminal(tmp_path: Path, rows: int, columns: int) -> None:
+    scen = _write(tmp_path, SHORT)
+    rc, screen = _run_on_a_terminal(["simulate", str(scen), "-o", "p.csv", "--progress"],
+                                    tmp_path, rows, columns)
+    assert rc == 0, screen
+    assert "100%" in screen and "299/299" in screen, screen  # steps 0 .. n-2 of 300 samples
+    assert "wrote p.csv" in screen
+
+
 @pytest.mark.slow
 def test_no_arguments_runs_the_embedded_default(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                 capsys: pytest.CaptureFixture[str]) -> None:

@@ -67,9 +67,10 @@ class DetectionTime:
     achieved_power : float
         The power at ``n_samples``.
     mean_path : float
-        ``(h - df) / delta_s``: where the mean path ``df + N delta_s``
+        ``max(0, (h - df) / delta_s)``: where the mean path ``df + N delta_s``
         crosses the threshold (the paper's rule ``h / delta_s`` ignores the
-        ``df`` offset of the mean).
+        ``df`` offset of the mean); 0 when ``h <= df`` (the mean is above
+        the threshold from the start).
     """
 
     delta_s: float
@@ -168,4 +169,4 @@ def detection_sample_size(delta_s: float, *, df: int = 1, alpha: float | None = 
         n_star = hi
     return DetectionTime(delta_s=float(delta_s), df=df, threshold=h, alpha=alpha, power=power,
                          n_samples=n_star, achieved_power=prob(n_star),
-                         mean_path=(h - df) / delta_s)
+                         mean_path=max(0.0, (h - df) / delta_s))

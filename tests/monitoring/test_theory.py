@@ -50,6 +50,16 @@ def test_given_threshold_and_paper_example():
     assert "least N" in res.summary()
 
 
+def test_mean_path_is_never_negative():
+    # A threshold below the mean d of the central chi-square: the mean path d + N delta_s is
+    # above h from the start, so it "crosses" at N = 0, not at the negative (h - d) / delta_s.
+    res = detection_sample_size(4.0, df=1, threshold=0.5, power=0.9)
+    assert res.mean_path == 0.0
+    assert res.n_samples == _brute(4.0, 1, 0.5, 0.9)
+    res = detection_sample_size(0.5, df=3, threshold=2.0, power=0.5)
+    assert res.mean_path == 0.0
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.01, 5.0), st.floats(1.01, 3.0), st.integers(1, 3))
 def test_sample_size_decreases_with_fault_size(delta_s, factor, df):

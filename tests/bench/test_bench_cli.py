@@ -36,6 +36,8 @@ BAD_SCENARIOS = {
     "negative duration": (SHORT.replace("duration: 3", "duration: -3"),
                           ":3: field 'duration': out of range"),
     "wrong type": (SHORT.replace("seed: 4", "seed: [4]"), ":2: field 'seed': expected int"),
+    "out of range": (SHORT + "ecu: {trim_limit: 7}\n",
+                     ":6: field 'ecu.trim_limit': out of range: must be >= 0.0 and <= 1.0; got 7"),
 }
 
 
@@ -74,6 +76,42 @@ def test_usage_errors_one_line_exit_2(args: list[str], words: str, tmp_path: Pat
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("enginebench: error: ") and words in err[0]
     assert sorted(os.listdir(tmp_path)) == ["file.txt", "s.yaml"]
+
+
+@pytest.mark.parametrize("case", [*BAD_SCENARIOS, "missing scenario", "unknown extension",
+                                  "unwritable output"])
+def test_bad_input_through_the_real_cli(case: str, tmp_path: Path) -> None:
+    """Each bad input in a fresh interpreter (``python -m bench``, the console script's main):
+    one line on stderr, status 2, no traceback, nothing on stdout, no output or temp file.
+    ``/proc`` refuses new files even to root, for whom directory modes mean nothing."""
+    text, words = BAD_SCENARIOS.get(case, (SHORT, ""))
+    scen = _write(tmp_path, text)
+    out = {"unknown extension": "out.xlsx", "unwritable output": "/proc/out.csv"}.get(case, "out.csv")
+    if case == "missing scenario":
+        scen, words = tmp_path / "absent.yaml", "absent.yaml: no such scenario file"
+    words = words or out
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-m", "bench", "simulate", str(scen), "-o", out],
+                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert r.stdout == "" and "Traceback" not in r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("enginebench: error: ") and words in lines[0]
+    assert sorted(os.listdir(tmp_path)) == ["s.yaml"]
+    assert not Path("/proc/out.csv").exists()
+
+
+def test_same_scenario_and_seed_give_byte_identical_files(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same command in two directories: identical bytes, metadata included (no timestamp)."""
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        _write(tmp_path / d, SHORT)
+        monkeypatch.chdir(tmp_path / d)
+        for ext in ("csv", "parquet"):
+            assert main(["simulate", "s.yaml", "-o", f"o.{ext}"]) == 0
+    for ext in ("csv", "parquet"):
+        assert (tmp_path / "a" / f"o.{ext}").read_bytes() == (tmp_path / "b" / f"o.{ext}").read_bytes()
 
 
 def test_simulate_writes_dataset_and_seed_override(tmp_path: Path,

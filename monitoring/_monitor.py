@@ -377,7 +377,8 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     ------
     MonitoringError
         Unknown fault channel, data not matching the model, NaN/inf in the
-        data, or singular information (a fault the data cannot see).
+        data or the time stamps, or singular information (a fault the data
+        cannot see).
 
     Notes
     -----
@@ -399,6 +400,10 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         t_arr = np.asarray(time, dtype=float).reshape(-1)
         if t_arr.shape != (n_s,):
             raise MonitoringError(f"time must have {n_s} entries; got {t_arr.shape[0]}")
+        bad = np.flatnonzero(~np.isfinite(t_arr))
+        if bad.size:
+            raise MonitoringError(
+                f"time contains NaN or inf (first at index {bad[0]}); alarm times would be NaN")
     ev = fm.evaluate(y, u, second=information == "observed", checked=True)
     s = _score_obs(ev)
     info_t = _information_obs(ev, information)

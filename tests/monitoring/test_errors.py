@@ -57,6 +57,11 @@ def test_nan_in_data(data):
     y[3] = np.inf
     with pytest.raises(MonitoringError, match="output data contain NaN"):
         monitor(model, [output_bias("y")], y, inputs(200, np.random.default_rng(1)))
+    # Time stamps are data too: a NaN among them would make an alarm time NaN.
+    t = np.arange(200) * 0.1
+    t[35] = np.nan
+    with pytest.raises(MonitoringError, match=r"time contains NaN or inf \(first at index 35\)"):
+        monitor(model, [output_bias("y")], data[1], data[2], time=t)
     sm = StreamingMonitor(model, [output_bias("y")])
     with pytest.raises(MonitoringError, match="sample 0: NaN"):
         sm.update(np.nan, [1.0, 1.0])

@@ -125,8 +125,9 @@ def run(args: argparse.Namespace) -> int:
                                   f"channels: {', '.join(ds.channels)}")
     u = np.column_stack([ds.column(c) for c in model.input_channels])
     y = np.column_stack([ds.column(c) for c in model.output_names])
+    # Without a time channel or a recorded sample time, the model's sample time (monitor's default).
     t = ds.column("time") if "time" in ds.channels else \
-        np.arange(ds.n_samples) * sample_time_of(ds)
+        np.arange(ds.n_samples) * sample_time_of(ds) if "sample_time" in ds.metadata else None
     try:
         res = monitor(model, faults, y, u, time=t, burn_in=args.burn_in,
                       information=args.information, alpha=args.alpha, window=args.window,

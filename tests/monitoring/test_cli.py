@@ -73,6 +73,65 @@ def test_monitor_user_errors_exit_2(files, tmp_path, capsys):
     assert "no channel(s) ['b']" in capsys.readouterr().err
 
 
+def _one_line_error(capsys, *needles):
+    cap = capsys.readouterr()
+    assert cap.err.startswith("enginebench: error: ") and cap.err.count("\n") == 1, cap.err
+    assert "Traceback" not in cap.err and cap.out == ""
+    for needle in needles:
+        assert needle in cap.err, (needle, cap.err)
+
+
+def test_monitor_bad_input_one_line_no_partial_output(files, tmp_path, capsys):
+    model, mpath, dpath, y, u = files
+    out = tmp_path / "s.csv"
+    ok = ["--fault", "b:output_bias:y", "-o", str(out)]
+    cases = [
+        ([str(mpath), str(dpath), "--fault", "x:scale:y", "-o", str(out)], ["kind", "'scale'"]),
+        ([str(mpath), str(dpath), "--fault", "x:output_bias:afr", "-o", str(out)],
+         ["output 'afr'", "lacks"]),
+        ([str(mpath), str(dpath), "--fault", "x:output_bias", "-o", str(out)],
+         ["NAME:KIND:CHANNEL"]),
+        ([str(tmp_path / "none.json"), str(dpath)] + ok, ["none.json"]),
+        ([str(mpath), str(tmp_path / "none.csv")] + ok, ["none.csv"]),
+    ]
+    ds = read_dataset(dpath)
+    data = ds.data.copy()
+    data[40, 0] = np.nan  # the time column
+    tnan = Dataset(channels=ds.channels, data=data, metadata={}).write(tmp_path / "tnan.csv")
+    cases.append(([str(mpath), str(tnan)] + ok, ["time contains NaN", "index 40"]))
+    for argv, needles in cases:
+        assert main(["monitor"] + argv) == 2, argv
+        _one_line_error(capsys, *needles)
+        assert not out.exists(), argv
+        assert list(tmp_path.glob(".*")) == [], argv  # no temporary left behind
+
+
+def test_monitor_without_time_uses_the_model_sample_time(files, tmp_path, capsys):
+    model, mpath, dpath, y, u = files
+    notime = Dataset(channels=("a", "b", "y"), data=np.column_stack([u, y]),
+                     metadata={}).write(tmp_path / "notime.csv")
+    out = tmp_path / "s.csv"
+    assert main(["monitor", str(mpath), str(notime), "--fault", "bias:output_bias:y",
+                 "-o", str(out), "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert model.sample_time == 0.1
+    assert js["alarm_index"] is not None
+    assert js["alarm_time"] == pytest.approx(model.sample_time * js["alarm_index"])
+    np.testing.assert_allclose(read_dataset(out).column("time"), np.arange(600) * 0.1)
+
+
+def test_theory_bad_input_one_line(capsys):
+    for argv, needles in [
+            (["--info", "-100", "--delta", "0.2"], ["positive semi-definite"]),
+            (["--info", "abc", "--delta", "0.2"], ["--info"]),
+            (["--info", "100", "--delta", "0.2", "--power", "1.5"], ["power"]),
+            (["--info", "100", "--delta", "0.2", "--alpha", "0.01", "--threshold", "3"],
+             ["--threshold", "--alpha"]),
+            (["--delta", "0.2"], ["--info"])]:
+        assert main(["theory"] + argv) == 2, argv
+        _one_line_error(capsys, *needles)
+
+
 def test_theory_command(capsys):
     assert main(["theory", "--info", "1.3", "--delta", "-0.3", "--alpha", "0.01",
                  "--power", "0.9", "--json"]) == 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _systems import inputs, linear_model
+from _systems import inputs, linear_model, loglike_by_loop, recorded_to_model
 from identification import Basis, FunctionTerm, InnovationsModel
 from monitoring import FaultModel, input_bias, input_gain, output_bias, transform
 
@@ -46,6 +46,22 @@ def test_score_matches_finite_differences_of_loglike(key, theta_shift):
         e[a] = h
         fd[a] = (fm.loglike(y, u, theta + e) - fm.loglike(y, u, theta - e)) / (2 * h)
     np.testing.assert_allclose(U, fd, rtol=1e-6, atol=1e-6 * np.abs(U).max())
+    # Independent oracle: eq. 4 by a plain predictor loop on the data mapped by Table II
+    # written out by hand; its central differences are the analytic score to 1e-6.
+    faults = FAULT_SETS[key]
+
+    def ll(th):
+        return loglike_by_loop(model, *recorded_to_model(model, faults, th, y, u), fm.burn_in)
+
+    assert fm.loglike(y, u, theta) == pytest.approx(ll(theta), rel=1e-12)
+    fd_ref = np.empty_like(U)
+    for a in range(fm.n_params):
+        e = np.zeros(fm.n_params)
+        e[a] = h
+        fd_ref[a] = (ll(theta + e) - ll(theta - e)) / (2 * h)
+    np.testing.assert_allclose(U, fd_ref, rtol=1e-6, atol=1e-6 * np.abs(U).max())
+    # The scale the atol refers to is not tiny: the score is O(sqrt(N)) or more here.
+    assert np.abs(U).max() > 1.0
 
 
 @pytest.mark.parametrize("key", sorted(FAULT_SETS))
@@ -63,6 +79,21 @@ def test_observed_information_matches_finite_differences_of_score(key):
         fd[:, b] = -(fm.score(y, u, fm.theta0 + e) - fm.score(y, u, fm.theta0 - e)) / (2 * h)
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-6 * np.abs(J).max())
     np.testing.assert_allclose(J, J.T, rtol=1e-10, atol=1e-10 * np.abs(J).max())
+    # Independent oracle: second central differences of the loop log-likelihood (eq. 4).
+    faults = FAULT_SETS[key]
+
+    def ll(th):
+        return loglike_by_loop(model, *recorded_to_model(model, faults, th, y, u), fm.burn_in)
+
+    h2 = 1e-3
+    ref = np.empty((d, d))
+    for a in range(d):
+        for b in range(d):
+            ea, eb = np.eye(d)[a] * h2, np.eye(d)[b] * h2
+            t0 = fm.theta0
+            ref[a, b] = -(ll(t0 + ea + eb) - ll(t0 + ea - eb) - ll(t0 - ea + eb)
+                          + ll(t0 - ea - eb)) / (4 * h2 * h2)
+    np.testing.assert_allclose(J, ref, rtol=1e-6, atol=1e-6 * np.abs(J).max())
 
 
 def test_loglike_is_eq4_by_hand():

@@ -23,18 +23,10 @@
 #include <string.h>
 #include "fmi2_glue.h"
 #include "config.h"
+#include "model_vars.h"
+#include "tables.h"
 
 const char *const MODEL_IDENTIFIER_STRING = "ecu";
-
-#define CT_Real double
-#define CT_Integer fmi2Integer
-#define CT_Boolean fmi2Boolean
-
-typedef struct {
-#define VAR(type, name, vr, caus, vari, init, start, unit, desc) CT_##type name;
-#include "variables.h"
-#undef VAR
-} Vars;
 
 typedef struct {
     Vars v;
@@ -45,66 +37,27 @@ typedef struct {
     long long k;                       /* tasks run */
 } ModelData;
 
-static const VarInfo VARS[] = {
-#define VAR(type, name, vr, caus, vari, init, start, unit, desc) \
-    {#name, vr, VT_##type, CAUS_##caus, VARI_##vari, offsetof(ModelData, v.name), start},
-#include "variables.h"
-#undef VAR
-};
+MODEL_VARS_FIRST(ModelData);
 
 size_t model_data_size(void) { return sizeof(ModelData); }
-
-const VarInfo *model_variables(size_t *n)
-{
-    *n = sizeof VARS / sizeof VARS[0];
-    return VARS;
-}
 
 #define M(comp) ((ModelData *)(comp)->model)
 
 void model_reset(Instance *comp)
 {
     ModelData *m = M(comp);
-    size_t n, i;
-    const VarInfo *t = model_variables(&n);
     memset(m, 0, sizeof *m);
-    for (i = 0; i < n; i++) {
-        void *p = (char *)m + t[i].offset;
-        switch (t[i].type) {
-        case VT_Real: *(double *)p = t[i].start; break;
-        case VT_Integer: *(fmi2Integer *)p = (fmi2Integer)t[i].start; break;
-        case VT_Boolean: *(fmi2Boolean *)p = t[i].start != 0.0; break;
-        default: break;
-        }
-    }
+    vars_set_start(&m->v);
 }
 
 void model_free(Instance *comp) { (void)comp; }
 
-static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+/* clamp, interp and the Bosch dead-time, wall-wetting (ECU nominal = plant tables, scaled by
+ * wallwet_X_factor) and eta_N tables: common/tables.h */
 
-static double interp(const double *xs, const double *ys, int n, double x)
-{
-    int i;
-    if (x <= xs[0]) return ys[0];
-    if (x >= xs[n - 1]) return ys[n - 1];
-    for (i = 1; x > xs[i]; i++) {}
-    return ys[i - 1] + (x - xs[i - 1]) * (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1]);
-}
-
-/* 1.4 Bosch 0 280 155 868 dead time (S2 default_fuel.cpp) */
-static const double BOSCH_V[8] = {6, 8, 10, 11, 12, 13, 14, 15};
-static const double BOSCH_T[8] = {3.371, 1.974, 1.383, 1.194, 1.040, 0.914, 0.797, 0.726};
 /* 2.1 warm-up enrichment f_CLT (S2 setDefaultWarmupFuelEnrichment) */
 static const double CLT_X[12] = {-40, -30, -20, -10, 0, 10, 20, 30, 40, 50, 60, 70};
 static const double CLT_F[12] = {1.50, 1.50, 1.42, 1.36, 1.28, 1.19, 1.12, 1.10, 1.06, 1.06, 1.03, 1.01};
-/* 1.5 nominal wall-wetting tables (same GM Gen III values as the plant, S2) */
-static const double WW_CLT[8] = {-40, -20, 0, 20, 40, 60, 80, 100};
-static const double WW_MAPX[8] = {10, 20, 30, 40, 50, 60, 70, 80};
-static const double WW_TAU_CLT[8] = {1.45, 1.30, 1.17, 1.05, 0.90, 0.82, 0.75, 0.70};
-static const double WW_BETA_CLT[8] = {0.73, 0.66, 0.57, 0.46, 0.38, 0.31, 0.24, 0.19};
-static const double WW_TAU_MAP[8] = {0.38, 0.55, 0.69, 0.86, 0.90, 0.95, 0.97, 1.00};
-static const double WW_BETA_MAP[8] = {0.21, 0.40, 0.60, 0.79, 0.85, 0.90, 0.95, 1.00};
 
 static double f_clt(double clt)
 {
@@ -130,9 +83,7 @@ static double spark_base(double N, double ma_g, double map)
     return mbt - r_idle - r_knock;
 }
 
-/* 1.3 the ECU's VE calibration: eta_N(N) table x eta_p(p) with p_em = 101.3 kPa */
-static const double ETAN_RPM[7] = {600, 1000, 2000, 3000, 4000, 5200, 6500};
-static const double ETAN_VAL[7] = {0.69, 0.75, 0.85, 0.895, 0.92, 0.90, 0.85};
+/* 1.3 the ECU's VE calibration: eta_N(N) table (common/tables.h) x eta_p(p) with p_em = 101.3 kPa */
 
 /* speed-density pumping coefficient k = eta_v V_d N/(120 R T_m) [kg/(s Pa)] */
 static double pump_coeff(double N, double p)

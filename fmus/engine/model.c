@@ -20,19 +20,11 @@
 #include <string.h>
 #include "fmi2_glue.h"
 #include "config.h"
+#include "model_vars.h"
 #include "prng.h"
+#include "tables.h"
 
 const char *const MODEL_IDENTIFIER_STRING = "engine";
-
-#define CT_Real double
-#define CT_Integer fmi2Integer
-#define CT_Boolean fmi2Boolean
-
-typedef struct {
-#define VAR(type, name, vr, caus, vari, init, start, unit, desc) CT_##type name;
-#include "variables.h"
-#undef VAR
-} Vars;
 
 typedef struct {
     Vars v;
@@ -59,20 +51,9 @@ typedef struct {
     Prng rng;
 } ModelData;
 
-static const VarInfo VARS[] = {
-#define VAR(type, name, vr, caus, vari, init, start, unit, desc) \
-    {#name, vr, VT_##type, CAUS_##caus, VARI_##vari, offsetof(ModelData, v.name), start},
-#include "variables.h"
-#undef VAR
-};
+MODEL_VARS_FIRST(ModelData);
 
 size_t model_data_size(void) { return sizeof(ModelData); }
-
-const VarInfo *model_variables(size_t *n)
-{
-    *n = sizeof VARS / sizeof VARS[0];
-    return VARS;
-}
 
 #define M(comp) ((ModelData *)(comp)->model)
 
@@ -81,22 +62,12 @@ void model_reset(Instance *comp)
     ModelData *m = M(comp);
     double *bl = m->buf_lambda, *bt = m->buf_torque;
     size_t cap = m->cap;
-    size_t n, i;
-    const VarInfo *t = model_variables(&n);
     memset(m, 0, sizeof *m);
     /* keep the buffers allocated across resets (no reallocation between runs) */
     m->buf_lambda = bl;
     m->buf_torque = bt;
     m->cap = cap;
-    for (i = 0; i < n; i++) {
-        void *p = (char *)m + t[i].offset;
-        switch (t[i].type) {
-        case VT_Real: *(double *)p = t[i].start; break;
-        case VT_Integer: *(fmi2Integer *)p = (fmi2Integer)t[i].start; break;
-        case VT_Boolean: *(fmi2Boolean *)p = t[i].start != 0.0; break;
-        default: break;
-        }
-    }
+    vars_set_start(&m->v);
 }
 
 void model_free(Instance *comp)
@@ -108,43 +79,8 @@ void model_free(Instance *comp)
     m->cap = 0;
 }
 
-/* ------------------------------------------------------------------ tables and helpers */
-
-static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
-
-/* linear interpolation in a table with uniform breakpoints x0, x0+dx, ..., clamped */
-static double interp_uniform(const double *y, int n, double x0, double dx, double x)
-{
-    double s = (x - x0) / dx;
-    int i;
-    if (s <= 0.0) return y[0];
-    if (s >= n - 1) return y[n - 1];
-    i = (int)s;
-    return y[i] + (s - i) * (y[i + 1] - y[i]);
-}
-
-static double interp(const double *xs, const double *ys, int n, double x)
-{
-    int i;
-    if (x <= xs[0]) return ys[0];
-    if (x >= xs[n - 1]) return ys[n - 1];
-    for (i = 1; x > xs[i]; i++) {}
-    return ys[i - 1] + (x - xs[i - 1]) * (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1]);
-}
-
-/* 1.4 Bosch 0 280 155 868 dead time [ms] vs battery voltage (S2 default_fuel.cpp) */
-static const double BOSCH_V[8] = {6, 8, 10, 11, 12, 13, 14, 15};
-static const double BOSCH_T[8] = {3.371, 1.974, 1.383, 1.194, 1.040, 0.914, 0.797, 0.726};
-
-/* 1.5 wall wetting, GM Gen III factory values via rusEFI (S2): CLT -40..100 step 20, MAP 10..80 step 10 */
-static const double WW_TAU_CLT[8] = {1.45, 1.30, 1.17, 1.05, 0.90, 0.82, 0.75, 0.70};
-static const double WW_BETA_CLT[8] = {0.73, 0.66, 0.57, 0.46, 0.38, 0.31, 0.24, 0.19};
-static const double WW_TAU_MAP[8] = {0.38, 0.55, 0.69, 0.86, 0.90, 0.95, 0.97, 1.00};
-static const double WW_BETA_MAP[8] = {0.21, 0.40, 0.60, 0.79, 0.85, 0.90, 0.95, 1.00};
-
-/* 1.3 speed factor of the volumetric efficiency (A, shape from S5's VE table) */
-static const double ETAN_RPM[7] = {600, 1000, 2000, 3000, 4000, 5200, 6500};
-static const double ETAN_VAL[7] = {0.69, 0.75, 0.85, 0.895, 0.92, 0.90, 0.85};
+/* ------------------------------------------------------------------ model helpers
+ * (clamp, interp, interp_uniform and the Bosch, wall-wetting and eta_N tables: common/tables.h) */
 
 /* 1.2 geometric throttle area [m^2] at plate angle alpha (S5 Engine Modelling.md) */
 static double throttle_area(double tps)

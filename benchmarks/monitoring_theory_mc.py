@@ -8,7 +8,7 @@ printed next to its theoretical value:
 * bias b from the start: W_U(N) ~ ncx2(d, N dtheta' I_s dtheta): KS p of the PIT, mean-path
   slope vs delta_s;
 * the least detection sample size (eq. 20) and its Monte Carlo power;
-* the projected test's level with the other fault present; the robust statistic with outliers.
+* the projected test's level with the other fault present (each way round).
 
 Run: python benchmarks/monitoring_theory_mc.py [--runs 4000] [--seed 0]
 """
@@ -31,36 +31,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "monitoring"))
 
-from _systems import inputs, linear_model  # noqa: E402
+from _systems import BURN_IN, inputs, linear_model, score_runs  # noqa: E402
 from monitoring import (  # noqa: E402
-    FaultModel,
     detection_sample_size,
     input_gain,
     monitor,
     noncentrality,
     output_bias,
 )
-from monitoring._score import _information_obs, _score_obs  # noqa: E402
 from monitoring._stats import projected_statistics, quad_inv  # noqa: E402
-
-BURN_IN = 29
-
-
-def runs_of(model, faults, runs, rng, n, bias=0.0):
-    fm = FaultModel(model, faults, burn_in=BURN_IN)
-    W = np.empty(runs)
-    infos = np.empty((runs, fm.n_params, fm.n_params))
-    paths = np.empty((runs, n - BURN_IN - 2))
-    for r in range(runs):
-        u = inputs(n, rng)
-        y = model.simulate(u, rng=rng, noise=True) + bias
-        ev = fm.evaluate(y, u)
-        U = np.cumsum(_score_obs(ev), axis=0)
-        info = np.cumsum(_information_obs(ev, "expected"), axis=0)
-        W[r] = U[-1] @ np.linalg.solve(info[-1], U[-1])
-        infos[r] = info[-1]
-        paths[r] = quad_inv(U[BURN_IN + 2:], info[BURN_IN + 2:])
-    return W, infos, paths
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,14 +58,15 @@ def main(argv: list[str] | None = None) -> int:
              ("bias+gain", [output_bias("y"), input_gain("b")])]
     for label, faults in cases:
         d = len(faults)
-        W, _, _ = runs_of(model, faults, args.runs, rng, n)
+        W = score_runs(model, faults, args.runs, rng, n).W
         ks = scipy.stats.kstest(W, scipy.stats.chi2(d).cdf)
         print(f"  {label:<10} d={d}: KS p = {ks.pvalue:.3f}   mean {W.mean():.4f} (theory {d}, "
               f"{100 * (W.mean() / d - 1):+.2f} %)   var {W.var():.3f} (theory {2 * d})")
     print("\nbias b = 0.25 from the start: W_U(N) ~ ncx2(d, N dtheta' I_s dtheta)")
     for label, faults in cases[::2]:
         d = len(faults)
-        W, infos, paths = runs_of(model, faults, args.runs // 2, rng, n, bias=0.25)
+        mc = score_runs(model, faults, args.runs // 2, rng, n, bias=0.25)
+        W, infos, paths = mc.W, mc.information, mc.paths
         dt = np.zeros(d)
         dt[0] = 0.25
         nc = np.array([noncentrality(dt, I / N) * N for I in infos])
@@ -102,37 +82,32 @@ def main(argv: list[str] | None = None) -> int:
     y = model.simulate(u, rng=rng, noise=True)
     Is = monitor(model, [output_bias("y")], y, u).information_per_sample
     res = detection_sample_size(noncentrality(0.15, Is), df=1, alpha=0.01, power=0.8)
-    fm = FaultModel(model, [output_bias("y")], burn_in=BURN_IN)
-    hits = 0
     runs = args.runs // 2
-    for _ in range(runs):
-        u = inputs(BURN_IN + res.n_samples, rng)
-        y = model.simulate(u, rng=rng, noise=True) + 0.15
-        ev = fm.evaluate(y, u)
-        U = _score_obs(ev).sum()
-        hits += U * U / _information_obs(ev, "expected").sum() > res.threshold
+    hits = np.sum(score_runs(model, [output_bias("y")], runs, rng, BURN_IN + res.n_samples,
+                             bias=0.15).W > res.threshold)
     se = np.sqrt(0.8 * 0.2 / runs)
     print(f"  I_s = {Is[0, 0]:.4f}, delta_s = {res.delta_s:.5f}, least N = {res.n_samples} "
           f"(mean path {res.mean_path:.1f}); MC power {hits / runs:.4f} +- {se:.4f} "
           f"(target 0.8)")
     print("\nisolation: bias 0.3 present, level of the clog's projected test (alpha 0.05)")
-    fm = FaultModel(model, [output_bias("y"), input_gain("b")], burn_in=BURN_IN)
     thr = scipy.stats.chi2.isf(0.05, 1)
-    rej = np.zeros(2)
-    marg = 0
     runs = args.runs // 2
-    for _ in range(runs):
-        u = inputs(200, rng)
-        y = model.simulate(u, rng=rng, noise=True) + 0.3
-        ev = fm.evaluate(y, u)
-        U = _score_obs(ev).sum(axis=0)
-        I = _information_obs(ev, "expected").sum(axis=0)
-        Wp = projected_statistics(U[None], I[None], quad_inv(U[None], I[None]))[0]
-        rej += Wp > thr
-        marg += U[1] ** 2 / I[1, 1] > thr
+    mc = score_runs(model, [output_bias("y"), input_gain("b")], runs, rng, 200, bias=0.3)
+    U, I = mc.U, mc.information
+    Wp = projected_statistics(U, I, quad_inv(U, I))
+    rej = np.sum(Wp > thr, axis=0)
+    marg = np.sum(U[:, 1] ** 2 / I[:, 1, 1] > thr)
     se = np.sqrt(0.05 * 0.95 / runs)
     print(f"  projected: bias rejects {rej[0] / runs:.3f}, clog rejects {rej[1] / runs:.4f} "
           f"+- {se:.4f} (nominal 0.05); marginal clog test rejects {marg / runs:.3f}")
+    print("isolation: clog gamma* = 0.9 present, level of the bias's projected test (alpha 0.05)")
+    mc = score_runs(model, [output_bias("y"), input_gain("b")], runs, rng, 200, clog=0.9)
+    U, I = mc.U, mc.information
+    Wp = projected_statistics(U, I, quad_inv(U, I))
+    rej = np.sum(Wp > thr, axis=0)
+    marg = np.sum(U[:, 0] ** 2 / I[:, 0, 0] > thr)
+    print(f"  projected: bias rejects {rej[0] / runs:.4f} +- {se:.4f} (nominal 0.05), clog "
+          f"rejects {rej[1] / runs:.3f}; marginal bias test rejects {marg / runs:.3f}")
     return 0
 
 

@@ -1,11 +1,21 @@
-"""Small linear Gaussian systems built directly as InnovationsModel (true model known)."""
+"""Small linear Gaussian systems built directly as InnovationsModel (true model known).
+
+Also the seeded Monte Carlo of the score statistic shared by the tests and
+``benchmarks/monitoring_theory_mc.py`` (:func:`score_runs`), and hand-written oracles
+(:func:`recorded_to_model`, :func:`loglike_by_loop`).
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal
 
 from identification import Basis, InnovationsModel
+
+#: The paper's start-up (§VI): the first 29 samples initialise the predictor.
+BURN_IN = 29
 
 
 def linear_model(*, quadratic: bool = False, delays: tuple[int, ...] | None = None,
@@ -74,3 +84,59 @@ def loglike_by_loop(model: InnovationsModel, y: np.ndarray, u: np.ndarray,
             ll -= 0.5 * (const + nu @ Rinv @ nu)
         x = model.Phi @ x + model.G @ w[t] + model.K @ nu
     return float(ll)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ScoreRuns:
+    """Final statistics of seeded Monte Carlo records (see :func:`score_runs`).
+
+    Attributes
+    ----------
+    W : (runs,) ndarray
+        ``W_U(N) = U' I^-1 U`` of each record.
+    U : (runs, d) ndarray
+        Final cumulative score.
+    information : (runs, d, d) ndarray
+        Final cumulative expected information ``I(N)``.
+    paths : (runs, n - burn_in - 2) ndarray
+        ``W_U(t)`` for ``t = burn_in + 2 .. n - 1``.
+    """
+
+    W: np.ndarray
+    U: np.ndarray
+    information: np.ndarray
+    paths: np.ndarray
+
+
+def score_runs(model: InnovationsModel, faults, runs: int, rng: np.random.Generator, n: int, *,
+               bias: float = 0.0, clog: float = 1.0, burn_in: int = BURN_IN) -> ScoreRuns:
+    """``runs`` records of ``n`` samples simulated from ``model`` (fresh inputs each), scored.
+
+    Each record: inputs :func:`inputs`, outputs ``model.simulate(u, noise=True) + bias``,
+    recorded channel ``b`` divided by ``clog`` (an injector clog gamma* = clog, as the
+    paper's fpw / 0.7); then the per-sample scores and expected information of ``faults``.
+    """
+    from monitoring import FaultModel
+    from monitoring._score import _information_obs, _score_obs
+    from monitoring._stats import quad_inv
+
+    fm = FaultModel(model, faults, burn_in=burn_in)
+    d = fm.n_params
+    W = np.empty(runs)
+    Us = np.empty((runs, d))
+    infos = np.empty((runs, d, d))
+    paths = np.empty((runs, n - burn_in - 2))
+    ib = model.input_channels.index("b")
+    for r in range(runs):
+        u = inputs(n, rng)
+        y = model.simulate(u, rng=rng, noise=True) + bias
+        if clog != 1.0:
+            u[:, ib] /= clog
+        ev = fm.evaluate(y, u)
+        U = np.cumsum(_score_obs(ev), axis=0)
+        info = np.cumsum(_information_obs(ev, "expected"), axis=0)
+        W[r] = U[-1] @ np.linalg.solve(info[-1], U[-1])
+        Us[r] = U[-1]
+        infos[r] = info[-1]
+        paths[r] = quad_inv(U[burn_in + 2:], info[burn_in + 2:])
+    return ScoreRuns(W=W, U=Us, information=infos, paths=paths)

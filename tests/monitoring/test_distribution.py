@@ -16,40 +16,16 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model
+from _systems import BURN_IN, inputs, linear_model, score_runs
 from monitoring import (
-    FaultModel,
     detection_sample_size,
     input_gain,
     monitor,
     noncentrality,
     output_bias,
 )
-from monitoring._score import _information_obs, _score_obs
 
 N_SAMPLES = 160
-BURN_IN = 29
-
-
-def _runs(model, faults, runs, seed, bias=0.0, n=N_SAMPLES):
-    """Final W_U, final information and the W_U paths of ``runs`` seeded records."""
-    rng = np.random.default_rng(seed)
-    fm = FaultModel(model, faults, burn_in=BURN_IN)
-    W = np.empty(runs)
-    infos = np.empty((runs, fm.n_params, fm.n_params))
-    paths = np.empty((runs, n))
-    for r in range(runs):
-        u = inputs(n, rng)
-        y = model.simulate(u, rng=rng, noise=True) + bias
-        ev = fm.evaluate(y, u)
-        U = np.cumsum(_score_obs(ev), axis=0)
-        info = np.cumsum(_information_obs(ev, "expected"), axis=0)
-        W[r] = U[-1] @ np.linalg.solve(info[-1], U[-1])
-        infos[r] = info[-1]
-        sol = np.linalg.solve(info[BURN_IN + 2:], U[BURN_IN + 2:, :, None])[:, :, 0]
-        paths[r, :BURN_IN + 2] = np.nan
-        paths[r, BURN_IN + 2:] = np.sum(U[BURN_IN + 2:] * sol, axis=1)
-    return W, infos, paths
 
 
 @pytest.mark.parametrize("faults,d", [([output_bias("y")], 1),
@@ -57,7 +33,7 @@ def _runs(model, faults, runs, seed, bias=0.0, n=N_SAMPLES):
                                       ([output_bias("y"), input_gain("b")], 2)])
 def test_null_distribution_is_chi_square(faults, d):
     model = linear_model(quadratic=True)
-    W, _, _ = _runs(model, faults, runs=4000, seed=100 + d)
+    W = score_runs(model, faults, 4000, np.random.default_rng(100 + d), N_SAMPLES).W
     ks = scipy.stats.kstest(W, scipy.stats.chi2(d).cdf)
     assert ks.pvalue > 0.01, ks
     # mean within 5 % of d (MC standard error sqrt(2 d / 4000) = 2.2 % of d for d = 1)
@@ -76,7 +52,8 @@ def test_bias_from_start_gives_noncentral_chi_square(d):
     model = linear_model(quadratic=True)
     faults = [output_bias("y")] + ([input_gain("b")] if d == 2 else [])
     b = 0.25
-    W, infos, paths = _runs(model, faults, runs=1500, seed=200 + d, bias=b)
+    mc = score_runs(model, faults, 1500, np.random.default_rng(200 + d), N_SAMPLES, bias=b)
+    W, infos = mc.W, mc.information
     dtheta = np.zeros(d)
     dtheta[0] = b
     N = N_SAMPLES - BURN_IN
@@ -86,7 +63,7 @@ def test_bias_from_start_gives_noncentral_chi_square(d):
     assert ks.pvalue > 0.01, ks
     # Linear growth: the mean path's slope against the theoretical delta_s.
     t = np.arange(BURN_IN + 2, N_SAMPLES)
-    mean_path = paths[:, t].mean(axis=0)
+    mean_path = mc.paths.mean(axis=0)
     slope = np.polyfit(t, mean_path, 1)[0]
     delta_s = np.mean([noncentrality(dtheta, I / N) for I in infos])
     assert abs(slope / delta_s - 1) < 0.05, (slope, delta_s)
@@ -104,17 +81,16 @@ def test_detection_sample_size_meets_its_power():
     dt = detection_sample_size(noncentrality(b, Is), df=1, alpha=alpha, power=power)
     n_star = dt.n_samples
     runs = 2000
-    hits = 0
-    fm = FaultModel(model, [output_bias("y")], burn_in=BURN_IN)
-    for r in range(runs):
-        u = inputs(BURN_IN + n_star, rng)
-        y = model.simulate(u, rng=rng, noise=True) + b
-        ev = fm.evaluate(y, u)
-        U = _score_obs(ev).sum()
-        info = _information_obs(ev, "expected").sum()
-        hits += U * U / info > dt.threshold
-    rate = hits / runs
+    mc = score_runs(model, [output_bias("y")], runs, rng, BURN_IN + n_star, bias=b)
+    rate = np.mean(mc.W > dt.threshold)
     se = np.sqrt(power * (1 - power) / runs)
-    assert abs(rate - power) < 3.5 * se + 0.01, (rate, n_star)
+    # The rule meets its power within Monte Carlo error: the rate is the theoretical power
+    # at n_star (the bias information does not depend on the inputs, so every record has
+    # the same noncentrality b^2 I(N)), and that is the target or just above.
+    assert np.ptp(mc.information) < 1e-9 * mc.information.max()
+    theory = scipy.stats.ncx2.sf(dt.threshold, 1, b * b * mc.information[0, 0, 0])
+    assert theory == pytest.approx(dt.achieved_power, rel=1e-6)
+    assert abs(rate - theory) < 3.5 * se, (rate, theory, n_star)
+    assert rate > power - 3.5 * se
     # One sample fewer must fall short of the target (least N), in theory.
     assert scipy.stats.ncx2.sf(dt.threshold, 1, (n_star - 1) * dt.delta_s) < power

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model
-from monitoring import FaultModel, input_gain, monitor, output_bias
+from _systems import inputs, linear_model, score_runs
+from monitoring import input_gain, monitor, output_bias
 from monitoring._stats import projected_statistics, quad_inv
 
 
@@ -39,34 +39,30 @@ def test_projected_tests_isolate_two_faults():
     assert res.theta_hat[1] == pytest.approx(0.9, abs=0.03)
 
 
-def test_projected_test_keeps_level_when_the_other_fault_is_present():
+@pytest.mark.parametrize("present,kw", [("bias", {"bias": 0.3}), ("clog", {"clog": 0.9})])
+def test_projected_test_keeps_level_when_the_other_fault_is_present(present, kw):
+    # Only one fault is present: the other's projected test must stay at level alpha (the
+    # bias enters linearly, so that way round it is exact; a clog through b and b^2 is not
+    # linear in gamma, its second-order part is small at gamma* = 0.9).
     model = linear_model(quadratic=True)
-    rng = np.random.default_rng(2)
-    fm = FaultModel(model, [output_bias("y"), input_gain("b")])
+    rng = np.random.default_rng(2 if present == "bias" else 5)
     runs, alpha = 1500, 0.05
     thr = scipy.stats.chi2.isf(alpha, 1)
-    rej_proj = np.zeros(2)
-    rej_marg = np.zeros(2)
-    corr = []
-    for r in range(runs):
-        # Only the bias is present: the clog's projected test must stay at level alpha.
-        y, u = _fault_data(model, rng, 200, bias=0.3)
-        s = fm.score_obs(y, u)
-        I = fm.information(y, u)
-        U = s.sum(axis=0)
-        Wj = quad_inv(U[None], I[None])
-        Wp = projected_statistics(U[None], I[None], Wj)[0]
-        rej_proj += Wp > thr
-        rej_marg += U ** 2 / np.diag(I) > thr
-        corr.append(I[0, 1] / np.sqrt(I[0, 0] * I[1, 1]))
-    rate = rej_proj[1] / runs
+    mc = score_runs(model, [output_bias("y"), input_gain("b")], runs, rng, 200, **kw)
+    U, I = mc.U, mc.information
+    Wp = projected_statistics(U, I, quad_inv(U, I))
+    rej_proj = np.sum(Wp > thr, axis=0)
+    rej_marg = np.sum(U ** 2 / np.einsum("raa->ra", I) > thr, axis=0)
+    corr = I[:, 0, 1] / np.sqrt(I[:, 0, 0] * I[:, 1, 1])
+    own, other = (0, 1) if present == "bias" else (1, 0)
+    rate = rej_proj[other] / runs
     se = np.sqrt(alpha * (1 - alpha) / runs)
     assert abs(rate - alpha) < 3.5 * se, rate
-    assert rej_proj[0] / runs > 0.5  # the bias is detected by its own projected test
+    assert rej_proj[own] / runs > 0.5  # the present fault is detected by its own projected test
     # The scores are correlated (the cross second derivative is zero, the correlation is not),
-    # so the clog's *marginal* test is contaminated by the bias.
+    # so the absent fault's *marginal* test is contaminated by the present one.
     assert abs(np.mean(corr)) > 0.3
-    assert rej_marg[1] / runs > alpha + 5 * se
+    assert rej_marg[other] / runs > alpha + 5 * se
 
 
 def test_result_reports_information_correlation_and_partitioned_identity():

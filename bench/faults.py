@@ -60,47 +60,64 @@ def activity(t: np.ndarray, onset: float, ramp: float, duration: float) -> np.nd
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class AfrSensorBias:
-    """Additive bias ``size`` [AFR] on the measured afr."""
+class _Scheduled:
+    """The schedule every fault shares: ``onset``, ``ramp``, ``duration`` [s] of :func:`activity`.
 
-    size: float
+    A subclass names its engine FMU parameters ``<_prefix>_onset``, ``_ramp``, ``_duration``
+    (fmus/INTERFACE.md) and adds its size.
+    """
+
     onset: float = 0.0
     ramp: float = 0.0
     duration: float = 0.0
 
-    kind: ClassVar[str] = "afr_sensor_bias"
-    column: ClassVar[str] = "afr_sensor_bias"
+    _prefix: ClassVar[str]
 
-    def engine_parameters(self) -> dict[str, float]:
-        """Engine FMU parameters that inject the fault in the loop."""
-        return {"afr_sensor_bias": self.size, "bias_onset": self.onset, "bias_ramp": self.ramp,
-                "bias_duration": self.duration}
+    def _schedule_parameters(self) -> dict[str, float]:
+        p = self._prefix
+        return {f"{p}_onset": self.onset, f"{p}_ramp": self.ramp, f"{p}_duration": self.duration}
 
-    def active(self, t: np.ndarray) -> np.ndarray:
-        """``(n_samples,)`` active bias ``b a(t)``."""
-        return self.size * activity(t, self.onset, self.ramp, self.duration)
+    def _activity(self, t: np.ndarray) -> np.ndarray:
+        return activity(t, self.onset, self.ramp, self.duration)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class InjectorClog:
-    """Injector flow gain ``gamma`` (delivered / commanded fuel)."""
+class AfrSensorBias(_Scheduled):
+    """Additive bias ``size`` [AFR] on the measured afr; ``onset``, ``ramp``, ``duration`` [s]."""
 
-    gamma: float
-    onset: float = 0.0
-    ramp: float = 0.0
-    duration: float = 0.0
+    size: float
 
-    kind: ClassVar[str] = "injector_clog"
-    column: ClassVar[str] = "injector_gain"
+    kind: ClassVar[str] = "afr_sensor_bias"
+    column: ClassVar[str] = "afr_sensor_bias"
+    _prefix: ClassVar[str] = "bias"
 
     def engine_parameters(self) -> dict[str, float]:
         """Engine FMU parameters that inject the fault in the loop."""
-        return {"injector_gain": self.gamma, "clog_onset": self.onset, "clog_ramp": self.ramp,
-                "clog_duration": self.duration}
+        return {"afr_sensor_bias": self.size, **self._schedule_parameters()}
+
+    def active(self, t: np.ndarray) -> np.ndarray:
+        """``(n_samples,)`` active bias ``b a(t)``."""
+        return self.size * self._activity(t)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class InjectorClog(_Scheduled):
+    """Injector flow gain ``gamma`` (delivered / commanded fuel); ``onset``, ``ramp``,
+    ``duration`` [s]."""
+
+    gamma: float
+
+    kind: ClassVar[str] = "injector_clog"
+    column: ClassVar[str] = "injector_gain"
+    _prefix: ClassVar[str] = "clog"
+
+    def engine_parameters(self) -> dict[str, float]:
+        """Engine FMU parameters that inject the fault in the loop."""
+        return {"injector_gain": self.gamma, **self._schedule_parameters()}
 
     def active(self, t: np.ndarray) -> np.ndarray:
         """``(n_samples,)`` active gain ``1 + (gamma - 1) a(t)``."""
-        return 1.0 + (self.gamma - 1.0) * activity(t, self.onset, self.ramp, self.duration)
+        return 1.0 + (self.gamma - 1.0) * self._activity(t)
 
 
 Fault = AfrSensorBias | InjectorClog

@@ -32,6 +32,12 @@ __all__ = ["EcuSettings", "EngineSettings", "Scenario", "SCENARIO_SCHEMA", "load
 DEFAULT_SCENARIO_NAME = "default_scenario.yaml"
 
 
+def _set_fields(settings: Any) -> dict[str, Any]:
+    """``{field name: value}`` of a settings dataclass, leaving out the ``None`` (FMU default) ones."""
+    return {f.name: getattr(settings, f.name) for f in dc_fields(settings)
+            if getattr(settings, f.name) is not None}
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class EcuSettings:
     """ECU FMU parameters (fmus/INTERFACE.md); names are the FMU's.
@@ -53,8 +59,7 @@ class EcuSettings:
 
     def parameters(self) -> dict[str, float | bool]:
         """``{FMU variable name: value}`` of the parameters to set (not ``None``)."""
-        return {f.name: getattr(self, f.name) for f in dc_fields(self)
-                if getattr(self, f.name) is not None}
+        return _set_fields(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,8 +86,7 @@ class EngineSettings:
 
     def parameters(self) -> dict[str, float]:
         """``{FMU variable name: value}`` to set (``p_amb`` / ``T_amb`` are constant inputs)."""
-        return {f.name: getattr(self, f.name) for f in dc_fields(self)
-                if getattr(self, f.name) is not None}
+        return _set_fields(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

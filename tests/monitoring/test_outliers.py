@@ -41,6 +41,12 @@ def test_outliers_flagged_at_their_samples_and_plain_statistic_jumps():
     assert np.all(np.nanmax(np.stack([jumps[a - 1:a + 3] for a in at]), axis=1) > 5)
     assert res.W_U[-1] > scipy.stats.chi2.isf(0.001, 2)
     assert res.W_robust[-1] < scipy.stats.chi2.isf(0.001, 2)
+    # ... over the whole path (Fig. 5 without the steps): the robust statistic never leaves
+    # its chi-square(2) 0.999 bound and does not step at the outliers, the plain one does.
+    assert np.nanmax(res.W_robust) < scipy.stats.chi2.isf(0.001, 2)
+    assert np.nanmax(res.W_U) > 2 * scipy.stats.chi2.isf(0.001, 2)
+    rjumps = np.abs(np.diff(res.W_robust))
+    assert np.all(np.nanmax(np.stack([rjumps[a - 1:a + 3] for a in at]), axis=1) < 2)
     # z is the standardised per-sample score: ~N(0, 1) on clean samples.
     clean = np.setdiff1d(np.arange(res.burn_in, 1000), flagged)
     z = res.outliers.z[clean]

@@ -124,42 +124,55 @@ class Fault:
         return f"{self.name}:{self.kind}:{self.channel}"
 
 
+# The built-in kinds: default label, null value theta0, whether the channel is an output.
+_BUILTIN = {"output_bias": ("bias", 0.0, True), "input_bias": ("bias", 0.0, False),
+            "input_gain": ("gain", 1.0, False)}
+
+
+def _builtin(kind: str, channel: str, name: str | None) -> Fault:
+    label, null, on_output = _BUILTIN[kind]
+    return Fault(name=name or f"{label}[{channel}]", kind=kind, channel=channel,
+                 null_value=null, on_output=on_output)
+
+
+def _with_parameters(kind: str, what: str):
+    """Append the Parameters / Returns sections the built-in makers share to a docstring."""
+    label = _BUILTIN[kind][0]
+
+    def deco(f):
+        if f.__doc__ is None:  # python -OO
+            return f
+        f.__doc__ += f"""
+    Parameters
+    ----------
+    channel : str
+        The {what} channel.
+    name : str, optional
+        Label of the parameter (default ``{label}[channel]``).
+
+    Returns
+    -------
+    Fault
+    """
+        return f
+    return deco
+
+
+@_with_parameters("output_bias", "output")
 def output_bias(channel: str, *, name: str | None = None) -> Fault:
     """Additive bias ``b`` on an output: recorded ``y_c = y_c,nominal + b``; theta0 = 0.
-
-    Parameters
-    ----------
-    channel : str
-        The output channel.
-    name : str, optional
-        Label of the parameter (default ``bias[channel]``).
-
-    Returns
-    -------
-    Fault
     """
-    return Fault(name=name or f"bias[{channel}]", kind="output_bias", channel=channel,
-                 null_value=0.0, on_output=True)
+    return _builtin("output_bias", channel, name)
 
 
+@_with_parameters("input_bias", "raw input")
 def input_bias(channel: str, *, name: str | None = None) -> Fault:
     """Additive bias ``c`` on a raw input: recorded ``u_c = u_c,nominal + c``; theta0 = 0.
-
-    Parameters
-    ----------
-    channel : str
-        The raw input channel.
-    name : str, optional
-        Label of the parameter (default ``bias[channel]``).
-
-    Returns
-    -------
-    Fault
     """
-    return Fault(name=name or f"bias[{channel}]", kind="input_bias", channel=channel,
-                 null_value=0.0, on_output=False)
+    return _builtin("input_bias", channel, name)
 
 
+@_with_parameters("input_gain", "raw input")
 def input_gain(channel: str, *, name: str | None = None) -> Fault:
     """Gain ``gamma`` on a raw input: the engine sees ``gamma * u_c``; theta0 = 1 (eqs. 15-17).
 
@@ -170,20 +183,8 @@ def input_gain(channel: str, *, name: str | None = None) -> Fault:
     ``(gamma fpw)^2`` the log-likelihood is not quadratic in ``gamma``, so
     the measured slope departs from that first-order value (§VII: 0.25
     measured against 0.117).
-
-    Parameters
-    ----------
-    channel : str
-        The raw input channel.
-    name : str, optional
-        Label of the parameter (default ``gain[channel]``).
-
-    Returns
-    -------
-    Fault
     """
-    return Fault(name=name or f"gain[{channel}]", kind="input_gain", channel=channel,
-                 null_value=1.0, on_output=False)
+    return _builtin("input_gain", channel, name)
 
 
 def transform(channel: str, func: Callable[[np.ndarray, float], np.ndarray],
@@ -232,11 +233,10 @@ def parse_fault(spec: str) -> Fault:
         raise MonitoringError(
             f"--fault must be NAME:KIND:CHANNEL (e.g. clog:input_gain:fpw); got {spec!r}")
     name, kind, channel = parts
-    makers = {"output_bias": output_bias, "input_bias": input_bias, "input_gain": input_gain}
-    if kind not in makers:
+    if kind not in _BUILTIN:
         raise MonitoringError(
-            f"--fault {spec!r}: kind must be one of {sorted(makers)}; got {kind!r}")
-    return makers[kind](channel, name=name)
+            f"--fault {spec!r}: kind must be one of {sorted(_BUILTIN)}; got {kind!r}")
+    return _builtin(kind, channel, name)
 
 
 def check_faults(faults: Sequence[Fault], outputs: Sequence[str],

@@ -57,7 +57,11 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
     data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
                     command=shlex.join(["enginebench", *sys.argv[1:]]))
     if default:
-        output.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            output.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"{output.parent}: cannot create the output directory: "
+                              f"{exc.strerror or exc}") from None
     data.write(output)
     print(f"wrote {output} ({data.n_samples} samples x {len(data.channels)} channels, "
           f"scenario {scenario.name!r}, seed {scenario.seed})")

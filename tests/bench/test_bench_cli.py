@@ -212,6 +212,18 @@ def test_no_arguments_runs_the_embedded_default(tmp_path: Path, monkeypatch: pyt
     assert d.n_samples == 117_230 and d.metadata["scenario_name"] == "default"
 
 
+def test_no_arguments_in_a_directory_that_refuses_files(monkeypatch: pytest.MonkeyPatch,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """The main job in a cwd where enginebench-out/ cannot be made (``/proc``: refused even to
+    root, whom the up-front permission check lets through): one line, status 2, no traceback."""
+    monkeypatch.chdir("/proc")
+    assert main([]) == 2
+    cap = capsys.readouterr()
+    lines = cap.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("enginebench: error: enginebench-out")
+    assert cap.out == "" and not Path("/proc/enginebench-out").exists()
+
+
 def test_command_scenario_fields_register_sections(tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch,
                                                    capsys: pytest.CaptureFixture[str]) -> None:

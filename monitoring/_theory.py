@@ -31,8 +31,10 @@ def noncentrality(dtheta: np.ndarray | float, information_per_sample: np.ndarray
 
     Examples
     --------
-    >>> noncentrality(0.2, 100.0)   # eq. 14 of the paper
-    4.000000000000001
+    >>> round(noncentrality(0.2, 100.0), 12)   # eq. 14 of the paper
+    4.0
+    >>> round(noncentrality([0.2, -0.3], [[100.0, 0.0], [0.0, 1.3]]), 12)   # eqs. 14 + 18
+    4.117
     """
     dt = np.atleast_1d(np.asarray(dtheta, dtype=float))
     Is = np.atleast_2d(np.asarray(information_per_sample, dtype=float))
@@ -127,6 +129,14 @@ def detection_sample_size(delta_s: float, *, df: int = 1, alpha: float | None = 
     integer N with ``P(N) >= power`` is found by doubling to a bracket and
     integer bisection (exact, with :mod:`scipy.stats.ncx2`).  ``N = 0`` if
     ``chi2.sf(h, df) >= power`` already.
+
+    Examples
+    --------
+    The paper's afr bias (eq. 14, slope 4 per sample) at level 0.01:
+
+    >>> res = detection_sample_size(4.0, alpha=0.01, power=0.9)
+    >>> res.n_samples, round(res.achieved_power, 4), round(res.mean_path, 3)
+    (4, 0.9228, 1.409)
     """
     if int(df) != df or df < 1:
         raise MonitoringError(f"df must be a positive integer; got {df!r}")

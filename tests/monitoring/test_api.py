@@ -38,3 +38,12 @@ def test_unknown_keywords_raise():
         monitoring.detection_sample_size(0.1, alpah=0.01)
     with pytest.raises(TypeError):
         monitoring.StreamingMonitor(model, [monitoring.output_bias("y")], burnin=3)
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    from monitoring import _theory
+
+    res = doctest.testmod(_theory, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0 and res.failed == 0, res

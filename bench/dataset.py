@@ -150,6 +150,14 @@ def check_output_path(path: str | Path) -> Path:
         raise OutputError(f"{p}: directory {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"{p}: directory {str(parent)!r} is not writable")
+    # os.access says yes to root everywhere; creating the temporary file is the real test
+    # (read-only mounts, /proc, quotas), done now so that no work is wasted on a doomed write.
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"{p}: cannot write: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(probe)
     return p
 
 

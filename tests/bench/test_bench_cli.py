@@ -101,6 +101,23 @@ def test_bad_input_through_the_real_cli(case: str, tmp_path: Path) -> None:
     assert not Path("/proc/out.csv").exists()
 
 
+def test_unwritable_output_is_found_before_simulating(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """``/proc`` passes root's permission check but refuses files: the error comes before the
+    (up to minutes long) simulation, not after it."""
+    import bench.cosim
+
+    def no_simulation(*args: object, **kwargs: object) -> None:
+        raise AssertionError("simulated although the output path cannot be written")
+
+    monkeypatch.setattr(bench.cosim, "simulate", no_simulation)
+    scen = _write(tmp_path, SHORT)
+    assert main(["simulate", str(scen), "-o", "/proc/out.csv"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("enginebench: error: /proc/out.csv")
+
+
 def test_same_scenario_and_seed_give_byte_identical_files(tmp_path: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """The same command in two directories: identical bytes, metadata included (no timestamp)."""

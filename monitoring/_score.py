@@ -247,27 +247,14 @@ class FaultModel:
         records.append([(self._Bw, w), (K, yc)])
         direct.append(yc - w @ m.A.T if np.any(m.A) else yc)
         for a in range(d):
-            rec = [(Bw_j, dT[:, a, :])] if jt else []
-            dirc = -dT[:, a, :] @ A_j.T if np.any(A_j) else np.zeros((n_s, p))
-            if a in dy:
-                idx, d1 = dy[a]
-                rec.append((K[:, [idx]], d1[:, None]))
-                dirc[:, idx] += d1
-            if not rec:
-                rec = [(K[:, :1], np.zeros((n_s, 1)))]
+            rec, dirc = _derivative_record(dT[:, a, :], dy.get(a), Bw_j, A_j, K, p)
             records.append(rec)
             direct.append(dirc)
         pairs = [(a, b) for a in range(d) for b in range(a, d)] if second else []
         for a, b in pairs:
             assert d2T is not None
-            rec = [(Bw_j, d2T[:, a, b, :])] if jt else []
-            dirc = -d2T[:, a, b, :] @ A_j.T
-            if a == b and a in d2y:
-                idx, d2 = d2y[a]
-                rec.append((K[:, [idx]], d2[:, None]))
-                dirc[:, idx] += d2
-            if not rec:
-                rec = [(K[:, :1], np.zeros((n_s, 1)))]
+            rec, dirc = _derivative_record(d2T[:, a, b, :], d2y.get(a) if a == b else None,
+                                           Bw_j, A_j, K, p)
             records.append(rec)
             direct.append(dirc)
         nus, logdet, linv_t = self._filter(records, direct, n_s, p)
@@ -453,6 +440,26 @@ class FaultModel:
                     kind: str = "expected") -> np.ndarray:
         """Fisher information ``I(theta)`` (eqs. 7-8) summed over the used samples, (d, d)."""
         return self.information_obs(y, u, theta, kind=kind).sum(axis=0)
+
+
+def _derivative_record(dw: np.ndarray, dy: tuple[int, np.ndarray] | None, Bw_j: np.ndarray,
+                       A_j: np.ndarray, K: np.ndarray, p: int) -> tuple[list, np.ndarray]:
+    """Filter record and direct part of one theta-derivative of the innovations.
+
+    ``dnu = dy - A_j dw - H dx`` with ``dx+ = F dx + Bw_j dw + K dy``: ``dw`` (n, n_sub) is
+    the derivative of the faulted model inputs (scaled, delayed), ``dy`` the derivative
+    ``(index, values)`` of one output channel or None.
+    """
+    n_s = dw.shape[0]
+    rec = [(Bw_j, dw)] if dw.shape[1] else []
+    dirc = -dw @ A_j.T if np.any(A_j) else np.zeros((n_s, p))
+    if dy is not None:
+        idx, v = dy
+        rec.append((K[:, [idx]], v[:, None]))
+        dirc[:, idx] += v
+    if not rec:  # nothing drives this record: a zero record keeps the layout
+        rec = [(K[:, :1], np.zeros((n_s, 1)))]
+    return rec, dirc
 
 
 def _score_obs(ev: Evaluation) -> np.ndarray:

@@ -57,6 +57,16 @@ static double quad(int d, const double *U, const double *I)
     return q;
 }
 
+/* out = Linv in, Linv lower triangular (p x p, row-major): whitening by R = L L'. */
+static void whiten(int p, const double *Linv, const double *in, double *out)
+{
+    for (int k = 0; k < p; ++k) {
+        double v = 0.0;
+        for (int l = 0; l <= k; ++l) v += Linv[k * p + l] * in[l];
+        out[k] = v;
+    }
+}
+
 static double ipow(double x, int p)
 {
     double v = 1.0;
@@ -129,11 +139,7 @@ int eb_stream_run(const int *ip, const double *dp, double *st, long nsamp,
             for (int j = 0; j < m; ++j) v -= A[k * m + j] * w[j];
             nu[k] = v;
         }
-        for (int k = 0; k < p; ++k) {
-            double v = 0.0;
-            for (int l = 0; l <= k; ++l) v += Linv[k * p + l] * nu[l];
-            e[k] = v;
-        }
+        whiten(p, Linv, nu, e);
         for (int a = 0; a < d; ++a) {
             const double *dxa = dx + a * n, *dwa = dw + a * m;
             for (int k = 0; k < p; ++k) {
@@ -142,11 +148,7 @@ int eb_stream_run(const int *ip, const double *dp, double *st, long nsamp,
                 for (int j = 0; j < m; ++j) v -= A[k * m + j] * dwa[j];
                 dnu[k] = v;
             }
-            for (int k = 0; k < p; ++k) {
-                double v = 0.0;
-                for (int l = 0; l <= k; ++l) v += Linv[k * p + l] * dnu[l];
-                de[a * p + k] = v;
-            }
+            whiten(p, Linv, dnu, de + a * p);
         }
         int used = t >= burn_in;
         double *s = o + 2 + p, *It = s + d;

@@ -10,8 +10,11 @@ Faults are made from the NoFault record exactly as the paper does (recorded mode
 For each it prints the statistic on NoFault (its maximum: mismodelling, Figs. 2, 4), the
 measured slope of ``W_U`` over the first 100 / 400 samples after the burn-in and over the whole
 record against the theoretical ``delta_s = dtheta' I_s dtheta`` (``I_s`` from the NoFault
-record), and the detection time at the chi-square threshold against the theory (least N for
+record) and against the slope implied by the fault's exact effect on the innovations (which
+accounts for the non-quadratic log-likelihood of the clog through ``fpw^2``), and the detection time at the chi-square threshold against the theory (least N for
 power 0.9, eq. 20, and the mean path ``(h - d) / delta_s``), plus the outliers flagged (Fig. 6).
+It ends with the whole-record slopes next to the paper's (4 vs 4 for the bias, 0.25 vs 0.117 for
+the clog).
 
 Data: ``enginebench simulate scenarios/nominal.yaml -o /tmp/nominal.csv``; model:
 ``enginebench identify /tmp/nominal.csv -o /tmp/mon_engine_model.json`` (made here if missing).
@@ -41,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 from bench.dataset import read_dataset  # noqa: E402
 from identification import InnovationsModel  # noqa: E402
 from monitoring import (  # noqa: E402
+    FaultModel,
     detection_sample_size,
     input_gain,
     monitor,
@@ -85,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         ("fpw clog", [clog], np.array([args.gamma - 1.0]), y, u_clog),
         ("both (joint)", [bias, clog], np.array([args.bias, args.gamma - 1.0]), y_bias, u_clog),
     ]
+    whole: dict[str, tuple[float, float]] = {}
     for label, faults, dtheta, yf, uf in cases:
         t0 = time.perf_counter()
         nofault = monitor(model, faults, y, u, alpha=args.alpha)
@@ -109,7 +114,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"   score correlation             : {nofault.score_correlation[0, 1]:+.4f}")
         print(f"   NoFault W_U: final {nofault.statistic:.2f} (p {nofault.pvalue:.3g}), "
               f"max {np.nanmax(nofault.W_U):.2f}  (chi2({d}) 0.99-quantile {h:.2f})")
+        # The slope the fault's exact (deterministic) effect implies: the recorded-mode fault
+        # data share the NoFault noise, so the innovations' shift is e(fault) - e(NoFault);
+        # its mean score over the fault-data information, per sample.  Equal to delta_s when
+        # the data transformation is linear in theta and I_s the same on both records.
+        fm = FaultModel(model, faults, burn_in=b0)
+        ev0, evf = fm.evaluate(y, u), fm.evaluate(yf, uf)
+        ok = evf.used
+        mean_U = -np.einsum("tap,tp->a", evf.de[ok], (evf.e - ev0.e)[ok])
+        info_f = np.einsum("tap,tbp->ab", evf.de[ok], evf.de[ok])
+        exact = float(mean_U @ np.linalg.solve(info_f, mean_U)) / int(ok.sum())
         print(f"   slope theory delta_s          : {ds_:.5g}")
+        print(f"   slope of the exact mean shift : {exact:.5g}")
         print(f"   slope measured, first 100     : {slope(W, b0, b0 + 100):.5g}")
         print(f"   slope measured, first 400     : {slope(W, b0, b0 + 400):.5g}")
         print(f"   slope measured, whole record  : {(W[-1] - d) / (n - b0):.5g}  "
@@ -127,6 +143,18 @@ def main(argv: list[str] | None = None) -> int:
               f"{th2.n_samples}, mean path {th2.mean_path:.1f}")
         print(f"   outliers flagged (fault data) : {fault.outliers.flagged.size}; robust W_U(N) "
               f"{fault.W_robust[-1]:.1f}\n")
+        whole[label] = ((W[-1] - d) / (n - b0), ds_, exact)
+    # The paper's figures (§VI eq. 14, §VII eq. 18 and Fig. 5): measured slope vs delta_s.
+    print("== measured slope of W_U (whole record) vs theoretical delta_s, here and in the paper")
+    for label, paper, why in [
+            ("afr bias", (4.0, 4.0), "linear in b: the slope is delta_s"),
+            ("fpw clog", (0.25, 0.117), "(gamma fpw)^2 makes the LLF non-quadratic in gamma")]:
+        meas, theo, exact = whole[label]
+        print(f"   {label}: here {meas:.5g} vs {theo:.5g} (ratio {meas / theo:.2f}; exact mean "
+              f"shift {exact:.5g}); paper {paper[0]:g} vs {paper[1]:g} (ratio "
+              f"{paper[0] / paper[1]:.2f}); {why}")
+    print("   (the absolute values differ from the paper's: another engine, noise level and "
+          "identified model; the ratios are the comparable figures)")
     return 0
 
 

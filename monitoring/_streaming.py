@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import numpy as np
 from identification import InnovationsModel, MonomialTerm
 from identification._filter import compile_shared
 
-from ._errors import MonitoringError
+from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault, check_faults
 from ._stats import quad_inv
 
@@ -125,6 +126,10 @@ class StreamingMonitor:
         if self.engine == "python":
             self._py = _PythonEngine(model, self.faults, self.burn_in, self.window)
         self._last = np.full(2 + model.n_outputs + self.n_params + self.n_params ** 2, np.nan)
+        # After this many samples a NaN W_U means a fault the data cannot see (not a start-up
+        # still short of samples): warn once, naming it (the batch monitor raises).
+        self._nan_grace = max(self.burn_in, model.max_delay) + model.n_states + self.n_params
+        self._nan_warned = False
 
     @property
     def n_params(self) -> int:
@@ -204,11 +209,30 @@ class StreamingMonitor:
                         f"{self._ubuf.size}") from None
             if self._run(*self._call1):
                 raise MonitoringError(f"sample {self.t}: NaN or inf in the data")
-            return float(self._obuf[0])
-        out = self._py.step(np.asarray(y, dtype=float).reshape(-1),
-                            np.asarray(u, dtype=float).reshape(-1))
-        self._last = out
-        return float(out[0])
+            w = float(self._obuf[0])
+        else:
+            out = self._py.step(np.asarray(y, dtype=float).reshape(-1),
+                                np.asarray(u, dtype=float).reshape(-1))
+            self._last = out
+            w = float(out[0])
+        if w != w and not self._nan_warned:
+            self._check_nan()
+        return w
+
+    def _check_nan(self) -> None:
+        """Warn (once) when ``W_U`` is still NaN past the start-up: singular information."""
+        if self.t <= self._nan_grace:
+            return
+        from ._monitor import check_information
+
+        self._nan_warned = True
+        try:
+            check_information(self.information, self.faults)
+            why = "the information matrix is singular"
+        except MonitoringError as exc:
+            why = str(exc)
+        warnings.warn(f"after {self.t} samples W_U is NaN: {why}", SingularInformationWarning,
+                      stacklevel=3)
 
     def update_many(self, y: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
         """Process a chunk of samples (same numbers as repeated :meth:`update`).
@@ -248,6 +272,8 @@ class StreamingMonitor:
                 out[r] = self._py.step(y2[r], u2[r])
             if k:
                 self._last = out[-1]
+        if k and out[-1, 0] != out[-1, 0] and not self._nan_warned:
+            self._check_nan()
         return {"W_U": out[:, 0], "W_window": out[:, 1], "nu": out[:, 2:2 + p],
                 "score": out[:, 2 + p:2 + p + d],
                 "information": out[:, 2 + p + d:].reshape(k, d, d)}

@@ -9,6 +9,7 @@ from _systems import inputs, linear_model
 from monitoring import (
     FaultModel,
     MonitoringError,
+    SingularInformationWarning,
     StreamingMonitor,
     detection_sample_size,
     input_gain,
@@ -73,6 +74,21 @@ def test_singular_information_names_the_fault(data):
     u[:, 1] = 0.0  # the gain on a channel that is identically zero is invisible
     with pytest.raises(MonitoringError, match="cannot see fault.*gain\\[b\\]:input_gain:b"):
         monitor(model, [output_bias("y"), input_gain("b")], y, u)
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_streaming_singular_information_warns_instead_of_silent_nan(data, engine):
+    model, y, u = data
+    u = u.copy()
+    u[:, 1] = 0.0
+    sm = StreamingMonitor(model, [output_bias("y"), input_gain("b")], engine=engine)
+    with pytest.warns(SingularInformationWarning,
+                      match=r"W_U is NaN.*cannot see.*gain\[b\]:input_gain:b"):
+        W = [sm.update(y[t, 0], u[t]) for t in range(60)]
+    assert np.isnan(W[-1])  # still not a number, but no longer silently so
+    sm = StreamingMonitor(model, [output_bias("y"), input_gain("b")], engine=engine)
+    with pytest.warns(SingularInformationWarning, match=r"gain\[b\]"):
+        sm.update_many(y[:60], u[:60])
 
 
 def test_options_and_theory_arguments(data):

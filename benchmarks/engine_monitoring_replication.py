@@ -11,8 +11,9 @@ For each it prints the statistic on NoFault (its maximum: mismodelling, Figs. 2,
 measured slope of ``W_U`` over the first 100 / 400 samples after the burn-in and over the whole
 record against the theoretical ``delta_s = dtheta' I_s dtheta`` (``I_s`` from the NoFault
 record) and against the slope implied by the fault's exact effect on the innovations (which
-accounts for the non-quadratic log-likelihood of the clog through ``fpw^2``), and the detection time at the chi-square threshold against the theory (least N for
-power 0.9, eq. 20, and the mean path ``(h - d) / delta_s``), plus the outliers flagged (Fig. 6).
+accounts for the non-quadratic log-likelihood of the clog through ``fpw^2``), and the detection
+time at the chi-square threshold against the theory (least N for power 0.9, eq. 20, and the
+mean path ``(h - d) / delta_s``), plus the outliers flagged (Fig. 6).
 It ends with the whole-record slopes next to the paper's (4 vs 4 for the bias, 0.25 vs 0.117 for
 the clog).
 

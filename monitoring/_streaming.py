@@ -85,6 +85,13 @@ class StreamingMonitor:
     nu, score, information_increment
         The last sample's innovation (p,), score (d,) and information (d, d).
 
+    Warns
+    -----
+    SingularInformationWarning
+        Once, when ``W_U`` is still NaN after ``max(burn_in, max_delay) +
+        n_states + d`` samples: the information is singular (a fault the
+        data cannot see, named); the batch :func:`monitor` raises instead.
+
     Notes
     -----
     Same steady-state start-up as the batch default (``x(0|-1) = 0``, burn-in),

@@ -3,8 +3,8 @@
 Detection-time theory of the score statistic (Larimore §IX, eqs. 19-20): the per-sample
 noncentrality ``delta_s = D' I_S D``, the least sample size N with
 ``P[ncx2(df, N delta_s) > h] >= P`` (exact, scipy.stats.ncx2) and the mean-path estimate
-``(h - df) / delta_s``.  ``I_S`` is a number or a matrix written ``a,b;c,d``; ``D`` a number or
-``d1,d2``.  Example (eq. 18 of the paper)::
+``max(0, (h - df) / delta_s)``.  ``I_S`` is a number or a matrix written ``a,b;c,d``; ``D`` a
+number or ``d1,d2``.  Example (eq. 18 of the paper)::
 
     enginebench theory --info 1.3 --delta -0.3 --alpha 0.01 --power 0.9
 """

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
-import numpy as np
-
+from ._cmdutil import check_model_path, positive_int, sample_time_of, split_names
 from .dataset import read_dataset
 from .errors import BenchError
 
-__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS", "split_names",
-           "sample_time_of"]
+__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS"]
 
 NAME = "identify"
 #: The seven inputs of Table I used for the afr model.
@@ -28,39 +25,6 @@ DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
 
 class ModelCommandError(BenchError, ValueError):
     """A user mistake in ``identify`` / ``predict`` (bad option, data the model cannot use)."""
-
-
-def split_names(text: str, option: str) -> list[str]:
-    """``"afr,torque"`` -> ``["afr", "torque"]``; rejects empty and repeated names."""
-    names = [s.strip() for s in text.split(",")]
-    if not names or any(not s for s in names):
-        raise ModelCommandError(f"{option}: expected comma-separated channel names; got {text!r}")
-    if len(set(names)) != len(names):
-        raise ModelCommandError(f"{option}: repeated channel name in {text!r}")
-    return names
-
-
-def sample_time_of(ds) -> float:
-    """The dataset's sample time: its metadata, else the step of its ``time`` channel, else 1."""
-    meta = ds.metadata
-    st = meta.get("sample_time") if hasattr(meta, "get") else None
-    if isinstance(st, (int, float)) and st > 0:
-        return float(st)
-    if "time" in ds.channels and ds.n_samples > 1:
-        dt = float(np.median(np.diff(ds.column("time"))))
-        if dt > 0:
-            return dt
-    return 1.0
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {v}")
-    return v
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -81,8 +45,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--criterion", default="aic", choices=["aic", "bic"])
     p.add_argument("--delays", default="auto", choices=["auto", "none"],
                    help="estimate delays by LR tests, or remove none")
-    p.add_argument("--max-order", type=_positive_int, default=30, metavar="N")
-    p.add_argument("--past-lag", type=_positive_int, default=None, metavar="L",
+    p.add_argument("--max-order", type=positive_int, default=30, metavar="N")
+    p.add_argument("--past-lag", type=positive_int, default=None, metavar="L",
                    help="CVA past lag (default: by AIC of ARX fits)")
     p.add_argument("--alpha", type=float, default=0.01, help="level of the delay tests")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -90,26 +54,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _check_model_path(path: Path) -> Path:
-    if path.suffix.lower() != ".json":
-        raise ModelCommandError(f"{path}: the model file must end in .json")
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise ModelCommandError(f"{path}: is a directory")
-    if not parent.is_dir():
-        raise ModelCommandError(f"{path}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ModelCommandError(f"{path}: directory {str(parent)!r} is not writable")
-    return path
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``identify`` with parsed ``args``."""
     from identification import IdentificationError, identify
 
-    model_path = _check_model_path(Path(args.model_path))
-    outputs = split_names(args.outputs, "--output")
-    inputs = split_names(args.inputs, "--inputs")
+    model_path = check_model_path(Path(args.model_path), ModelCommandError)
+    outputs = split_names(args.outputs, "--output", ModelCommandError)
+    inputs = split_names(args.inputs, "--inputs", ModelCommandError)
     if set(outputs) & set(inputs):
         raise ModelCommandError(f"channel(s) {sorted(set(outputs) & set(inputs))} given both as "
                                 "output and input")

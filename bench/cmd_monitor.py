@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cmd_identify import sample_time_of
-from .dataset import Dataset, check_output_path, read_dataset
+from ._cmdutil import positive_int, probability, read_model_data, sample_time_of
+from .dataset import Dataset, check_output_path
 from .errors import BenchError
 
 __all__ = ["NAME", "add_parser", "run", "MonitorCommandError"]
@@ -37,26 +37,6 @@ NAME = "monitor"
 
 class MonitorCommandError(BenchError, ValueError):
     """A user mistake in ``monitor`` / ``theory`` (bad fault spec, data the model cannot use)."""
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {v}")
-    return v
-
-
-def _probability(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1); got {text!r}") from None
-    if not 0 < v < 1:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1); got {v}")
-    return v
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -70,13 +50,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--fault", action="append", required=True, metavar="NAME:KIND:CHANNEL",
                    help="fault parameter (repeatable); KIND is output_bias, input_bias or "
                    "input_gain")
-    p.add_argument("--alpha", type=_probability, default=0.01,
+    p.add_argument("--alpha", type=probability, default=0.01,
                    help="level of the thresholds (default 0.01)")
-    p.add_argument("--window", type=_positive_int, metavar="N",
+    p.add_argument("--window", type=positive_int, metavar="N",
                    help="also the sliding-window statistic over the last N samples")
-    p.add_argument("--glr-window", type=_positive_int, metavar="L",
+    p.add_argument("--glr-window", type=positive_int, metavar="L",
                    help="also the window-limited GLR over the onset (segments of m..L samples)")
-    p.add_argument("--glr-min-window", type=_positive_int, default=1, metavar="M",
+    p.add_argument("--glr-min-window", type=positive_int, default=1, metavar="M",
                    help="shortest GLR segment (default 1)")
     p.add_argument("--robust", action="store_true",
                    help="also the Huber-robust statistic (flagged outliers down-weighted)")
@@ -117,14 +97,7 @@ def run(args: argparse.Namespace) -> int:
         model = InnovationsModel.load(args.model)
     except (MonitoringError, IdentificationError) as exc:
         raise MonitorCommandError(str(exc)) from None
-    ds = read_dataset(args.data)
-    need = list(model.input_channels) + list(model.output_names)
-    missing = [c for c in need if c not in ds.channels]
-    if missing:
-        raise MonitorCommandError(f"{args.data}: no channel(s) {missing} that the model needs; "
-                                  f"channels: {', '.join(ds.channels)}")
-    u = np.column_stack([ds.column(c) for c in model.input_channels])
-    y = np.column_stack([ds.column(c) for c in model.output_names])
+    ds, y, u = read_model_data(model, args.data, MonitorCommandError)
     # Without a time channel or a recorded sample time, the model's sample time (monitor's default).
     t = ds.column("time") if "time" in ds.channels else \
         np.arange(ds.n_samples) * sample_time_of(ds) if "sample_time" in ds.metadata else None

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .cmd_identify import ModelCommandError, sample_time_of
-from .dataset import Dataset, check_output_path, read_dataset
+from ._cmdutil import load_model, positive_int, read_model_data, sample_time_of
+from .cmd_identify import ModelCommandError
+from .dataset import Dataset, check_output_path
 
 __all__ = ["NAME", "add_parser", "run", "parse_horizon", "fit_percent"]
 
@@ -29,13 +30,7 @@ def parse_horizon(text: str) -> int | float:
     """``"1"``, ``"10"`` -> int; ``"inf"`` -> ``math.inf``."""
     if text.strip().lower() in ("inf", "infinity"):
         return math.inf
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer or 'inf'; got {text!r}") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer or 'inf'; got {k}")
-    return k
+    return positive_int(text, "a positive integer or 'inf'")
 
 
 def fit_percent(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
@@ -71,29 +66,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run ``predict`` with parsed ``args``."""
-    from identification import IdentificationError, InnovationsModel
+    from identification import IdentificationError
 
     out_path = check_output_path(Path(args.out))
-    try:
-        model = InnovationsModel.load(args.model)
-    except IdentificationError as exc:
-        raise ModelCommandError(str(exc)) from None
-    ds = read_dataset(args.data)
-    need = list(model.input_channels) + list(model.output_names)
-    missing = [c for c in need if c not in ds.channels]
-    if missing:
-        raise ModelCommandError(f"{args.data}: no channel(s) {missing} that the model needs; "
-                                f"channels: {', '.join(ds.channels)}")
-    u = np.column_stack([ds.column(c) for c in model.input_channels])
-    y = np.column_stack([ds.column(c) for c in model.output_names])
+    model = load_model(args.model, ModelCommandError)
+    ds, y, u = read_model_data(model, args.data, ModelCommandError)
     try:
         y_hat = model.predict(y, u, horizon=args.horizon)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None
-    if "time" in ds.channels:
-        t = ds.column("time")
-    else:
-        t = np.arange(ds.n_samples) * sample_time_of(ds)
+    t = ds.column("time") if "time" in ds.channels else np.arange(ds.n_samples) * sample_time_of(ds)
     names = ["time"] + list(model.output_names) + [f"{o}_pred" for o in model.output_names]
     fits = fit_percent(y, y_hat)
     horizon = "inf" if args.horizon == math.inf else int(args.horizon)

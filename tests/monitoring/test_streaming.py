@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -83,19 +82,18 @@ def test_python_engine_covers_user_transforms():
     assert _rel(W, res.W_U) < 1e-10
 
 
-def test_streaming_speed_figure():
-    # The acceptance figure is >= 100,000 samples/s for the 7-state, 14-input engine
-    # model (benchmarks/bench_monitoring.py); here a generous floor on a small model so
-    # that a regression to numpy-per-sample (~5,000/s) fails on any machine.
+def test_streaming_uses_the_compiled_engine():
+    # The speed figure (>= 100,000 samples/s for the 7-state, 14-input model) is measured
+    # by benchmarks/bench_monitoring.py, never timed here.  What guards it in the tests is
+    # that the per-sample path runs in the C kernel (gcc is on every supported machine),
+    # not in the Python oracle (~5,000 samples/s), and gives the same numbers.
     model = linear_model(quadratic=True)
-    y, u = _data(model, 20000, seed=7)
+    y, u = _data(model, 2000, seed=7)
     sm = StreamingMonitor(model, FAULTS[:2])
-    yl, ul = y[:, 0].tolist(), u.tolist()
-    t0 = time.perf_counter()
-    for t in range(20000):
-        sm.update(yl[t], ul[t])
-    rate = 20000 / (time.perf_counter() - t0)
-    assert rate > 30000, rate
+    assert sm.engine == "c"
+    W = np.array([sm.update(y[t, 0], u[t]) for t in range(2000)])
+    res = monitor(model, FAULTS[:2], y, u)
+    assert _rel(W, res.W_U) < 1e-10
 
 
 @settings(max_examples=25, deadline=None)

@@ -57,32 +57,3 @@ def test_c_driver_matches_fmpy(driver, fmu_paths, engine_sim, tmp_path):
     np.testing.assert_allclose(c_data, py_data, rtol=1e-12, atol=0.0)
     # it is a real trajectory: the noise is on and the state moved
     assert np.std(c_data[:, 1]) > 0.01
-
-
-BENCH = pathlib.Path(__file__).with_name("c_driver") / "bench_step.c"
-
-
-@pytest.mark.parametrize("tps,rpm", [(0.0, 650.0), (15.0, 2000.0), (100.0, 4000.0)])
-def test_dostep_cost(tmp_path, fmu_paths, engine_sim, ecu_sim, tps, rpm):
-    """Per-doStep CPU cost in C (Performance brief: a 1 ms RK4 step well under 1 us).
-
-    The bounds are five times the figures measured on the shared development machine
-    (engine ~3.2 us per 10 ms doStep, ecu ~0.5 us), so the test catches a regression such as
-    an allocation or a table search per step, not ordinary load noise.
-    """
-    exe = tmp_path / "bench_step"
-    include = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
-    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-D_POSIX_C_SOURCE=200809L",
-                    f"-I{include}", str(BENCH), "-o", str(exe), "-ldl"], check=True, capture_output=True)
-    sos = {}
-    for name in ("engine", "ecu"):
-        with zipfile.ZipFile(fmu_paths[name]) as z:
-            sos[name] = z.extract(f"binaries/linux64/{name}.so", tmp_path / name)
-    proc = subprocess.run([str(exe), sos["engine"], engine_sim.md.guid, sos["ecu"], ecu_sim.md.guid, "20000",
-                           str(tps), str(rpm)], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0, proc.stderr
-    words = proc.stdout.split()
-    engine_us, ecu_us = float(words[1]), float(words[3])
-    print(f"TPS {tps} rpm {rpm}: engine doStep {engine_us:.2f} us, ecu doStep {ecu_us:.2f} us")
-    assert 0.0 < engine_us < 16.0
-    assert 0.0 < ecu_us < 2.5

@@ -254,11 +254,14 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         For the state order, the past lag and the term selection.
     delays : "auto", "none", sequence of int or mapping of input to int
         Delay of each raw input channel (the first lag at which it acts on
-        the outputs, >= 1).  ``"auto"``: sequential likelihood-ratio tests
+        the outputs, >= 0).  ``"auto"``: sequential likelihood-ratio tests
         on a NARX of the standardised channels (§II); ``"none"``: no delay
         removed (every channel delay 1); otherwise the delays, in the order
-        of ``input_names``.  A basis term takes the smallest delay of the
-        channels it uses (``TPS*rpm``: min of the two).
+        of ``input_names``; a given delay of 0 means a direct feed-through
+        (its terms get an estimated column of ``A``; never give 0 for an
+        input fed back from the output without delay).  A basis term takes
+        the smallest delay of the channels it uses (``TPS*rpm``: min of the
+        two).
     max_order : int
         Largest state order scored (capped by what the data support).
     past_lag : int, optional
@@ -298,7 +301,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     Notes
     -----
     A term with delay ``d`` gets the delay block ``b = max(d - 1, 0)``, so
-    one sample of delay stays in the state-space part and ``A = 0``: no
+    one sample of delay stays in the state-space part and ``A = 0`` (except
+    on terms whose given delay is 0): no
     direct feed-through is estimated, which keeps the estimate consistent
     when an input is computed from the current output by a controller (the
     engine's closed-loop fuel control).  Terms are standardised,
@@ -428,8 +432,11 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     # ---- CVA and order
     t0 = time.perf_counter()
     moments = LaggedMoments(np.hstack([yc_t, w]), 0)
+    # a term the user gave delay 0 acts on y(t) directly: estimate its column of A
+    feedthrough = np.array([term_delays[j] == 0 for j in keep], dtype=bool)
     res = cva(yc_t, w, past_lag=past_lag, max_order=max_order, max_past_lag=max_past_lag,
-              correction=correction, lag_criterion=criterion, moments=moments)
+              correction=correction, lag_criterion=criterion, moments=moments,
+              feedthrough=feedthrough)
     timings["cva"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sel = select_order(res, yc_t, w, criterion=criterion, max_order=max_order)

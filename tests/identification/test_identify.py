@@ -255,3 +255,26 @@ def test_default_past_covers_a_45_sample_delay_left_in():
     auto = identify(y, u, output_names=["y"], input_names=["u"], max_order=4, max_delay=50)
     assert auto.delays == {"u": 45}
     assert auto.order == 1
+
+
+def test_user_given_delay_zero_estimates_the_direct_term():
+    # y(t) = 0.8 a(t) + 0.5 b(t-1) + (AR(1) part) + e(t): a acts without delay, so the user
+    # says delay 0 and the model must carry the feed-through A on a (A = 0 elsewhere)
+    rng = np.random.default_rng(7)
+    n = 20000
+    a, b = rng.standard_normal(n), rng.standard_normal(n)
+    e = 0.1 * rng.standard_normal(n)
+    x = np.zeros(n)
+    for t in range(1, n):
+        x[t] = 0.7 * x[t - 1] + 0.5 * b[t - 1]
+    y = x + 0.8 * a + e
+    u = np.column_stack([a, b])
+    res = identify(y, u, output_names=["y"], input_names=["a", "b"], delays=[0, 1], max_order=4)
+    assert res.delays == {"a": 0, "b": 1}
+    direct = res.model.A[0] / res.model.term_scale  # raw units
+    assert direct[0] == pytest.approx(0.8, abs=0.01)
+    assert direct[1] == 0.0
+    assert res.model.impulse_response(1)[0, 0, 0] == pytest.approx(0.8, abs=0.01)
+    nu = res.model.innovations(y, u)[100:]
+    assert nu.var() == pytest.approx(0.01, rel=0.05)
+    assert res.order == 1

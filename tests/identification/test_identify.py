@@ -278,3 +278,29 @@ def test_user_given_delay_zero_estimates_the_direct_term():
     nu = res.model.innovations(y, u)[100:]
     assert nu.var() == pytest.approx(0.01, rel=0.05)
     assert res.order == 1
+
+
+@pytest.mark.parametrize("reference", [False, True])
+def test_feedback_without_reference_leaves_the_open_loop_model_unidentified(reference):
+    # Why the no-reference closed-loop case of issue #3 cannot meet the Markov-error target
+    # (benchmarks/bench_identification.py, section 3): with u1(t) = -k y(t) and no excitation,
+    # the model (Phi + k d H, G with g1 + d, H, K + k d) has the same predictor drive
+    # G w + K y + d (u1 + k y) = G w + K y, hence the same innovations -- the same likelihood --
+    # for every d, while its open-loop impulse response differs.  A reference r(t) in u1 breaks it.
+    k = 0.1
+    tc = simulate_truth(5000, rng=1, feedback_gain=k, reference=reference)
+    true = tc.model
+    d = 0.3 * np.linspace(-1.0, 1.0, true.n_states)
+    g = np.array(true.G)
+    g[:, 0] += d
+    other = dataclasses.replace(true, Phi=true.Phi + k * np.outer(d, true.H[0]), G=g,
+                                K=true.K + k * d[:, None])
+    assert np.max(np.abs(np.linalg.eigvals(other.Phi - other.K @ other.H))) < 1
+    nu_true, nu_other = true.innovations(tc.y, tc.u), other.innovations(tc.y, tc.u)
+    h2 = _h2_error(other, true)
+    assert h2 > 0.2
+    if reference:
+        assert np.linalg.norm(nu_other - nu_true) > 0.1 * np.linalg.norm(nu_true)
+    else:
+        assert np.max(np.abs(tc.u[:, 0])) < 3.0  # the actuator limit was never reached
+        np.testing.assert_allclose(nu_other, nu_true, rtol=0, atol=1e-9 * np.abs(nu_true).max())

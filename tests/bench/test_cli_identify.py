@@ -145,3 +145,43 @@ def test_identify_with_delay_tests(capsys, dataset_path, tmp_path):
     assert fig["delays"] == {n: 1 for n in NAMES}
     assert fig["delay_test"]["delays"] == [1] * 14
     assert fig["order"] == 7
+
+
+@pytest.fixture(scope="module")
+def nan_dataset_path(dataset_path, tmp_path_factory):
+    src = read_dataset(dataset_path)
+    data = src.data.copy()
+    data[50, src.channels.index("u3")] = np.nan
+    path = tmp_path_factory.mktemp("nan") / "nan.csv"
+    Dataset(channels=src.channels, data=data, metadata=dict(src.metadata)).write(path)
+    return path
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["identify", "{tmp}/absent.csv", "-o", "{tmp}/out.json", "--output", "y"],
+     "no such dataset file"),
+    (["identify", "{nan}", "-o", "{tmp}/out.json", "--output", "y", "--inputs", "u1,u2,u3"],
+     "NaN or inf in channel(s) ['u3']"),
+    (["identify", "{data}", "-o", "{tmp}/out.json", "--output", "y", "--inputs", "u1,nope"],
+     "no channel(s) ['nope']"),
+    (["predict", "{model}", "{tmp}/absent.csv", "-o", "{tmp}/out.csv"], "no such dataset file"),
+    (["predict", "{model}", "{nan}", "-o", "{tmp}/out.csv"], "NaN or inf in channel(s) ['u3']"),
+    (["predict", "{tmp}/notmodel.json", "{data}", "-o", "{tmp}/out.csv"],
+     "field 'format' must be"),
+    (["predict", "{model}", "{data}", "-o", "{tmp}/out.csv", "--horizon", "soon"],
+     "positive integer or 'inf'"),
+])
+def test_bad_input_one_line_exit_2_and_no_output_file(capsys, dataset_path, nan_dataset_path,
+                                                      tmp_path, argv, message):
+    model_path = tmp_path / "m.json"
+    rc, _ = _identify(capsys, dataset_path, model_path, "--max-order", "8")
+    assert rc == 0
+    (tmp_path / "notmodel.json").write_text('{"order": 7}')
+    args = [a.format(data=dataset_path, nan=nan_dataset_path, model=model_path, tmp=tmp_path)
+            for a in argv]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("enginebench: error: ") and err.count("\n") == 1
+    assert "Traceback" not in err
+    assert message in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "notmodel.json"]

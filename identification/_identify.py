@@ -133,6 +133,10 @@ class IdentificationResult:
             "",
             "delays (samples): " + ", ".join(f"{c} {d}" for c, d in self.delays.items()),
             "",
+        ]
+        if self.delay_test is not None:
+            lines += [self.delay_test.summary(), ""]
+        lines += [
             f"{'term':<24}{'block':>6}",
         ]
         for name, d in zip(m.basis.names, m.input_delays):
@@ -165,12 +169,21 @@ class IdentificationResult:
 
 
 def _jsonable_delay_test(res: Any) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key in ("delays", "statistics", "pvalues", "statistic", "pvalue", "df", "alpha", "names"):
-        if hasattr(res, key):
-            val = getattr(res, key)
-            out[key] = np.asarray(val).tolist() if isinstance(val, (np.ndarray, list, tuple)) else val
-    return out
+    """A :class:`DelayResult` as JSON: each delay with its sequential tests (lag, LR, df, p)."""
+    return {
+        "names": list(res.names),
+        "delays": list(res.delays),
+        "capped": list(res.capped),
+        "test": res.test,
+        "alpha": res.alpha,
+        "first_lag": res.first_lag,
+        "max_delay": res.max_delay,
+        "na": res.na,
+        "nb": res.nb,
+        "n_eff": res.n_eff,
+        "tests": {name: [{"lag": t.lag, "statistic": t.statistic, "df": t.df, "pvalue": t.pvalue}
+                         for t in tests] for name, tests in zip(res.names, res.tests)},
+    }
 
 
 # ------------------------------------------------------------- validation

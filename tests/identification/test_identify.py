@@ -187,7 +187,19 @@ def test_delay_tests_find_every_delay_30k():
     assert res.model.input_delays == truth_system().input_delays
     assert res.order == 7
     assert res.delay_test is not None and len(res.delay_test.delays) == 14
-    assert "delay_test" in res.to_json_dict()
+    d = json.loads(json.dumps(res.to_json_dict(), allow_nan=False))
+    # each delay is reported with its test statistics and p-values (issue #3, item 1)
+    dt = d["delay_test"]
+    assert dt["names"] == NAMES and dt["delays"] == TRUE_DELAYS
+    assert dt["capped"] == [False] * 14 and dt["test"] == "lr"
+    for j, tests in enumerate(res.delay_test.tests):
+        assert dt["tests"][NAMES[j]] == [
+            {"lag": t.lag, "statistic": t.statistic, "df": t.df, "pvalue": t.pvalue} for t in tests]
+        assert dt["tests"][NAMES[j]][-1]["pvalue"] < dt["alpha"]
+        assert dt["tests"][NAMES[j]][-1]["lag"] == TRUE_DELAYS[j]
+    text = res.summary()
+    assert "Delays by sequential LR tests" in text
+    assert f"lag 13: stat={res.delay_test.tests[3][-1].statistic:.4g}" in text
 
 
 @pytest.mark.slow

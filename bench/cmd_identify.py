@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import warnings
 from pathlib import Path
 
 from ._cmdutil import check_model_path, positive_int, sample_time_of, split_names
@@ -56,7 +58,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run ``identify`` with parsed ``args``."""
-    from identification import IdentificationError, identify
+    from identification import IdentificationError, IdentificationWarning, identify
 
     model_path = check_model_path(Path(args.model_path), ModelCommandError)
     outputs = split_names(args.outputs, "--output", ModelCommandError)
@@ -71,12 +73,21 @@ def run(args: argparse.Namespace) -> int:
                                 f"{', '.join(ds.channels)}")
     data = {c: ds.column(c) for c in outputs + inputs}
     try:
-        res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
-                       criterion=args.criterion, delays=args.delays, max_order=args.max_order,
-                       past_lag=args.past_lag, alpha=args.alpha, sample_time=sample_time_of(ds))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IdentificationWarning)
+            res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
+                           criterion=args.criterion, delays=args.delays,
+                           max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
+                           sample_time=sample_time_of(ds))
         res.model.save(model_path)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None
+    # the package's warnings (collinear terms) as one line each, like the CLI's errors
+    for w in caught:
+        if issubclass(w.category, IdentificationWarning):
+            print(f"enginebench: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     if args.json:
         out = res.to_json_dict()
         out["model_file"] = str(model_path)

@@ -185,3 +185,23 @@ def test_bad_input_one_line_exit_2_and_no_output_file(capsys, dataset_path, nan_
     assert "Traceback" not in err
     assert message in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "notmodel.json"]
+
+
+def test_identify_prints_identifiability_warnings_as_one_line(capsys, tmp_path):
+    rng = np.random.default_rng(14)
+    n = 8000
+    v, x = rng.choice([12.0, 13.5, 14.0], size=n), rng.uniform(-1, 1, n)
+    y = np.zeros(n)
+    for t in range(1, n):
+        y[t] = 0.5 * y[t - 1] + 0.3 * v[t - 1] + x[t - 1] ** 2 + 0.1 * rng.standard_normal()
+    data = tmp_path / "three_levels.csv"
+    Dataset(channels=("time", "y", "v", "x"), data=np.column_stack([np.arange(n), y, v, x]),
+            metadata={}).write(data)
+    rc = main(["identify", str(data), "-o", str(tmp_path / "m.json"), "--output", "y",
+               "--inputs", "v,x", "--basis", "cubic", "--delays", "none", "--max-order", "4"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    assert out.err == ("enginebench: warning: input term(s) ['v^3'] are linear combinations of "
+                       "earlier terms over these data (e.g. a channel with few distinct values) "
+                       "and are left out\n")
+    assert InnovationsModel.load(tmp_path / "m.json").basis.names == ("v", "x", "v^2", "x^2", "x^3")

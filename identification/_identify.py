@@ -268,7 +268,9 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     delays : "auto", "none", sequence of int or mapping of input to int
         Delay of each raw input channel (the first lag at which it acts on
         the outputs, >= 0).  ``"auto"``: sequential likelihood-ratio tests
-        on a NARX of the standardised channels (§II); ``"none"``: no delay
+        on a NARX of the standardised channels (§II; a channel that is a
+        linear combination of earlier channels is not tested and gets
+        delay 1); ``"none"``: no delay
         removed (every channel delay 1); otherwise the delays, in the order
         of ``input_names``; a given delay of 0 means a direct feed-through
         (its terms get an estimated column of ``A``; never give 0 for an
@@ -390,10 +392,17 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
                 raise IdentificationError(f"max_delay must be >= 1; got {max_delay}")
             n_tests = max(md - 1, 1)
             u_std = (uv - uv.mean(axis=0)) / uv.std(axis=0)
-            delay_test = estimate_delays(yc, u_std, na=narx_lags, nb=md + narx_lags // 2,
-                                         alpha=alpha / n_tests, max_delay=md, first_lag=1,
-                                         names=input_names, output_names=output_names)
-            chan_delays = [int(d) for d in delay_test.delays]
+            # a channel that is a linear combination of earlier ones (warned about above as a
+            # dropped term) has no testable lags of its own: test the others, give it delay 1
+            tested = [j for j in range(nch) if j not in set(_dependent_terms(u_std))]
+            delay_test = estimate_delays(yc, u_std[:, tested], na=narx_lags,
+                                         nb=md + narx_lags // 2, alpha=alpha / n_tests,
+                                         max_delay=md, first_lag=1,
+                                         names=[input_names[j] for j in tested],
+                                         output_names=output_names)
+            chan_delays = [1] * nch
+            for j, d in zip(tested, delay_test.delays):
+                chan_delays[j] = int(d)
         else:
             raise IdentificationError(
                 f"delays must be 'auto', 'none' or a sequence of int; got {delays!r}")

@@ -316,3 +316,23 @@ def test_feedback_without_reference_leaves_the_open_loop_model_unidentified(refe
     else:
         assert np.max(np.abs(tc.u[:, 0])) < 3.0  # the actuator limit was never reached
         np.testing.assert_allclose(nu_other, nu_true, rtol=0, atol=1e-9 * np.abs(nu_true).max())
+
+
+def test_collinear_channel_with_delay_tests_warns_and_is_left_out_of_them():
+    # c = 2 a - b + 1 exactly: the term c is dropped with a warning naming it, and the delay
+    # tests (default delays="auto") run on a and b alone instead of failing on collinear lags
+    from identification import IdentifiabilityWarning
+
+    rng = np.random.default_rng(1)
+    n = 5000
+    a, b = rng.standard_normal(n), rng.standard_normal(n)
+    y = np.zeros(n)
+    for t in range(3, n):
+        y[t] = 0.5 * y[t - 1] + a[t - 3] + 0.5 * b[t - 1] + 0.1 * rng.standard_normal()
+    u = np.column_stack([a, b, 2 * a - b + 1])
+    with pytest.warns(IdentifiabilityWarning, match=r"\['c'\] are linear combinations"):
+        res = identify(y, u, output_names=["y"], input_names=["a", "b", "c"], max_order=3)
+    assert res.delay_test.names == ("a", "b")
+    assert res.delays == {"a": 3, "b": 1, "c": 1}
+    assert res.selected_terms == ("a", "b")
+    assert res.order == 1

@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     model = load_model(args.model, ModelCommandError)
     ds, y, u = read_model_data(model, args.data, ModelCommandError)
     try:
+        model.check_data(y, u)  # the measured outputs are written and scored for every horizon
         y_hat = model.predict(y, u, horizon=args.horizon)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None

@@ -195,7 +195,9 @@ class InnovationsModel:
             if y.shape[0] != u.shape[0]:
                 raise DataError(f"y has {y.shape[0]} samples but u has {u.shape[0]}")
             if not np.all(np.isfinite(y)):
-                raise DataError("output data contain NaN or inf")
+                bad = [self.output_names[i] for i in range(self.n_outputs)
+                       if not np.all(np.isfinite(y[:, i]))]
+                raise DataError(f"output data contain NaN or inf in channel(s) {bad}")
         return y, u
 
     def scale_terms(self, terms: np.ndarray) -> np.ndarray:

@@ -166,6 +166,10 @@ def nan_dataset_path(dataset_path, tmp_path_factory):
      "no channel(s) ['nope']"),
     (["predict", "{model}", "{tmp}/absent.csv", "-o", "{tmp}/out.csv"], "no such dataset file"),
     (["predict", "{model}", "{nan}", "-o", "{tmp}/out.csv"], "NaN or inf in channel(s) ['u3']"),
+    (["predict", "{model}", "{nan_y}", "-o", "{tmp}/out.csv"], "NaN or inf in channel(s) ['y']"),
+    # the simulation does not read the measured outputs, but they are written and scored
+    (["predict", "{model}", "{nan_y}", "-o", "{tmp}/out.csv", "--horizon", "inf"],
+     "NaN or inf in channel(s) ['y']"),
     (["predict", "{tmp}/notmodel.json", "{data}", "-o", "{tmp}/out.csv"],
      "field 'format' must be"),
     (["predict", "{model}", "{data}", "-o", "{tmp}/out.csv", "--horizon", "soon"],
@@ -177,8 +181,13 @@ def test_bad_input_one_line_exit_2_and_no_output_file(capsys, dataset_path, nan_
     rc, _ = _identify(capsys, dataset_path, model_path, "--max-order", "8")
     assert rc == 0
     (tmp_path / "notmodel.json").write_text('{"order": 7}')
-    args = [a.format(data=dataset_path, nan=nan_dataset_path, model=model_path, tmp=tmp_path)
-            for a in argv]
+    src = read_dataset(dataset_path)
+    data = src.data.copy()
+    data[70, src.channels.index("y")] = np.inf
+    nan_y = tmp_path.parent / f"{tmp_path.name}_nan_y.csv"
+    Dataset(channels=src.channels, data=data, metadata=dict(src.metadata)).write(nan_y)
+    args = [a.format(data=dataset_path, nan=nan_dataset_path, nan_y=nan_y, model=model_path,
+                     tmp=tmp_path) for a in argv]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("enginebench: error: ") and err.count("\n") == 1

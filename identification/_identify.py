@@ -243,6 +243,37 @@ def _dependent_terms(z: np.ndarray, tol: float = 1e-8) -> list[int]:
     return dropped
 
 
+# Fraction of an input's variance left unexplained by y(t), ..., y(t-L) below which the input is
+# taken as fed back without excitation (truth case u1 = sat(-0.1 y): 5e-4; with a reference 0.6;
+# the engine's inputs, fpw under closed-loop fuel control included: > 0.99).
+_FEEDBACK_TOL = 1e-2
+
+
+def _warn_fed_back(yc: np.ndarray, uv: np.ndarray, names: Sequence[str], lags: int) -> None:
+    """Warn naming inputs that are (nearly) linear functions of the current and past outputs.
+
+    ``u_j(t) = F(q) y(t)`` with no excitation of its own (a controller without a reference)
+    makes the predictor's ``y`` and ``u_j`` regressors collinear: the predictor is identified,
+    the open-loop dynamics (``Phi``, ``K`` and ``u_j``'s column of ``G`` separately) are not.
+    """
+    n = yc.shape[0]
+    if n <= 10 * (lags + 1) * yc.shape[1]:
+        return
+    x = np.hstack([yc[lags - k: n - k] for k in range(lags + 1)])
+    uc = uv[lags:] - uv[lags:].mean(axis=0)
+    coef = np.linalg.lstsq(x, uc, rcond=None)[0]
+    frac = np.sum((uc - x @ coef) ** 2, axis=0) / np.sum(uc ** 2, axis=0)
+    bad = [j for j in range(uv.shape[1]) if frac[j] < _FEEDBACK_TOL]
+    if bad:
+        warnings.warn(
+            f"input(s) {[names[j] for j in bad]} are (nearly) functions of the current and past "
+            f"outputs (fraction of variance not explained by y(t)..y(t-{lags}): "
+            f"{', '.join(f'{frac[j]:.2g}' for j in bad)}): output feedback without excitation, so "
+            "the open-loop dynamics and Markov parameters are not identifiable from these data "
+            "(the one-step predictor is); add a reference or dither signal",
+            IdentifiabilityWarning, stacklevel=3)
+
+
 # --------------------------------------------------------------- pipeline
 def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names: Sequence[str],
              basis: str | Basis = "linear", criterion: str = "aic",
@@ -374,6 +405,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     if np.any(ys <= 0):
         raise DataError(f"output(s) {[output_names[i] for i in np.flatnonzero(ys <= 0)]} are constant")
     yc = yv - y_off
+    _warn_fed_back(yc, uv, input_names, narx_lags)
     timings["basis"] = time.perf_counter() - t_start
 
     # ---- delays per input channel (first lag of effect, >= 1); a term takes the

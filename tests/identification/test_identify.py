@@ -336,3 +336,15 @@ def test_collinear_channel_with_delay_tests_warns_and_is_left_out_of_them():
     assert res.delays == {"a": 3, "b": 1, "c": 1}
     assert res.selected_terms == ("a", "b")
     assert res.order == 1
+
+
+def test_input_fed_back_without_excitation_warns_naming_it():
+    from identification import IdentifiabilityWarning
+
+    tc = simulate_truth(30000, rng=1, feedback_gain=0.1, reference=False)
+    with pytest.warns(IdentifiabilityWarning, match=r"input\(s\) \['u1'\] are \(nearly\) "
+                      r"functions of the current and past outputs") as rec:
+        identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
+                 max_order=8)
+    assert len(rec) == 1
+    # with a reference in u1 (test_closed_loop_truth_recovery, warnings are errors) nothing warns

@@ -51,6 +51,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--past-lag", type=positive_int, default=None, metavar="L",
                    help="CVA past lag (default: by AIC of ARX fits)")
     p.add_argument("--alpha", type=float, default=0.01, help="level of the delay tests")
+    p.add_argument("--selection-budget", type=positive_int, default=None, metavar="N",
+                   help="most subset regressions of the --basis auto term selection "
+                   "(default: identification.SELECTION_BUDGET; exact when not reached)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(run=run)
     return p
@@ -72,13 +75,14 @@ def run(args: argparse.Namespace) -> int:
         raise ModelCommandError(f"{args.data}: no channel(s) {missing}; channels: "
                                 f"{', '.join(ds.channels)}")
     data = {c: ds.column(c) for c in outputs + inputs}
+    budget = {} if args.selection_budget is None else {"selection_budget": args.selection_budget}
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
             res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
-                           sample_time=sample_time_of(ds))
+                           sample_time=sample_time_of(ds), **budget)
         res.model.save(model_path)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None

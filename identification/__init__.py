@@ -24,7 +24,7 @@ from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
 from ._narx import NarxDesign, NarxResult, fit_narx, narx_design
 from ._cva import CvaResult, cva
-from ._identify import IdentificationResult, identify, make_basis
+from ._identify import SELECTION_BUDGET, IdentificationResult, identify, make_basis
 from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
 
 __all__ = [
@@ -54,6 +54,7 @@ __all__ = [
     "CvaResult",
     "cva",
     "IdentificationResult",
+    "SELECTION_BUDGET",
     "identify",
     "make_basis",
     "OrderSelection",

@@ -21,7 +21,7 @@ import scipy.linalg
 
 from ._basis import Basis
 from ._cva import CvaResult, LaggedMoments, cva
-from ._errors import DataError, IdentifiabilityWarning, IdentificationError
+from ._errors import DataError, IdentifiabilityWarning, IdentificationError, IdentificationWarning
 from ._model import InnovationsModel
 from ._order import OrderSelection, select_order
 
@@ -275,12 +275,19 @@ def _warn_fed_back(yc: np.ndarray, uv: np.ndarray, names: Sequence[str], lags: i
 
 
 # --------------------------------------------------------------- pipeline
+#: Default budget of subset regressions of the ``basis="auto"`` term selection
+#: (a few tens of seconds at N = 117k on 41 groups; the exact searches of the
+#: tests and benchmarks, up to 33 groups, finish well inside it).
+SELECTION_BUDGET = 20_000
+
+
 def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names: Sequence[str],
              basis: str | Basis = "linear", criterion: str = "aic",
              delays: str | Sequence[int] | Mapping[str, int] = "auto", max_order: int = 30,
              past_lag: int | None = None, alpha: float = 0.01, sample_time: float = 1.0,
              max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 60,
-             correction: str = "predictor") -> IdentificationResult:
+             correction: str = "predictor",
+             selection_budget: int | None = SELECTION_BUDGET) -> IdentificationResult:
     """Identify an innovations model with delay blocks from input-output data (§II-III).
 
     Parameters
@@ -332,6 +339,15 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         engine data; see :attr:`IdentificationResult.past_lag_at_limit`).
     correction : {"predictor", "regression"}
         CVA future correction (see :func:`identification._cva.cva`).
+    selection_budget : int or None
+        Most subset regressions the leaps-and-bounds term selection of
+        ``basis="auto"`` may evaluate (None: no limit, always exact).  Exact
+        selection is exponential in the worst case: AIC over the 41 ``cross``
+        groups of the 7 engine channels, where every group carries some
+        signal at N = 117k, did not finish in 12 CPU-minutes.  When the budget
+        is spent the best subset met is used and an
+        :class:`IdentificationWarning` says so (``subset.selection`` in the result
+        has ``search_complete=False``).
 
     Returns
     -------
@@ -474,7 +490,15 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         from ._narx import fit_narx
 
         subset = fit_narx(yc_t, w_all, na=narx_lags, nb=narx_lags, criterion=criterion,
-                          names=cand.names, output_names=output_names)
+                          names=cand.names, output_names=output_names,
+                          max_evaluations=selection_budget)
+        if not subset.selection.search_complete:
+            warnings.warn(
+                f"term selection stopped after {subset.selection.n_evaluated} subset "
+                f"regressions (selection_budget={selection_budget}) over "
+                f"{len(subset.selection.group_labels)} candidate groups: the {criterion.upper()} "
+                f"choice is the best subset met, not proven optimal; raise the budget or use "
+                f"a smaller candidate basis", IdentificationWarning, stacklevel=2)
         keep = sorted(int(j) for j in subset.selected)
         if not keep:
             raise IdentificationError(

@@ -94,6 +94,10 @@ class SubsetResult:
         for brute force; for leaps and bounds unless run with ``table=False``,
         when only ``chosen`` is guaranteed and the table lists the best
         subsets met during the search).
+    search_complete : bool
+        False when the search stopped at its ``max_evaluations`` budget: then
+        ``chosen`` is the best subset met (the greedy forward path and the
+        branches visited), not proven optimal, and ``table_exact`` is False.
 
     Notes
     -----
@@ -123,6 +127,7 @@ class SubsetResult:
     n_total: int
     method: str
     table_exact: bool = True
+    search_complete: bool = True
 
     def best(self, size: int) -> tuple:
         """The best subset of ``size`` free groups."""
@@ -132,7 +137,8 @@ class SubsetResult:
         """Plain-text table: size, RSS, subset."""
         lines = [f"Best subsets ({self.method}): {len(self.group_labels)} free groups, "
                  f"forced {list(self.forced)}, n={self.n_obs}, p={self.n_outputs}",
-                 f"  evaluated {self.n_evaluated} of {self.n_total} subsets"]
+                 f"  evaluated {self.n_evaluated} of {self.n_total} subsets"
+                 + ("" if self.search_complete else " (budget reached: not proven optimal)")]
         what = "RSS" if self.n_outputs == 1 else "det(E'E)"
         for s in self.sizes:
             for r, (sub, v) in enumerate(zip(self.subsets[s], self.rss[s])):
@@ -196,8 +202,10 @@ class _Search:
 
     def __init__(self, A: np.ndarray, c: np.ndarray, S0: np.ndarray, cols: list[np.ndarray],
                  n: int, base_coef: int, max_size: int, criterion: str | None, nbest: int,
-                 table: bool = True):
+                 table: bool = True, max_evals: int | None = None):
         self.A, self.c, self.S0, self.cols = A, c, S0, cols
+        self.max_evals = max_evals
+        self.truncated = False
         self.n, self.p = n, S0.shape[0]
         self.G = len(cols)
         self.qs = np.array([len(ci) for ci in cols], dtype=int)
@@ -362,6 +370,9 @@ class _Search:
         groups are ordered by decreasing ``tau``, so the ``j`` smallest ``tau``
         of any child are the last ``j``: a bound for every size at once.
         """
+        if self.max_evals is not None and self.n_eval >= self.max_evals:
+            self.truncated = True
+            return
         pos: dict[int, np.ndarray] = {}
         off = 0
         for g in B:
@@ -454,7 +465,8 @@ class _Search:
 def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_obs: int,
                         groups: Sequence[Hashable], forced: Sequence[Hashable] = (),
                         max_size: int | None = None, criterion: str | None = "aic",
-                        nbest: int = 1, extra_coef: int = 0, table: bool = True) -> SubsetResult:
+                        nbest: int = 1, extra_coef: int = 0, table: bool = True,
+                        max_evaluations: int | None = None) -> SubsetResult:
     """Leaps and bounds from cross-products (intercept, if any, already projected out).
 
     ``extra_coef`` is the number of coefficients per output outside ``XtX``
@@ -508,11 +520,13 @@ def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_
     base_coef = F.size + extra_coef
     if not table and criterion is None:
         raise IdentificationError("table=False needs a criterion (nothing would be exact)")
+    if max_evaluations is not None and max_evaluations < 1:
+        raise IdentificationError(f"max_evaluations must be >= 1; got {max_evaluations}")
     search = _Search(A, c, 0.5 * (S0 + S0.T), local, n_obs, base_coef, ms, criterion, nbest,
-                     table=table)
+                     table=table, max_evals=max_evaluations)
     search.run()
     return _result(search, free, forced_l, n_obs, criterion, ms, "leaps-and-bounds",
-                   table_exact=table)
+                   table_exact=table and not search.truncated)
 
 
 def _result(search: _Search, free: list, forced: list, n: int, criterion: str | None,
@@ -531,14 +545,16 @@ def _result(search: _Search, free: list, forced: list, n: int, criterion: str | 
                         sizes=tuple(range(ms + 1)), subsets=subsets, rss=rss,
                         criterion=criterion, chosen=chosen, chosen_value=cv, chosen_rss=cr,
                         n_obs=n, n_outputs=search.p, n_evaluated=search.n_eval,
-                        n_total=n_total, method=method, table_exact=table_exact)
+                        n_total=n_total, method=method, table_exact=table_exact,
+                        search_complete=not getattr(search, "truncated", False))
 
 
 # ============================================================ public API
 def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
                      forced: Sequence[Hashable] = (), max_size: int | None = None,
                      criterion: str | None = "aic", nbest: int = 1,
-                     intercept: bool = True, table: bool = True) -> SubsetResult:
+                     intercept: bool = True, table: bool = True,
+                     max_evaluations: int | None = None) -> SubsetResult:
     """Exact best subsets of groups of columns by leaps and bounds (Furnival & Wilson 1974).
 
     Parameters
@@ -564,6 +580,11 @@ def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
         Guarantee the best subsets of every size (default).  With ``False``
         (needs a criterion) branches are pruned on the criterion alone: the
         choice is still exact and the search much smaller.
+    max_evaluations : int, optional
+        Budget of subset regressions.  The search is exponential in the worst
+        case (e.g. AIC over 30+ groups that all carry some signal); once the
+        budget is spent it stops and reports ``search_complete=False``, with
+        the best subset met so far.  Default: no budget (always exact).
 
     Returns
     -------
@@ -603,7 +624,8 @@ def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
     XtX, Xty, yty = _moments(Xa, ya, intercept)
     return _leaps_from_moments(XtX, Xty, yty, n_obs=Xa.shape[0], groups=labels,
                                forced=forced_l, max_size=ms, criterion=criterion,
-                               nbest=nbest, extra_coef=int(bool(intercept)), table=table)
+                               nbest=nbest, extra_coef=int(bool(intercept)), table=table,
+                               max_evaluations=max_evaluations)
 
 
 def best_subsets_brute_force(X: object, y: object, groups: Sequence[Hashable], *,

@@ -612,7 +612,8 @@ def fit_narx(y: object, w: object, *, na: int, nb: int,
              delays: Sequence[int] | None = None, intercept: bool = True,
              max_size: int | None = None,
              names: Sequence[str] | None = None,
-             output_names: Sequence[str] | None = None) -> NarxResult:
+             output_names: Sequence[str] | None = None,
+             max_evaluations: int | None = None) -> NarxResult:
     """Fit the NARX model (eq. 1-3), selecting input groups by leaps and bounds.
 
     Parameters
@@ -643,6 +644,9 @@ def fit_narx(y: object, w: object, *, na: int, nb: int,
         Largest number of free groups considered by the selection.
     names, output_names : sequence of str, optional
         Channel names for columns and messages.
+    max_evaluations : int, optional
+        Budget of the subset search (see :func:`leaps_and_bounds`); the
+        result's ``selection.search_complete`` says whether it was exhausted.
 
     Returns
     -------
@@ -712,7 +716,7 @@ def fit_narx(y: object, w: object, *, na: int, nb: int,
         selection = _leaps_from_moments(
             XtX, Xty, yty, n_obs=mom.n_eff, groups=labels, forced=(-1,) if forced_idx.size else (),
             max_size=max_size, criterion=criterion, nbest=1,
-            extra_coef=int(bool(intercept)), table=False)
+            extra_coef=int(bool(intercept)), table=False, max_evaluations=max_evaluations)
         selected = sorted(forced_in + [int(g) for g in selection.chosen])
     else:
         selected = sorted(set(forced_in) | set(free))

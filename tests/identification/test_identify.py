@@ -14,7 +14,8 @@ import json
 import numpy as np
 import pytest
 
-from identification import Basis, DataError, IdentificationError, InnovationsModel, identify, make_basis
+from identification import (Basis, DataError, IdentificationError, IdentificationWarning,
+                            InnovationsModel, identify, make_basis)
 from identification._testsystems import simulate_truth, truth_system
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
@@ -124,6 +125,24 @@ def test_auto_basis_selects_the_terms_that_act():
     assert len(res.selected_terms) < 7
     assert res.subset is not None
     assert res.model.basis.names == res.selected_terms
+
+
+def test_auto_basis_selection_budget_warns_when_spent():
+    rng = np.random.default_rng(12)
+    n = 5000
+    u = rng.uniform(-1, 1, size=(n, 3))
+    y = np.zeros(n)
+    e = 0.05 * rng.standard_normal(n)
+    for t in range(2, n):
+        y[t] = 0.7 * y[t - 1] + u[t - 1, 0] + 0.8 * u[t - 2, 1] ** 2 + e[t]
+    kw = dict(output_names=["y"], input_names=["a", "b", "c"], basis="auto", delays=[1, 1, 1],
+              max_order=4)
+    exact = identify(y, u, **kw)
+    assert exact.subset.selection.search_complete
+    with pytest.warns(IdentificationWarning, match=r"selection_budget=1\b.*not proven optimal"):
+        cut = identify(y, u, selection_budget=1, **kw)
+    assert not cut.subset.selection.search_complete
+    assert cut.subset.selection.chosen_value >= exact.subset.selection.chosen_value - 1e-6
 
 
 def test_make_basis_kinds():

@@ -76,6 +76,24 @@ def test_equals_brute_force_15_groups_and_prunes():
     assert a.n_evaluated < a.n_total / 4  # the bounds do prune
 
 
+@pytest.mark.parametrize("criterion", ["aic", "bic"])
+def test_evaluation_budget_stops_the_search_and_says_so(criterion):
+    X, y, labels = _problem(3, 14)
+    exact = best_subsets_brute_force(X, y, labels, criterion=criterion)
+    full = leaps_and_bounds(X, y, labels, criterion=criterion, max_evaluations=10**7)
+    assert full.search_complete and full.table_exact
+    _assert_same(full, exact)
+    cut = leaps_and_bounds(X, y, labels, criterion=criterion, max_evaluations=20)
+    assert not cut.search_complete and not cut.table_exact
+    assert "not proven optimal" in cut.summary()
+    # it stops at the first node past the budget: at most one node's children more
+    assert 20 <= cut.n_evaluated < 20 + 14
+    # the choice is a subset that was met, so never better than the optimum
+    assert cut.chosen_value >= exact.chosen_value - 1e-9
+    with pytest.raises(IdentificationError, match="max_evaluations must be >= 1"):
+        leaps_and_bounds(X, y, labels, criterion=criterion, max_evaluations=0)
+
+
 def test_max_size_and_criterion_only_search():
     X, y, labels = _problem(11, 12)
     a = leaps_and_bounds(X, y, labels, max_size=4, criterion="aic")

@@ -37,7 +37,6 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-import scipy.stats  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -109,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         th2 = detection_sample_size(ds_, df=d, threshold=h2, power=0.9)
         hit2 = np.flatnonzero(np.nan_to_num(W, nan=-1) > h2)
         print(f"== {label}: dtheta = {dtheta.tolist()}  ({el:.2f} s for both records)")
-        print(f"   I_s (NoFault)                 : "
+        print("   I_s (NoFault)                 : "
               + np.array2string(Is, precision=5, separator=", ").replace("\n", ""))
         if d == 2:
             print(f"   score correlation             : {nofault.score_correlation[0, 1]:+.4f}")

@@ -38,13 +38,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import warnings
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._errors import DataError, IdentifiabilityWarning, IdentificationError
+from ._errors import DataError, IdentificationError
 
 __all__ = ["SubsetResult", "leaps_and_bounds", "best_subsets_brute_force"]
 

@@ -362,7 +362,7 @@ class FaultModel:
             return nus, float(np.linalg.slogdet(m.R)[1]), None
         # Time-varying Kalman filter until P_t converges, then steady state.
         P = self.initial_covariance.copy()
-        Phi, H, G, A, K, R = m.Phi, m.H, m.G, m.A, m.K, m.R
+        Phi, H, K, R = m.Phi, m.H, m.K, m.R
         k = len(records)
         n = m.n_states
         x = np.zeros((k, n))

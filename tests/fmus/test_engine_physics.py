@@ -165,7 +165,7 @@ def test_fault_schedule_onset_ramp_duration(engine_sim):
                      bias_onset=1.0, bias_ramp=1.0, bias_duration=1.0, injector_gain=0.6, clog_onset=0.5,
                      clog_ramp=0.0, clog_duration=0.0)
     rec = engine_sim.run(4.0, H, ["afr_sensor_bias_active", "injector_gain_active"])
-    t, b, g = rec["t"], rec["afr_sensor_bias_active"], rec["injector_gain_active"]
+    b, g = rec["afr_sensor_bias_active"], rec["injector_gain_active"]
     at = lambda x: int(round(x / H)) - 1  # index of the sample at time x
     assert b[at(0.9)] == 0.0
     assert b[at(1.5)] == pytest.approx(0.1, abs=1e-9)

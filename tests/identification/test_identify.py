@@ -111,14 +111,19 @@ def test_two_outputs():
     assert np.linalg.norm(he - ht) / np.linalg.norm(ht) < 0.05
 
 
-def test_auto_basis_selects_the_terms_that_act():
+def _narx_with_a_square(n: int, n_inputs: int) -> tuple[np.ndarray, np.ndarray]:
+    """y(t) = 0.7 y(t-1) + a(t-1) + 0.8 b(t-2)^2 + e(t); further inputs do not act."""
     rng = np.random.default_rng(12)
-    n = 20000
-    u = rng.uniform(-1, 1, size=(n, 2))
+    u = rng.uniform(-1, 1, size=(n, n_inputs))
     y = np.zeros(n)
     e = 0.05 * rng.standard_normal(n)
     for t in range(2, n):
         y[t] = 0.7 * y[t - 1] + u[t - 1, 0] + 0.8 * u[t - 2, 1] ** 2 + e[t]
+    return y, u
+
+
+def test_auto_basis_selects_the_terms_that_act():
+    y, u = _narx_with_a_square(20000, 2)
     res = identify(y, u, output_names=["y"], input_names=["a", "b"], basis="auto",
                    delays=[1, 1], max_order=6)
     assert "a" in res.selected_terms and "b^2" in res.selected_terms
@@ -128,13 +133,7 @@ def test_auto_basis_selects_the_terms_that_act():
 
 
 def test_auto_basis_selection_budget_warns_when_spent():
-    rng = np.random.default_rng(12)
-    n = 5000
-    u = rng.uniform(-1, 1, size=(n, 3))
-    y = np.zeros(n)
-    e = 0.05 * rng.standard_normal(n)
-    for t in range(2, n):
-        y[t] = 0.7 * y[t - 1] + u[t - 1, 0] + 0.8 * u[t - 2, 1] ** 2 + e[t]
+    y, u = _narx_with_a_square(5000, 3)
     kw = dict(output_names=["y"], input_names=["a", "b", "c"], basis="auto", delays=[1, 1, 1],
               max_order=4)
     exact = identify(y, u, **kw)

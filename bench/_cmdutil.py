@@ -8,13 +8,12 @@ CLI prints one line ``enginebench: error: ...`` and exits 2.
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .dataset import Dataset, read_dataset
+from .dataset import Dataset, check_writable, read_dataset
 
 if TYPE_CHECKING:
     from identification import InnovationsModel
@@ -72,14 +71,7 @@ def check_model_path(path: Path, error: type[Exception]) -> Path:
     """Check, before any work, that a model file can be written to ``path`` (``.json``)."""
     if path.suffix.lower() != ".json":
         raise error(f"{path}: the model file must end in .json")
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise error(f"{path}: is a directory")
-    if not parent.is_dir():
-        raise error(f"{path}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise error(f"{path}: directory {str(parent)!r} is not writable")
-    return path
+    return check_writable(path, error)
 
 
 def load_model(path: str, error: type[Exception]) -> InnovationsModel:

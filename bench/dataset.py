@@ -143,19 +143,28 @@ def check_output_path(path: str | Path) -> Path:
         except ImportError:
             raise OutputError(f"{p}: writing parquet needs pyarrow "
                               "(pip install 'enginebench[parquet]')") from None
+    return check_writable(p, OutputError)
+
+
+def check_writable(p: Path, error: type[Exception]) -> Path:
+    """Check, before any work, that a file can be created at ``p`` (any kind of output).
+
+    Raises ``error`` naming the path: a directory in the way, a missing or
+    unwritable directory, or a file system that refuses new files.
+    """
     parent = p.parent
     if p.is_dir():
-        raise OutputError(f"{p}: is a directory")
+        raise error(f"{p}: is a directory")
     if not parent.is_dir():
-        raise OutputError(f"{p}: directory {str(parent)!r} does not exist")
+        raise error(f"{p}: directory {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{p}: directory {str(parent)!r} is not writable")
+        raise error(f"{p}: directory {str(parent)!r} is not writable")
     # os.access says yes to root everywhere; creating the temporary file is the real test
     # (read-only mounts, /proc, quotas), done now so that no work is wasted on a doomed write.
     try:
         fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
     except OSError as exc:
-        raise OutputError(f"{p}: cannot write: {exc.strerror or exc}") from None
+        raise error(f"{p}: cannot write: {exc.strerror or exc}") from None
     os.close(fd)
     os.unlink(probe)
     return p

@@ -214,3 +214,20 @@ def test_identify_prints_identifiability_warnings_as_one_line(capsys, tmp_path):
                        "earlier terms over these data (e.g. a channel with few distinct values) "
                        "and are left out\n")
     assert InnovationsModel.load(tmp_path / "m.json").basis.names == ("v", "x", "v^2", "x^2", "x^3")
+
+
+def test_unwritable_model_path_is_found_before_identifying(capsys, dataset_path, monkeypatch):
+    # /proc refuses new files even to root (os.access says yes there); the check must create
+    # a probe file before any work, as the dataset writer's does, not only ask os.access
+    import identification
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("identify() ran although the model file cannot be written")
+
+    monkeypatch.setattr(identification, "identify", must_not_run)
+    rc = main(["identify", str(dataset_path), "-o", "/proc/enginebench-model.json",
+               "--output", "y", "--inputs", ",".join(NAMES)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("enginebench: error: /proc/enginebench-model.json: cannot write")
+    assert err.count("\n") == 1

@@ -25,34 +25,18 @@ from pathlib import Path
 
 import numpy as np
 from scipy import stats
-from scipy.signal import lfilter
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from identification import (  # noqa: E402
-    Basis,
     best_subsets_brute_force,
     fit_narx,
     leaps_and_bounds,
     narx_design,
 )
+from identification._testsystems import NARX_TRUE_TERMS, simulate_narx_selection  # noqa: E402
 
-CHANNELS = ("TPS", "fpw", "rpm", "maf", "map", "SA", "VIgn")
-TRUE = {"TPS", "fpw^2", "TPS*rpm"}
-
-
-def simulate(seed: int, n: int, n_channels: int):
-    rng = np.random.default_rng(seed)
-    b = Basis.polynomial(CHANNELS[:n_channels], degree=3, cross=True)
-    u = rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0], size=(n, n_channels)) + 1.0
-    w = b.evaluate(u)
-    k = b.names.index
-    x = np.zeros(n)
-    x[1:] += 0.8 * w[:-1, k("TPS")] + 0.5 * w[:-1, k("TPS*rpm")] - 0.3 * w[:-1, k("fpw^2")]
-    x[2:] += 0.4 * w[:-2, k("fpw^2")]
-    y = lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
-    return y, w, b.names
-
+TRUE = set(NARX_TRUE_TERMS)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -68,7 +52,7 @@ def main() -> None:
     t_aic, t_bic = [], []
     n_null = None
     for seed in range(args.seeds):
-        y, w, names = simulate(seed, args.n, args.channels)
+        y, w, names = simulate_narx_selection(seed, args.n, args.channels)
         n_null = len(names) - len(TRUE)
         t0 = time.perf_counter()
         a = fit_narx(y, w, na=2, nb=q, criterion="aic", names=names)
@@ -99,7 +83,7 @@ def main() -> None:
 
     # leaps and bounds vs brute force on 15 groups (the first 15 candidate terms; 1000
     # samples, as brute force refits 2^15 models by lstsq on the raw columns)
-    y, w, names = simulate(0, 1000, args.channels)
+    y, w, names = simulate_narx_selection(0, 1000, args.channels)
     G = 15
     d = narx_design(y, w[:, :G], na=2, nb=q, names=names[:G], intercept=False)
     labels = ["AR" if g < 0 else names[g] for g in d.groups]

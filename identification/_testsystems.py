@@ -16,7 +16,8 @@ import numpy as np
 from ._basis import Basis
 from ._model import InnovationsModel
 
-__all__ = ["TruthCase", "truth_system", "simulate_truth"]
+__all__ = ["TruthCase", "truth_system", "simulate_truth", "NARX_CHANNELS", "NARX_TRUE_TERMS",
+           "simulate_narx_selection"]
 
 _LEVELS = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
 # Actuator limit of the fed-back input (keeps the loop through u1^2 bounded).
@@ -153,3 +154,47 @@ def _noise_response(mdl: InnovationsModel, e: np.ndarray) -> np.ndarray:
 
     x = lti_states(mdl.Phi, e @ mdl.K.T)
     return x @ mdl.H.T + e
+
+
+#: Channels of the basis-selection NARX system (names as on the engine, values synthetic).
+NARX_CHANNELS = ("TPS", "fpw", "rpm", "maf", "map", "SA", "VIgn")
+#: Its true nonlinear-basis terms.
+NARX_TRUE_TERMS = frozenset({"TPS", "fpw^2", "TPS*rpm"})
+
+
+def simulate_narx_selection(seed: int, n: int = 4000, n_channels: int = 4
+                            ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """A NARX system whose true terms are known, among the cubic + cross candidates.
+
+    ``y`` is AR(2) (poles of ``1 - 0.6 z^-1 + 0.2 z^-2``) driven by
+    ``0.8 TPS(t-1) + 0.5 (TPS rpm)(t-1) - 0.3 fpw^2(t-1) + 0.4 fpw^2(t-2)`` and white
+    noise of s.d. 0.3; the inputs are 5-level multi-level signals on [0, 2].
+
+    Parameters
+    ----------
+    seed : int
+    n : int
+        Samples.
+    n_channels : int
+        How many of :data:`NARX_CHANNELS` (>= 3; 4 channels give 22 candidate groups).
+
+    Returns
+    -------
+    y : (n,) ndarray
+    w : (n, n_terms) ndarray
+        All candidate terms of ``Basis.polynomial(channels, degree=3, cross=True)``.
+    names : tuple of str
+        Their names.
+    """
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(seed)
+    b = Basis.polynomial(NARX_CHANNELS[:n_channels], degree=3, cross=True)
+    u = rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0], size=(n, n_channels)) + 1.0
+    w = b.evaluate(u)
+    k = b.names.index
+    x = np.zeros(n)
+    x[1:] += 0.8 * w[:-1, k("TPS")] + 0.5 * w[:-1, k("TPS*rpm")] - 0.3 * w[:-1, k("fpw^2")]
+    x[2:] += 0.4 * w[:-2, k("fpw^2")]
+    y = lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
+    return y, w, b.names

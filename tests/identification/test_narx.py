@@ -15,7 +15,6 @@ import pytest
 from scipy.signal import lfilter
 
 from identification import (
-    Basis,
     DataError,
     IdentifiabilityWarning,
     IdentificationError,
@@ -23,6 +22,7 @@ from identification import (
     narx_design,
 )
 from identification._narx import lagged_moments
+from identification._testsystems import NARX_TRUE_TERMS, simulate_narx_selection
 
 
 def test_design_by_hand():
@@ -120,21 +120,8 @@ def test_aic_by_hand_tiny():
     assert r.bic == pytest.approx(-2 * llf + 3 * math.log(4))
 
 
-def _engine_like(seed, n=4000, n_channels=4):
-    ch = ["TPS", "fpw", "rpm", "maf", "map", "SA", "VIgn"][:n_channels]
-    rng = np.random.default_rng(seed)
-    u = rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0], size=(n, len(ch))) + 1.0
-    b = Basis.polynomial(ch, degree=3, cross=True)
-    w = b.evaluate(u)
-    k = b.names.index
-    x = np.zeros(n)
-    x[1:] += 0.8 * w[:-1, k("TPS")] + 0.5 * w[:-1, k("TPS*rpm")] - 0.3 * w[:-1, k("fpw^2")]
-    x[2:] += 0.4 * w[:-2, k("fpw^2")]
-    y = lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
-    return y, w, b.names
-
-
-TRUE_TERMS = {"TPS", "fpw^2", "TPS*rpm"}
+_engine_like = simulate_narx_selection
+TRUE_TERMS = set(NARX_TRUE_TERMS)
 
 
 def test_basis_selection_bic_exact_33_groups():

@@ -94,6 +94,10 @@ class IdentificationResult:
         The past lag was selected by the ARX criterion and is the largest lag
         searched (``max_past_lag`` or what the data support): raise
         ``max_past_lag``.
+    refinement : PemRefinement or None
+        Set when the model was refined by prediction error (``refine``); then
+        ``order``, ``aic`` and the model are the refined ones and
+        ``order_selection`` keeps the CVA curve.
     """
 
     model: InnovationsModel
@@ -112,6 +116,7 @@ class IdentificationResult:
     timings: dict[str, float] = field(default_factory=dict)
     order_at_limit: bool = False
     past_lag_at_limit: bool = False
+    refinement: Any = None
 
     def summary(self) -> str:
         """A readable report: structure, delays, the criterion curve."""
@@ -136,12 +141,19 @@ class IdentificationResult:
         ]
         if self.delay_test is not None:
             lines += [self.delay_test.summary(), ""]
+        if self.refinement is not None:
+            lines += [self.refinement.summary(), ""]
         lines += [
             f"{'term':<24}{'block':>6}",
         ]
         for name, d in zip(m.basis.names, m.input_delays):
             lines.append(f"{name:<24}{d:>6}")
         lines.append("")
+        if self.refinement is not None:
+            lines.append(f"{'order':>5} {self.criterion.upper():>16}   (prediction-error fits)")
+            for n, v in self.aic:
+                lines.append(f"{n:>5} {v:>16.2f}{'  <-' if n == self.order else ''}")
+            lines += ["", "CVA criterion curve:"]
         lines.append(self.order_selection.summary())
         return "\n".join(lines)
 
@@ -165,6 +177,17 @@ class IdentificationResult:
         }
         if self.delay_test is not None:
             out["delay_test"] = _jsonable_delay_test(self.delay_test)
+        if self.refinement is not None:
+            rf = self.refinement
+            out["refinement"] = {
+                "reason": rf.reason, "fed_back": list(rf.fed_back), "cva_order": rf.cva_order,
+                "cva_aic": [[n, v] for n, v in self.order_selection.curve()],
+                "delay_tests": {
+                    name: {"delay": fd.delay, "order": fd.order, "identifiable": fd.identifiable,
+                           "tests": [{"lag": t.lag, "statistic": t.statistic, "df": t.df,
+                                      "pvalue": t.pvalue} for t in fd.tests]}
+                    for name, fd in rf.delay_tests.items()},
+            }
         return out
 
 
@@ -249,29 +272,75 @@ def _dependent_terms(z: np.ndarray, tol: float = 1e-8) -> list[int]:
 _FEEDBACK_TOL = 1e-2
 
 
-def _warn_fed_back(yc: np.ndarray, uv: np.ndarray, names: Sequence[str], lags: int) -> None:
-    """Warn naming inputs that are (nearly) linear functions of the current and past outputs.
+def _fed_back_channels(yc: np.ndarray, uv: np.ndarray, lags: int) -> tuple[list[int], np.ndarray]:
+    """Inputs that are (nearly) linear functions of the current and past outputs.
 
     ``u_j(t) = F(q) y(t)`` with no excitation of its own (a controller without a reference)
-    makes the predictor's ``y`` and ``u_j`` regressors collinear: the predictor is identified,
-    the open-loop dynamics (``Phi``, ``K`` and ``u_j``'s column of ``G`` separately) are not.
+    makes the predictor's ``y`` and ``u_j`` regressors collinear: the high-order ARX behind
+    the CVA future correction cannot split them.  Returns the indices and, per input, the
+    fraction of its variance not explained by ``y(t) .. y(t-lags)``.
     """
     n = yc.shape[0]
     if n <= 10 * (lags + 1) * yc.shape[1]:
-        return
+        return [], np.ones(uv.shape[1])
     x = np.hstack([yc[lags - k: n - k] for k in range(lags + 1)])
     uc = uv[lags:] - uv[lags:].mean(axis=0)
     coef = np.linalg.lstsq(x, uc, rcond=None)[0]
     frac = np.sum((uc - x @ coef) ** 2, axis=0) / np.sum(uc ** 2, axis=0)
-    bad = [j for j in range(uv.shape[1]) if frac[j] < _FEEDBACK_TOL]
-    if bad:
-        warnings.warn(
-            f"input(s) {[names[j] for j in bad]} are (nearly) functions of the current and past "
-            f"outputs (fraction of variance not explained by y(t)..y(t-{lags}): "
-            f"{', '.join(f'{frac[j]:.2g}' for j in bad)}): output feedback without excitation, so "
-            "the open-loop dynamics and Markov parameters are not identifiable from these data "
-            "(the one-step predictor is); add a reference or dither signal",
-            IdentifiabilityWarning, stacklevel=3)
+    return [j for j in range(uv.shape[1]) if frac[j] < _FEEDBACK_TOL], frac
+
+
+def _warn_fed_back(bad: Sequence[int], frac: np.ndarray, names: Sequence[str], lags: int,
+                   why: str) -> None:
+    """Warn naming inputs fed back without excitation whose open-loop effect stays unidentified."""
+    warnings.warn(
+        f"input(s) {[names[j] for j in bad]} are (nearly) functions of the current and past "
+        f"outputs (fraction of variance not explained by y(t)..y(t-{lags}): "
+        f"{', '.join(f'{frac[j]:.2g}' for j in bad)}): output feedback without excitation, so "
+        f"the open-loop dynamics and Markov parameters are not identifiable from these data "
+        f"(the one-step predictor is; {why}); add a reference or dither signal",
+        IdentifiabilityWarning, stacklevel=3)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PemRefinement:
+    """How the CVA estimate was refined by prediction error (one output); immutable.
+
+    Attributes
+    ----------
+    reason : str
+        ``"fed-back input"`` (an input fed back without excitation, where the
+        CVA future correction is not consistent) or ``"requested"``.
+    fed_back : tuple of str
+        Inputs found to be functions of the outputs.
+    delay_tests : dict of str to FedBackDelay
+        Their delays from Wald tests on the extended-numerator fit (empty
+        when the delays were given).
+    delay_sweep : PemOrderSweep or None
+        The order sweep with the fed-back inputs' numerators extended.
+    sweep : PemOrderSweep
+        The final order sweep (delays removed); its curve is the result's ``aic``.
+    cva_order : int
+        The order CVA's own criterion chose.
+    """
+
+    reason: str
+    fed_back: tuple[str, ...]
+    delay_tests: dict
+    delay_sweep: Any
+    sweep: Any
+    cva_order: int
+
+    def summary(self) -> str:
+        lines = [f"Prediction-error refinement ({self.reason}); CVA alone chose order "
+                 f"{self.cva_order}"]
+        for name, fd in self.delay_tests.items():
+            t = fd.tests[-1] if fd.tests else None
+            what = (f"lag {t.lag}: Wald={t.statistic:.4g}, df={t.df}, p={t.pvalue:.3g}"
+                    if t is not None else "no lag tested")
+            lines.append(f"  {name}: fed back without excitation; delay {fd.delay} from Wald "
+                         f"tests at order {fd.order} (lags {fd.tests[0].lag}..; {what})")
+        return "\n".join(lines)
 
 
 # --------------------------------------------------------------- pipeline
@@ -287,7 +356,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
              past_lag: int | None = None, alpha: float = 0.01, sample_time: float = 1.0,
              max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 60,
              correction: str = "predictor",
-             selection_budget: int | None = SELECTION_BUDGET) -> IdentificationResult:
+             selection_budget: int | None = SELECTION_BUDGET,
+             refine: str = "auto") -> IdentificationResult:
     """Identify an innovations model with delay blocks from input-output data (§II-III).
 
     Parameters
@@ -348,6 +418,18 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         is spent the best subset met is used and an
         :class:`IdentificationWarning` says so (``subset.selection`` in the result
         has ``search_complete=False``).
+    refine : {"auto", "pem", "none"}
+        Prediction-error refinement of the CVA estimate (one output only;
+        :mod:`identification._pem`): ``"pem"`` always; ``"auto"`` only when
+        an input is a function of the outputs without excitation of its own
+        (a controller without reference), where the CVA future correction is
+        not consistent.  Then that input's delay comes from Wald tests on a
+        fit whose numerator for it spans lags ``n+1 .. n+max_delay-1``
+        (its lags ``1..n`` are copies of the output's), the order from the
+        prediction-error criterion curve, and the open-loop model is
+        recovered when the delay exceeds the order plus one; otherwise an
+        :class:`IdentifiabilityWarning` says it is not identifiable and the
+        CVA estimate is kept.  ``"none"``: CVA only.
 
     Returns
     -------
@@ -385,6 +467,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         raise IdentificationError(f"max_order must be an integer >= 1; got {max_order!r}")
     if not (0.0 < alpha < 1.0):
         raise IdentificationError(f"alpha must be in (0, 1); got {alpha}")
+    if refine not in ("auto", "pem", "none"):
+        raise IdentificationError(f"refine must be 'auto', 'pem' or 'none'; got {refine!r}")
     if isinstance(y, Mapping):
         if u is not None:
             raise IdentificationError("give either a mapping of channels or arrays y and u, not both")
@@ -421,7 +505,12 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     if np.any(ys <= 0):
         raise DataError(f"output(s) {[output_names[i] for i in np.flatnonzero(ys <= 0)]} are constant")
     yc = yv - y_off
-    _warn_fed_back(yc, uv, input_names, narx_lags)
+    fed, fed_frac = _fed_back_channels(yc, uv, narx_lags)
+    pem_route = bool(fed) and refine != "none" and yc.shape[1] == 1
+    if fed and not pem_route:
+        _warn_fed_back(fed, fed_frac, input_names, narx_lags,
+                       "prediction-error refinement needs one output" if yc.shape[1] > 1
+                       else "refine='none'")
     timings["basis"] = time.perf_counter() - t_start
 
     # ---- delays per input channel (first lag of effect, >= 1); a term takes the
@@ -443,6 +532,10 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
             # a channel that is a linear combination of earlier ones (warned about above as a
             # dropped term) has no testable lags of its own: test the others, give it delay 1
             tested = [j for j in range(nch) if j not in set(_dependent_terms(u_std))]
+            if pem_route:
+                # an input fed back without excitation has aliased ARX lags: its delay comes
+                # from the prediction-error fit below (delay 1 until then)
+                tested = [j for j in tested if j not in set(fed)]
             delay_test = estimate_delays(yc, u_std[:, tested], na=narx_lags,
                                          nb=md + narx_lags // 2, alpha=alpha / n_tests,
                                          max_delay=md, first_lag=1,
@@ -520,11 +613,30 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     sel = select_order(res, yc_t, w, criterion=criterion, max_order=max_order)
     timings["order"] = time.perf_counter() - t0
     est = sel.chosen
+    order, curve = sel.order, sel.curve()
+    refinement = None
+    if pem_route or (refine == "pem" and yc.shape[1] == 1):
+        t0 = time.perf_counter()
+        out = _refine_by_prediction_error(
+            yc, z[:, keep], sel_basis, chan_delays, input_names, fed if pem_route else [],
+            fed_frac, auto_delays=isinstance(delays, str) and delays == "auto",
+            sel=sel, past_lag=res.past_lag, criterion=criterion, max_order=max_order,
+            max_delay=int(max_delay) if max_delay is not None else _DEFAULT_MAX_DELAY,
+            alpha=alpha, feedthrough=feedthrough, narx_lags=narx_lags)
+        timings["refine"] = time.perf_counter() - t0
+        if out is not None:
+            est, refinement, chan_delays, yc_t, n = out
+            order, curve = refinement.sweep.order, refinement.sweep.curve()
+            term_delays = [min(chan_delays[chan_index[c]] for c in t.channels) for t in cand.terms]
+            blocks = [max(d - 1, 0) for d in term_delays]
+    elif refine == "pem":
+        raise IdentificationError("refine='pem' needs one output (the prediction-error fit is "
+                                  f"for one output); got {yc.shape[1]}")
     names = sel_basis.names
     delay_map = dict(zip(input_names, chan_delays))
     info = {
         "criterion": criterion,
-        "criterion_curve": sel.curve(),
+        "criterion_curve": curve,
         "past_lag": res.past_lag,
         "future_horizon": res.future_horizon,
         "delays": delay_map,
@@ -534,6 +646,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         "canonical_correlations": res.canonical_correlations[: res.max_order].tolist(),
         "n_samples": n,
         "riccati_gain": bool(est.riccati),
+        "refined": refinement is not None,
     }
     model = InnovationsModel(
         Phi=est.Phi, G=est.G, H=est.H, A=est.A, K=est.K, R=est.R, output_names=output_names,
@@ -541,11 +654,88 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         term_offset=offset[keep], term_scale=scale[keep], output_offset=y_off,
         sample_time=float(sample_time), info=info)
     timings["total"] = time.perf_counter() - t_start
-    order_at_limit = len(sel.orders) > 1 and sel.order == sel.orders[-1]
+    order_at_limit = len(curve) > 1 and order == curve[-1][0] and (
+        refinement is None or order >= max_order)
     past_lag_at_limit = (past_lag is None and len(res.arx_aic) > 1
                          and res.past_lag == res.arx_aic[-1][0])
     return IdentificationResult(
-        model=model, order=sel.order, delays=delay_map, aic=sel.curve(), criterion=criterion,
+        model=model, order=order, delays=delay_map, aic=curve, criterion=criterion,
         selected_terms=names, past_lag=res.past_lag, innovation_covariance=est.R,
         delay_test=delay_test, order_selection=sel, cva=res, subset=subset, n_samples=n,
-        timings=timings, order_at_limit=order_at_limit, past_lag_at_limit=past_lag_at_limit)
+        timings=timings, order_at_limit=order_at_limit, past_lag_at_limit=past_lag_at_limit,
+        refinement=refinement)
+
+
+def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, chan_delays: list[int],
+                                input_names: Sequence[str], fed: Sequence[int], fed_frac: np.ndarray,
+                                *, auto_delays: bool, sel: OrderSelection, past_lag: int,
+                                criterion: str, max_order: int, max_delay: int, alpha: float,
+                                feedthrough: np.ndarray, narx_lags: int) -> tuple | None:
+    """Prediction-error fits over orders (and the fed-back inputs' delays); None if unresolved.
+
+    Returns ``(estimate, PemRefinement, channel delays, y window, n samples)``.
+    """
+    from ._delays import advance_inputs
+    from ._pem import fed_back_delay, fit_common_denominator, realize, sweep_orders
+
+    fed_names = tuple(input_names[j] for j in fed)
+    chan_index = {c: i for i, c in enumerate(input_names)}
+    chan_delays = list(chan_delays)
+    top = min(int(max_order), sel.orders[-1] + 3)
+    delay_tests: dict = {}
+    delay_sweep = None
+    initial: list = list(sel.estimates)
+    if fed and auto_delays:
+        # numerators of the fed-back inputs' terms reach lag n + max_delay - 1 (their delay
+        # is not removed yet): linear terms from lag n+1 (lags 1..n alias y's), others from 1
+        groups = {j: [i for i, t in enumerate(basis.terms) if input_names[j] in t.channels]
+                  for j in fed}
+        aliased = [i for j in fed for i in groups[j]
+                   if len(basis.terms[i].channels) == 1 and getattr(basis.terms[i], "degree", 0) == 1]
+        long_ = [i for j in fed for i in groups[j] if i not in aliased]
+        term_d = [min(chan_delays[chan_index[c]] for c in t.channels) for t in basis.terms]
+        trim = max(max(d - 1, 0) for d in term_d)
+        w0 = advance_inputs(z, term_d, keep=1)
+        y0 = yc[trim:]
+        extra = max(int(max_delay) - 1, 1)
+        delay_sweep = sweep_orders(y0, w0, initial, max_order=top, burn_in=past_lag,
+                                   criterion=criterion, feedthrough=feedthrough,
+                                   aliased=aliased, long=long_, extra_lags=extra)
+        ch = delay_sweep.chosen
+        full = fit_common_denominator(y0, w0, ch.denominator, ch.lags,
+                                      burn_in=y0.shape[0] - ch.n_effective)
+        for j in fed:
+            fd = fed_back_delay(full, groups[j], alpha=alpha / extra)
+            delay_tests[input_names[j]] = fd
+        bad = [j for j in fed if not delay_tests[input_names[j]].identifiable]
+        if bad:
+            found = ", ".join(f"{input_names[j]}: {delay_tests[input_names[j]].delay}" for j in bad)
+            _warn_fed_back(bad, fed_frac, input_names, narx_lags,
+                           f"its first effect found by Wald tests ({found}) is not past the "
+                           f"order plus one ({full.order + 1}), so it cannot be told from the "
+                           "feedback itself")
+            return None
+        for j in fed:
+            chan_delays[j] = int(delay_tests[input_names[j]].delay)
+        initial = [f.denominator for f in delay_sweep.fits]
+    term_d = [min(chan_delays[chan_index[c]] for c in t.channels) for t in basis.terms]
+    trim = max(max(d - 1, 0) for d in term_d)
+    w1 = advance_inputs(z, term_d, keep=1)
+    y1 = yc[trim:]
+    sweep = sweep_orders(y1, w1, initial, max_order=top, burn_in=past_lag, criterion=criterion,
+                         feedthrough=feedthrough)
+    ch = sweep.chosen
+    final = fit_common_denominator(y1, w1, ch.denominator, ch.lags,
+                                   burn_in=y1.shape[0] - ch.n_effective, covariance=False)
+    overlap = [j for j in fed if chan_delays[j] < final.order + 1]
+    if overlap or (final.rank_deficient and fed):
+        bad = overlap or list(fed)
+        _warn_fed_back(bad, fed_frac, input_names, narx_lags,
+                       f"its delay ({', '.join(str(chan_delays[j]) for j in bad)}) is not past the "
+                       f"order {final.order}, so its lags overlap the output's")
+        return None
+    est = realize(final)
+    ref = PemRefinement(reason="fed-back input" if fed else "requested", fed_back=fed_names,
+                        delay_tests=delay_tests, delay_sweep=delay_sweep, sweep=sweep,
+                        cva_order=sel.order)
+    return est, ref, chan_delays, y1, y1.shape[0]

@@ -532,10 +532,10 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
             # a channel that is a linear combination of earlier ones (warned about above as a
             # dropped term) has no testable lags of its own: test the others, give it delay 1
             tested = [j for j in range(nch) if j not in set(_dependent_terms(u_std))]
-            if pem_route:
-                # an input fed back without excitation has aliased ARX lags: its delay comes
-                # from the prediction-error fit below (delay 1 until then)
-                tested = [j for j in tested if j not in set(fed)]
+            # an input fed back without excitation has lags aliased with the AR lags (the
+            # test regression is singular): its delay comes from the prediction-error fit
+            # below (delay 1 until then, and for good without the refinement)
+            tested = [j for j in tested if j not in set(fed)]
             delay_test = estimate_delays(yc, u_std[:, tested], na=narx_lags,
                                          nb=md + narx_lags // 2, alpha=alpha / n_tests,
                                          max_delay=md, first_lag=1,

@@ -53,6 +53,8 @@ from ._order import StateSpaceEstimate
 __all__ = ["CommonDenominatorFit", "FedBackDelay", "PemOrderSweep", "fed_back_delay", "fit_common_denominator",
            "initial_denominator", "numerator_lags", "realize", "sweep_orders"]
 
+# Rows of the first pass of a long record's fit (multi-resolution start).
+_WARM_ROWS = 25_000
 # Largest root modulus of D accepted for a step (the predictor must stay stable).
 _MAX_ROOT = 1.0 - 1e-7
 
@@ -180,20 +182,25 @@ class _Design:
                                      for i, lag in zip(self.sig, self.lag)], dtype=np.intp)
         self.col_lag = self.lag % step
 
-    def moments(self, f: np.ndarray, extra: np.ndarray) -> np.ndarray:
-        """Window second moments (sums, not means) of ``[channels, extra]``, lags ``0..W``."""
+    def moments(self, f_t: np.ndarray, extra_t: np.ndarray) -> np.ndarray:
+        """Window second moments (sums, not means) of ``[channels, extra]``, lags ``0..W``.
+
+        ``f_t`` is ``(n_signals, N)`` and ``extra_t`` ``(n_extra, N)``: channels first.
+        """
         from ._cva import LaggedMoments, window_covariance
 
         step = self.width + 1
-        n = f.shape[0]
-        rec = np.empty((n, len(self.channels) + extra.shape[1]))
+        n = f_t.shape[1]
+        t0 = self.burn - self.width
+        rec = np.empty((len(self.channels) + extra_t.shape[0], n - t0))
         for k, (i, q) in enumerate(self.channels):
             sh = q * step
-            rec[:sh, k] = 0.0
-            rec[sh:, k] = f[: n - sh, i]
-        rec[:, len(self.channels):] = extra
-        z = rec[self.burn - self.width:]
-        cov, n_s = window_covariance(LaggedMoments(z, self.width), self.width, 1)
+            # rec[k, t - t0] = f_i(t - sh), zero before the record starts
+            lo = max(sh - t0, 0)
+            rec[k, :lo] = 0.0
+            rec[k, lo:] = f_t[i, t0 + lo - sh: n - sh]
+        rec[len(self.channels):] = extra_t[:, t0:]
+        cov, n_s = window_covariance(LaggedMoments(rec.T, self.width), self.width, 1)
         return cov * n_s
 
     def index(self, channel: int | np.ndarray, lag: int | np.ndarray, n_extra: int) -> np.ndarray:
@@ -219,7 +226,8 @@ def _solve_gram(gram: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
 def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray,
                            lags: Sequence[Sequence[int]], *, burn_in: int,
                            max_iter: int = 60, tol: float = 1e-10,
-                           covariance: bool = True) -> CommonDenominatorFit:
+                           covariance: bool = True,
+                           multiresolution: bool = True) -> CommonDenominatorFit:
     """Minimise the one-step prediction error over ``D`` and the numerators.
 
     Parameters
@@ -241,6 +249,10 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
     covariance : bool
         Compute :attr:`CommonDenominatorFit.covariance` (one more pass);
         otherwise it is an empty array.
+    multiresolution : bool
+        On a long record, first converge on its first ~25,000 scored rows
+        (each pass costs in proportion to the rows), then iterate on all of
+        them from there.
 
     Returns
     -------
@@ -261,8 +273,8 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
         raise IdentificationError("the initial denominator must be [1, a_1..a_n] with roots "
                                   "inside the unit circle")
     n = den.size - 1
-    v = np.hstack([w, y[:, None]])
-    design = _Design(v.shape[1], lags, burn_in, n)
+    v_t = np.ascontiguousarray(np.hstack([w, y[:, None]]).T)
+    design = _Design(v_t.shape[0], lags, burn_in, n)
     n_e = y.size - design.burn
     if n_e <= 2 * (n + design.n_cols):
         raise IdentificationError(f"too few samples ({n_e}) for {n + design.n_cols} parameters")
@@ -276,8 +288,8 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
     ir = design.index(n_ch + 1, 0, 2)
 
     def evaluate(dn: np.ndarray) -> dict:
-        f = scipy.signal.lfilter([1.0], dn, v, axis=0)
-        mom = moments(f, y[:, None])
+        f = scipy.signal.lfilter([1.0], dn, v_t, axis=1)
+        mom = moments(f, y[None, :])
         gram = mom[np.ix_(ix1, ix1)]
         xty = mom[ix1, iy]
         b, deficient = _solve_gram(gram, xty)
@@ -292,15 +304,23 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
                 continue
             num = np.zeros(max(lg) + 1)
             num[list(lg)] = b[design.sig == i]
-            yhat += scipy.signal.lfilter(num, [1.0], ev["f"][:, i])
+            yhat += scipy.signal.lfilter(num, [1.0], ev["f"][i])
         h = scipy.signal.lfilter([1.0], dn, yhat)
         r = y - yhat
-        mom = moments(ev["f"], np.column_stack([h, r]))
+        mom = moments(ev["f"], np.vstack([h, r]))
         jj = mom[np.ix_(ih, ih)]
         xj = mom[np.ix_(ix2, ih)]
         jr = mom[ih, ir]
         return jj, xj, jr
 
+    n_sub = max(_WARM_ROWS, 4 * (n + design.n_cols) * 10)
+    if multiresolution and max_iter > 0 and n_e > 3 * n_sub:
+        # multi-resolution start: converge on the first n_sub scored rows (cost ~ rows), then
+        # polish on all rows from there (the optimum moves by O(1/sqrt(n_sub)): a few steps)
+        sub = fit_common_denominator(y[: design.burn + n_sub], w[: design.burn + n_sub], den,
+                                     lags, burn_in=design.burn, max_iter=max_iter,
+                                     tol=max(tol, 1e-7), covariance=False)
+        den = sub.denominator
     ev = evaluate(den)
     mu = 1e-3
     converged = False
@@ -470,7 +490,8 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
                  initial: Sequence[StateSpaceEstimate | np.ndarray], *, max_order: int,
                  burn_in: int, criterion: str = "aic", feedthrough: Sequence[bool] | None = None,
                  aliased: Sequence[int] = (), long: Sequence[int] = (), extra_lags: int = 0,
-                 patience: int = 3, max_iter: int = 15, tol: float = 1e-8) -> PemOrderSweep:
+                 patience: int = 3, max_iter: int = 15, polish_iter: int = 5,
+                 tol: float = 1e-7) -> PemOrderSweep:
     """Fit orders ``1, 2, ...`` by prediction error and score them; stop past the minimum.
 
     Parameters
@@ -495,8 +516,11 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
         See :func:`numerator_lags`.
     patience : int
         Orders fitted past the running minimum before stopping.
-    max_iter, tol
-        Per fit (:func:`fit_common_denominator`).
+    max_iter, polish_iter, tol
+        Iterations on the first ~25,000 scored rows, then on all rows, and the
+        relative cost decrease that stops either (:func:`fit_common_denominator`);
+        ``tol = 1e-7`` keeps each criterion value within ``1e-7 N_e`` of its
+        minimum per step.
 
     Returns
     -------
@@ -533,12 +557,21 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
                           else np.asarray(ini, dtype=float))
         if prev is not None:
             starts.append(np.append(prev.denominator, 0.0))
+        # choose the start and converge on the first rows, then polish on all rows (a few
+        # steps: the optimum moves by O(1/sqrt(rows)))
+        rows = min(y.size, burn + max(_WARM_ROWS, 40 * (n + sum(len(lg) for lg in lags))))
         if len(starts) > 1:
-            cost0 = [fit_common_denominator(y, w, s, lags, burn_in=burn, max_iter=0,
-                                            covariance=False).residual_variance for s in starts]
+            cost0 = [fit_common_denominator(y[:rows], w[:rows], s, lags, burn_in=burn,
+                                            max_iter=0, covariance=False).residual_variance
+                     for s in starts]
             starts = [starts[int(np.argmin(cost0))]]
-        fit = fit_common_denominator(y, w, starts[0], lags, burn_in=burn, max_iter=max_iter,
-                                     tol=tol, covariance=False)
+        den0 = starts[0]
+        if rows < y.size:
+            den0 = fit_common_denominator(y[:rows], w[:rows], den0, lags, burn_in=burn,
+                                          max_iter=max_iter, tol=tol, covariance=False,
+                                          multiresolution=False).denominator
+        fit = fit_common_denominator(y, w, den0, lags, burn_in=burn, max_iter=polish_iter,
+                                     tol=tol, covariance=False, multiresolution=False)
         n_e = fit.n_effective
         pen = math.log(n_e) if criterion == "bic" else 2.0
         val = n_e * math.log(fit.residual_variance) + n_e * (1.0 + math.log(2 * math.pi)) \
@@ -568,10 +601,13 @@ class FedBackDelay:
     tests : tuple of LagTest
         The sequential joint Wald tests over the input's terms, in lag order.
     identifiable : bool
-        ``delay >= order + 2``: the input's first effect lies past the
-        output's numerator lags, so its open-loop effect is identified.
-        With a shorter delay (or none found) its effect is indistinguishable
-        from the output feedback itself.
+        ``delay >= order + 2``.  The input's lags ``1..n`` are copies of the
+        output's and are not tested, so a first significant lag of ``n + 1``
+        is what a true delay of ``n + 1`` gives and also what an input
+        acting from an earlier, aliased lag gives: only a first significant
+        lag past ``n + 1`` shows that the input's whole effect lies past the
+        output's numerator lags (then the open-loop effect is identified).
+        A known delay of ``n + 1`` (given, not tested) is enough.
     order : int
         Order of the fit tested.
     """

@@ -38,7 +38,9 @@ class TruthCase:
     innovations : (N, 1) ndarray
         The true innovations.
     feedback_gain : float
-        Proportional gain of ``u1(t) = -k y(t) + r(t)`` (0 = open loop).
+        Proportional gain of ``u_c(t) = -k y(t) + r(t)`` (0 = open loop).
+    feedback_input : int
+        Index ``c`` of the fed-back channel (its square is channel ``c + 7``).
     """
 
     model: InnovationsModel
@@ -46,6 +48,7 @@ class TruthCase:
     u: np.ndarray
     innovations: np.ndarray
     feedback_gain: float
+    feedback_input: int = 0
 
 
 def truth_system(*, delays: tuple[int, ...] | None = None) -> InnovationsModel:
@@ -89,19 +92,27 @@ def truth_system(*, delays: tuple[int, ...] | None = None) -> InnovationsModel:
 
 def simulate_truth(n_samples: int, *, rng: None | int | np.random.Generator = None,
                    feedback_gain: float = 0.0, reference: bool = True,
+                   feedback_input: int = 0,
                    model: InnovationsModel | None = None) -> TruthCase:
-    """Simulate the truth system, optionally under proportional feedback on ``u1``.
+    """Simulate the truth system, optionally under proportional feedback on one input.
 
     Parameters
     ----------
     n_samples : int
     rng : None, int or numpy.random.Generator
     feedback_gain : float
-        ``k`` of ``u1(t) = sat(-k y(t) + r(t))``, saturated at +-3 (the
-        loop also passes through ``u1^2``); 0 leaves the loop open.
+        ``k`` of ``u_c(t) = sat(-k s_c y(t) + r(t))``, saturated at +-3,
+        ``s_c`` the sign of ``u_c``'s static gain (negative feedback; +1 for
+        ``u1``); the loop also passes through ``u_c^2``.  0 leaves the loop
+        open.
     reference : bool
         In closed loop, add a white multi-level excitation ``r(t)``;
-        otherwise ``r = 0`` and ``u1`` is the controller output alone.
+        otherwise ``r = 0`` and ``u_c`` is the controller output alone.
+    feedback_input : int
+        ``c``, the white input (0..6) the controller drives: 0 (``u1``,
+        delay block 0, acting after one sample) or e.g. 3 (``u4``, block 12:
+        acting after 13 samples, more than the order, so the open-loop model
+        stays identifiable without a reference).
     model : InnovationsModel, optional
         Default :func:`truth_system`.
 
@@ -118,15 +129,21 @@ def simulate_truth(n_samples: int, *, rng: None | int | np.random.Generator = No
         u = np.hstack([base, base ** 2])
         y = mdl.simulate(u, noise=False) + _noise_response(mdl, e)
         return TruthCase(model=mdl, y=y, u=u, innovations=e, feedback_gain=0.0)
-    r = base[:, 0] if reference else np.zeros(n)
+    c = int(feedback_input)
+    if not 0 <= c < 7:
+        raise ValueError(f"feedback_input must be in 0..6; got {feedback_input}")
+    r = base[:, c] if reference else np.zeros(n)
     u = np.hstack([base, base ** 2])
-    # Open-loop part: every channel but u1 and u1^2 (columns 0 and 7).
+    # Open-loop part: every channel but u_c and u_c^2 (columns c and c + 7).
     u_open = u.copy()
-    u_open[:, [0, 7]] = 0.0
+    u_open[:, [c, c + 7]] = 0.0
     y_open = mdl.simulate(u_open, noise=False) + _noise_response(mdl, e)
-    # Closed loop: y = y_open + response to u1, u1^2 (delays d0, d7 >= 0, A = 0).
-    d1, d8 = mdl.input_delays[0], mdl.input_delays[7]
-    g1, g8 = mdl.G[:, 0].copy(), mdl.G[:, 7].copy()
+    # Closed loop: y = y_open + response to u_c, u_c^2 (their delays >= 0, A = 0).
+    d1, d8 = mdl.input_delays[c], mdl.input_delays[c + 7]
+    # negative feedback whatever the sign of u_c's static gain (u1's is made positive)
+    dc = float(mdl.H[0] @ np.linalg.solve(np.eye(mdl.n_states) - mdl.Phi, mdl.G[:, c]))
+    k_eff = float(feedback_gain) * (1.0 if dc >= 0 else -1.0)
+    g1, g8 = mdl.G[:, c].copy(), mdl.G[:, c + 7].copy()
     hh = mdl.H[0].copy()
     phi = mdl.Phi
     x = np.zeros(phi.shape[0])
@@ -136,16 +153,17 @@ def simulate_truth(n_samples: int, *, rng: None | int | np.random.Generator = No
     for t in range(n):
         yt = yo[t] + hh @ x
         yv[t] = yt
-        u1[t] = min(max(-feedback_gain * yt + r[t], -_U_MAX), _U_MAX)
+        u1[t] = min(max(-k_eff * yt + r[t], -_U_MAX), _U_MAX)
         drive = 0.0 * x
         if t - d1 >= 0:
             drive = drive + g1 * u1[t - d1]
         if t - d8 >= 0:
             drive = drive + g8 * u1[t - d8] ** 2
         x = phi @ x + drive
-    u[:, 0] = u1
-    u[:, 7] = u1 ** 2
-    return TruthCase(model=mdl, y=yv[:, None], u=u, innovations=e, feedback_gain=float(feedback_gain))
+    u[:, c] = u1
+    u[:, c + 7] = u1 ** 2
+    return TruthCase(model=mdl, y=yv[:, None], u=u, innovations=e, feedback_gain=float(feedback_gain),
+                     feedback_input=c)
 
 
 def _noise_response(mdl: InnovationsModel, e: np.ndarray) -> np.ndarray:

@@ -317,23 +317,32 @@ def test_fed_back_delay_within_order_not_identifiable():
     assert len(fd.tests) == 10
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "fed_back_delay requires delay >= order + 2, but the module docstring (first lag > n), "
-    "FedBackDelay's own rationale ('first effect lies past the output's numerator lags 1..n') "
-    "and _identify's final overlap check (delay >= order + 1) all admit delay = order + 1, "
-    "where the fit does recover the open-loop system"))
-def test_fed_back_delay_order_plus_one_is_identifiable():
+def test_fed_back_delay_order_plus_one_is_ambiguous():
+    # At order 1 the fed-back input's lag 1 is a copy of y's lag 1 and is not tested: a first
+    # significant lag of 2 is what a true delay of 2 gives, and also what an input acting at
+    # lags 1 AND 2 gives (its lag-1 part is absorbed by the output numerator). The test cannot
+    # tell them apart, so delay = order + 1 is reported as not identifiable.
     rng = np.random.default_rng(10)
     y, w = _closed_loop(rng, 20000, delay=2, **FO)
-    fit = fit_common_denominator(y, w, [1.0, 0.3], numerator_lags(1, 3, aliased=[2], extra_lags=10),
-                                 burn_in=30)
-    # the open-loop system is recovered: D = C, gain at lag 2, N_y = C - A
+    lags = numerator_lags(1, 3, aliased=[2], extra_lags=10)
+    fit = fit_common_denominator(y, w, [1.0, 0.3], lags, burn_in=30)
+    # a true delay of 2: the open-loop system is in fact recovered (D = C, lag-2 gain, N_y = C - A)
     assert abs(fit.denominator[1] - 0.5) < 0.03
     assert abs(fit.numerators[2][0] - 0.5) < 0.03
-    assert abs(fit.numerators[3][0] - 1.2) < 0.03
     fd = fed_back_delay(fit, [2], alpha=0.01 / 10)
-    assert fd.delay == 2
-    assert fd.identifiable
+    assert fd.delay == 2 and not fd.identifiable
+    # an input acting at lags 1 and 2 (0.4 q^-1 + 0.5 q^-2) gives the same verdict
+    rng = np.random.default_rng(11)
+    n = 20000
+    wx = rng.standard_normal((n, 2))
+    k = FO["k"]
+    den = np.array([1.0, -0.7 + 0.4 * k, 0.5 * k])
+    y2 = (scipy.signal.lfilter(FO["c"], den, SIGMA * rng.standard_normal(n))
+          + scipy.signal.lfilter(FO["b1"], den, wx[:, 0]) + scipy.signal.lfilter(FO["b2"], den, wx[:, 1]))
+    w2 = np.column_stack([wx, -k * y2])
+    fit2 = fit_common_denominator(y2, w2, [1.0, 0.3], lags, burn_in=30)
+    fd2 = fed_back_delay(fit2, [2], alpha=0.01 / 10)
+    assert fd2.delay == 2 and not fd2.identifiable
 
 
 # ------------------------------------------------------------------ order sweep

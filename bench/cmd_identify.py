@@ -54,6 +54,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--selection-budget", type=positive_int, default=None, metavar="N",
                    help="most subset regressions of the --basis auto term selection "
                    "(default: identification.SELECTION_BUDGET; exact when not reached)")
+    p.add_argument("--refine", default="auto", choices=["auto", "pem", "none"],
+                   help="prediction-error refinement of the CVA model (one output): 'auto' when "
+                   "an input is fed back from the output without excitation, 'pem' always")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(run=run)
     return p
@@ -82,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
             res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
-                           sample_time=sample_time_of(ds), **budget)
+                           sample_time=sample_time_of(ds), refine=args.refine, **budget)
         res.model.save(model_path)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None

@@ -10,6 +10,10 @@ Prints, on the 117,230-sample truth case of identification/_testsystems.py
    (10k, 30k, 117k) in open loop and under proportional output feedback on
    u1 (with and without reference excitation), predictor-corrected CVA next
    to plain CVA (``correction="regression"``);
+3b. feedback without reference on a *delayed* input (u1 acting after 13
+   samples, ``FEEDBACK_DELAYS``, ``u1 = -0.05 y``): delays estimated,
+   prediction-error refinement (``refine="auto"``) next to CVA alone
+   (``refine="none"``, true delays given: its delay tests cannot test u1);
 4. SIPPY's CVA (``OLSims(weights="CVA")``) on the same data, timed, with the
    ratio (skipped with a note when sippy_unipi is not installed).
 
@@ -41,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from identification import identify  # noqa: E402
 from identification._cva import cva  # noqa: E402
 from identification._order import select_order  # noqa: E402
-from identification._testsystems import simulate_truth, truth_system  # noqa: E402
+from identification._testsystems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 N_FULL = 117230
@@ -152,7 +156,7 @@ def markov_vs_n(seeds: int, sizes) -> None:
                 for seed in range(seeds):
                     tc = simulate_truth(n, rng=100 + seed, feedback_gain=gain, reference=ref)
                     r = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES,
-                                 delays=true_delays, correction=corr)
+                                 delays=true_delays, correction=corr, refine="none")
                     vals.append((h2_error(r.model, tc.model), h2_error(r.model, tc.model, FED),
                                  h2_error(r.model, tc.model, others), r.order))
                 row[corr] = np.median(np.array(vals), axis=0)
@@ -161,6 +165,47 @@ def markov_vs_n(seeds: int, sizes) -> None:
                   f"{g[0]:>16.4f}{g[1]:>8.4f}{g[2]:>8.4f}{g[3]:>7.1f}")
     print("(without reference excitation u1 = sat(-0.1 y): u1's own response is not identifiable "
           "from the data, whatever the method)")
+    print()
+
+
+def feedback_delayed_input(seeds: int, sizes) -> None:
+    import warnings
+
+    print("== 3b. Feedback without reference on a delayed input (u1 = -0.05 y acts after 13 samples) ==")
+    print(f"median over {seeds} seeds; PEM = identify(refine='auto'), delays by the tests; "
+          "CVA = refine='none', true delays given")
+    header = (f"{'N':>8} | {'PEM: all':>9}{'fed':>8}{'other':>8}{'order':>7}{'delays':>8}{'var':>8}"
+              f"{'s':>7} | {'CVA: all':>9}{'fed':>8}{'other':>8}{'order':>7}")
+    print(header)
+    print("-" * len(header))
+    tm = truth_system(delays=FEEDBACK_DELAYS)
+    true_delays = [b + 1 for b in FEEDBACK_DELAYS]
+    others = [j for j in range(14) if j not in FED]
+    fresh = simulate_truth(N_FULL, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    for n in sizes:
+        pem, plain = [], []
+        for seed in range(seeds):
+            tc = simulate_truth(n, rng=100 + seed, feedback_gain=0.05, reference=False, model=tm)
+            t0 = time.perf_counter()
+            r = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
+            dt = time.perf_counter() - t0
+            ok = r.delays == dict(zip(NAMES, true_delays))
+            nu = r.model.innovations(fresh.y, fresh.u)[500:]
+            pem.append((h2_error(r.model, tm), h2_error(r.model, tm, FED),
+                        h2_error(r.model, tm, others), r.order, float(ok), nu.var() / 0.25, dt))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                c = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES,
+                             delays=true_delays, refine="none")
+            plain.append((h2_error(c.model, tm), h2_error(c.model, tm, FED),
+                          h2_error(c.model, tm, others), c.order))
+        p, g = np.median(np.array(pem), axis=0), np.median(np.array(plain), axis=0)
+        exact = sum(x[4] for x in pem)
+        print(f"{n:>8} | {p[0]:>9.4f}{p[1]:>8.4f}{p[2]:>8.4f}{p[3]:>7.1f}{f'{exact:.0f}/{seeds}':>8}"
+              f"{p[5]:>8.4f}{p[6]:>7.1f} | {g[0]:>9.4f}{g[1]:>8.4f}{g[2]:>8.4f}{g[3]:>7.1f}")
+    print("(var = fresh one-step prediction-error variance / true 0.25; the CVA future correction "
+          "cannot split u1's lags from y's, the order-7 prediction-error fit can because u1's "
+          "13-sample delay exceeds the order)")
     print()
 
 
@@ -211,6 +256,7 @@ def main() -> int:
     order_with_without_delays(tc)
     if not args.skip_markov:
         markov_vs_n(1 if args.quick else 3, (10000, 30000, N_FULL))
+        feedback_delayed_input(1 if args.quick else 3, (10000, 30000, N_FULL))
     if not args.skip_sippy:
         sippy(tc, t_cva)
     return 0

@@ -17,7 +17,14 @@ from ._basis import Basis
 from ._model import InnovationsModel
 
 __all__ = ["TruthCase", "truth_system", "simulate_truth", "NARX_CHANNELS", "NARX_TRUE_TERMS",
-           "simulate_narx_selection"]
+           "simulate_narx_selection", "DEFAULT_DELAYS", "FEEDBACK_DELAYS"]
+
+#: Delay blocks of the 14 channels (``u1..u7, u1^2..u7^2``).
+DEFAULT_DELAYS = (0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
+#: The same with ``u1``'s and ``u4``'s swapped: the fed-back ``u1`` then acts after 13 samples,
+#: more than the order plus one, so under ``u1 = -k y`` without a reference the open-loop model
+#: is still identifiable (by prediction error; ``identify(refine="auto")``).
+FEEDBACK_DELAYS = (12, 3, 7, 0, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
 
 _LEVELS = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
 # Actuator limit of the fed-back input (keeps the loop through u1^2 bounded).
@@ -81,7 +88,7 @@ def truth_system(*, delays: tuple[int, ...] | None = None) -> InnovationsModel:
     dc = h @ np.linalg.solve(np.eye(7) - phi, g[:, 0])
     g[:, 0] *= np.sign(dc[0])
     k_gain = 0.3 * gen.standard_normal((7, 1))
-    d = delays if delays is not None else (0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
+    d = delays if delays is not None else DEFAULT_DELAYS
     names = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
     return InnovationsModel(
         Phi=phi, G=g, H=h, A=np.zeros((1, 14)), K=k_gain, R=np.array([[0.25]]),

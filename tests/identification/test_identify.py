@@ -16,7 +16,7 @@ import pytest
 
 from identification import (Basis, DataError, IdentificationError, IdentificationWarning,
                             InnovationsModel, identify, make_basis)
-from identification._testsystems import simulate_truth, truth_system
+from identification._testsystems import FEEDBACK_DELAYS, simulate_truth, truth_system
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 TRUE_DELAYS = [b + 1 for b in truth_system().input_delays]
@@ -366,3 +366,99 @@ def test_input_fed_back_without_excitation_warns_naming_it():
                  max_order=8)
     assert len(rec) == 1
     # with a reference in u1 (test_closed_loop_truth_recovery, warnings are errors) nothing warns
+
+
+# ------------------------------------------------ feedback without reference, delayed input
+FB_DELAYS = [b + 1 for b in FEEDBACK_DELAYS]
+
+
+def _fresh_variance_ratio(model, fresh):
+    return model.innovations(fresh.y, fresh.u)[500:].var() / 0.25
+
+
+@pytest.fixture(scope="module")
+def delayed_feedback():
+    # u1 = -0.05 y exactly (no reference, actuator limit never reached), u1 acting after 13
+    # samples: the open-loop model is identifiable because the delay exceeds the order + 1
+    tm = truth_system(delays=FEEDBACK_DELAYS)
+    tc = simulate_truth(30000, rng=0, feedback_gain=0.05, reference=False, model=tm)
+    assert np.max(np.abs(tc.u[:, 0])) < 3.0
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)  # warnings are errors
+    return tm, tc, res
+
+
+def test_feedback_without_reference_on_a_delayed_input_is_recovered(delayed_feedback):
+    tm, tc, res = delayed_feedback
+    assert res.refinement is not None and res.refinement.fed_back == ("u1",)
+    assert res.delays == dict(zip(NAMES, FB_DELAYS))
+    fd = res.refinement.delay_tests["u1"]
+    assert fd.delay == 13 and fd.identifiable and fd.order == 7
+    assert fd.tests[0].lag == 8  # lags 1..7 of u1 alias y's and are not tested
+    assert all(t.pvalue > 0.01 / 19 for t in fd.tests[:-1]) and fd.tests[-1].pvalue < 0.01 / 19
+    assert res.order == 7 and res.refinement.cva_order > 7
+    assert res.model.input_delays[0] == 12
+    assert _h2_error(res.model, tm) < 0.05
+    fresh = simulate_truth(30000, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    assert abs(_fresh_variance_ratio(res.model, fresh) - 1) < 0.02
+    # the reported curve is the prediction-error one, its minimum the chosen order
+    orders, values = zip(*res.aic)
+    assert orders[0] == 1 and orders[int(np.argmin(values))] == 7
+    text = res.summary()
+    assert "Prediction-error refinement (fed-back input); CVA alone chose order" in text
+    assert "u1: fed back without excitation; delay 13 from Wald tests at order 7" in text
+    d = json.loads(json.dumps(res.to_json_dict()))
+    assert d["refinement"]["delay_tests"]["u1"]["delay"] == 13
+    assert d["order"] == 7 and d["refinement"]["cva_order"] == res.refinement.cva_order
+
+
+def test_cva_alone_on_delayed_feedback_warns_and_is_biased(delayed_feedback):
+    from identification import IdentifiabilityWarning
+
+    tm, tc, res = delayed_feedback
+    with pytest.warns(IdentifiabilityWarning, match=r"\['u1'\] are \(nearly\) functions"):
+        plain = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, refine="none")
+    assert plain.refinement is None
+    assert plain.delays["u1"] == 1  # not testable by the ARX delay tests
+    assert _h2_error(plain.model, tm) > 2 * _h2_error(res.model, tm)
+
+
+def test_refine_option_is_checked():
+    tc = simulate_truth(3000, rng=3)
+    with pytest.raises(IdentificationError, match="refine must be 'auto', 'pem' or 'none'"):
+        identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, refine="yes")
+    y2 = np.hstack([tc.y, tc.y[::-1]])
+    with pytest.raises(IdentificationError, match="refine='pem' needs one output"):
+        identify(y2, tc.u, output_names=["y", "z"], input_names=NAMES, refine="pem",
+                 delays=TRUE_DELAYS, max_order=3)
+
+
+def test_refine_pem_on_open_loop_data_keeps_the_truth():
+    tc = simulate_truth(20000, rng=5)
+    fresh = simulate_truth(20000, rng=1005)
+    cva_only = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS)
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
+                   refine="pem")
+    assert res.refinement is not None and res.refinement.reason == "requested"
+    assert res.order == 7
+    # prediction-error fit at least as good as CVA's on fresh data, and close to the truth
+    assert _fresh_variance_ratio(res.model, fresh) <= _fresh_variance_ratio(cva_only.model, fresh) + 1e-3
+    assert _h2_error(res.model, tc.model) < 0.05
+
+
+@pytest.mark.slow
+def test_truth_recovery_feedback_without_reference_117k_ten_seeds():
+    """Issue #3 acceptance, feedback without reference: u1 = -0.05 y, u1 delayed 13 samples."""
+    tm = truth_system(delays=FEEDBACK_DELAYS)
+    fresh = simulate_truth(117230, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    orders, h2, var_ratio = [], [], []
+    for seed in range(10):
+        tc = simulate_truth(117230, rng=seed, feedback_gain=0.05, reference=False, model=tm)
+        assert np.max(np.abs(tc.u[:, 0])) < 3.0, f"seed {seed}: the actuator limit was reached"
+        res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
+        assert res.delays == dict(zip(NAMES, FB_DELAYS)), f"seed {seed}"
+        orders.append(res.order)
+        h2.append(_h2_error(res.model, tm))
+        var_ratio.append(_fresh_variance_ratio(res.model, fresh))
+    assert sum(o == 7 for o in orders) >= 9, orders
+    assert max(h2) < 0.05, h2
+    assert max(abs(r - 1) for r in var_ratio) < 0.02, var_ratio

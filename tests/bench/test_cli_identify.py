@@ -231,3 +231,46 @@ def test_unwritable_model_path_is_found_before_identifying(capsys, dataset_path,
     assert rc == 2
     assert err.startswith("enginebench: error: /proc/enginebench-model.json: cannot write")
     assert err.count("\n") == 1
+
+
+def _delayed_feedback_dataset(path):
+    # y(t) = 0.7 y(t-1) + w(t-1) + 0.5 u(t-6) + e(t), u = -0.5 y exactly (no reference)
+    rng = np.random.default_rng(31)
+    n = 8000
+    w, e = rng.standard_normal(n), 0.2 * rng.standard_normal(n)
+    y, u = np.zeros(n), np.zeros(n)
+    for t in range(n):
+        y[t] = (0.7 * y[t - 1] + w[t - 1] if t >= 1 else 0.0) + (0.5 * u[t - 6] if t >= 6 else 0.0) + e[t]
+        u[t] = -0.5 * y[t]
+    Dataset(channels=("time", "y", "w", "u"), data=np.column_stack([np.arange(n) * 0.01, y, w, u]),
+            metadata={"sample_time": 0.01}).write(path)
+    return path
+
+
+def test_identify_refines_an_input_fed_back_without_excitation(capsys, tmp_path):
+    data = _delayed_feedback_dataset(tmp_path / "fb.csv")
+    rc = main(["identify", str(data), "-o", str(tmp_path / "m.json"), "--output", "y",
+               "--inputs", "w,u", "--basis", "linear", "--max-order", "5", "--criterion", "bic",
+               "--json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    assert out.err == ""
+    d = json.loads(out.out)
+    assert d["order"] == 1 and d["delays"] == {"w": 1, "u": 6}
+    assert d["refinement"]["fed_back"] == ["u"]
+    assert d["refinement"]["delay_tests"]["u"]["delay"] == 6
+    m = InnovationsModel.load(tmp_path / "m.json")
+    assert m.input_delays == (0, 5)
+    # open-loop pole and gains recovered: Phi = 0.7, H G = (1, 0.5) in raw units
+    assert m.Phi[0, 0] == pytest.approx(0.7, abs=0.02)
+    hg = (m.H @ m.G)[0] / m.term_scale
+    np.testing.assert_allclose(hg, [1.0, 0.5], atol=0.03)
+    # CVA alone: one warning line naming u, and u's delay untested (1)
+    rc = main(["identify", str(data), "-o", str(tmp_path / "m2.json"), "--output", "y",
+               "--inputs", "w,u", "--basis", "linear", "--max-order", "5", "--json",
+               "--refine", "none"])
+    out = capsys.readouterr()
+    assert rc == 0
+    assert out.err.startswith("enginebench: warning: input(s) ['u'] are (nearly) functions of the "
+                              "current and past outputs") and out.err.count("\n") == 1
+    assert json.loads(out.out)["delays"]["u"] == 1

@@ -11,7 +11,7 @@ Prints, on the 117,230-sample truth case of identification/_testsystems.py
    u1 (with and without reference excitation), predictor-corrected CVA next
    to plain CVA (``correction="regression"``);
 3b. feedback without reference on a *delayed* input (u1 acting after 13
-   samples, ``FEEDBACK_DELAYS``, ``u1 = -0.05 y``): delays estimated,
+   samples, ``FEEDBACK_DELAYS``, ``u1 = -0.07 y``): delays estimated,
    prediction-error refinement (``refine="auto"``) next to CVA alone
    (``refine="none"``, true delays given: its delay tests cannot test u1);
 4. SIPPY's CVA (``OLSims(weights="CVA")``) on the same data, timed, with the
@@ -171,7 +171,7 @@ def markov_vs_n(seeds: int, sizes) -> None:
 def feedback_delayed_input(seeds: int, sizes) -> None:
     import warnings
 
-    print("== 3b. Feedback without reference on a delayed input (u1 = -0.05 y acts after 13 samples) ==")
+    print("== 3b. Feedback without reference on a delayed input (u1 = -0.07 y acts after 13 samples) ==")
     print(f"median over {seeds} seeds; PEM = identify(refine='auto'), delays by the tests; "
           "CVA = refine='none', true delays given")
     header = (f"{'N':>8} | {'PEM: all':>9}{'fed':>8}{'other':>8}{'order':>7}{'delays':>8}{'var':>8}"
@@ -181,11 +181,11 @@ def feedback_delayed_input(seeds: int, sizes) -> None:
     tm = truth_system(delays=FEEDBACK_DELAYS)
     true_delays = [b + 1 for b in FEEDBACK_DELAYS]
     others = [j for j in range(14) if j not in FED]
-    fresh = simulate_truth(N_FULL, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    fresh = simulate_truth(N_FULL, rng=1000, feedback_gain=0.07, reference=False, model=tm)
     for n in sizes:
         pem, plain = [], []
         for seed in range(seeds):
-            tc = simulate_truth(n, rng=100 + seed, feedback_gain=0.05, reference=False, model=tm)
+            tc = simulate_truth(n, rng=100 + seed, feedback_gain=0.07, reference=False, model=tm)
             t0 = time.perf_counter()
             r = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
             dt = time.perf_counter() - t0

@@ -3,7 +3,9 @@
 NARX with linear AR terms and nonlinear input terms, basis selection by
 leaps-and-bounds with AIC, delay estimation by hypothesis tests, CVA between
 the past and the corrected future, state order by AIC, and a state-space
-innovations model with delay blocks at the inputs.
+innovations model with delay blocks at the inputs; for one output, a
+prediction-error refinement (consistent also when an input is fed back from
+the output without excitation, if it acts through a delay past the order).
 
 This package knows nothing of FMUs, YAML or the CLI.
 """
@@ -24,7 +26,9 @@ from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
 from ._narx import NarxDesign, NarxResult, fit_narx, narx_design
 from ._cva import CvaResult, cva
-from ._identify import SELECTION_BUDGET, IdentificationResult, identify, make_basis
+from ._identify import SELECTION_BUDGET, IdentificationResult, PemRefinement, identify, make_basis
+from ._pem import (CommonDenominatorFit, FedBackDelay, PemOrderSweep, fed_back_delay,
+                   fit_common_denominator, sweep_orders)
 from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
 
 __all__ = [
@@ -54,6 +58,13 @@ __all__ = [
     "CvaResult",
     "cva",
     "IdentificationResult",
+    "PemRefinement",
+    "CommonDenominatorFit",
+    "FedBackDelay",
+    "PemOrderSweep",
+    "fed_back_delay",
+    "fit_common_denominator",
+    "sweep_orders",
     "SELECTION_BUDGET",
     "identify",
     "make_basis",

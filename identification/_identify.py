@@ -4,8 +4,11 @@ validate -> basis expansion (eqs. 2-3) -> standardise the terms -> delay tests
 (hypothesis tests on the NARX, §II) -> remove the delays (one sample kept, so
 ``A = 0``) -> optional subset selection of the terms by leaps and bounds with
 AIC/BIC on the NARX -> CVA between the past and the corrected future (§III)
--> state order by AIC on the model's own innovations (Fig. 1) -> an
-:class:`InnovationsModel` whose delay blocks put the removed delays back.
+-> state order by AIC on the model's own innovations (Fig. 1) -> for one
+output, optionally (``refine``; automatically when an input is fed back from
+the output without excitation) a prediction-error refinement over the orders
+(:mod:`identification._pem`) -> an :class:`InnovationsModel` whose delay
+blocks put the removed delays back.
 """
 
 from __future__ import annotations

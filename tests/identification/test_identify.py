@@ -378,10 +378,10 @@ def _fresh_variance_ratio(model, fresh):
 
 @pytest.fixture(scope="module")
 def delayed_feedback():
-    # u1 = -0.05 y exactly (no reference, actuator limit never reached), u1 acting after 13
+    # u1 = -0.07 y exactly (no reference, actuator limit never reached), u1 acting after 13
     # samples: the open-loop model is identifiable because the delay exceeds the order + 1
     tm = truth_system(delays=FEEDBACK_DELAYS)
-    tc = simulate_truth(30000, rng=0, feedback_gain=0.05, reference=False, model=tm)
+    tc = simulate_truth(30000, rng=0, feedback_gain=0.07, reference=False, model=tm)
     assert np.max(np.abs(tc.u[:, 0])) < 3.0
     res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)  # warnings are errors
     return tm, tc, res
@@ -398,7 +398,7 @@ def test_feedback_without_reference_on_a_delayed_input_is_recovered(delayed_feed
     assert res.order == 7 and res.refinement.cva_order > 7
     assert res.model.input_delays[0] == 12
     assert _h2_error(res.model, tm) < 0.05
-    fresh = simulate_truth(30000, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    fresh = simulate_truth(30000, rng=1000, feedback_gain=0.07, reference=False, model=tm)
     assert abs(_fresh_variance_ratio(res.model, fresh) - 1) < 0.02
     # the reported curve is the prediction-error one, its minimum the chosen order
     orders, values = zip(*res.aic)
@@ -447,12 +447,12 @@ def test_refine_pem_on_open_loop_data_keeps_the_truth():
 
 @pytest.mark.slow
 def test_truth_recovery_feedback_without_reference_117k_ten_seeds():
-    """Issue #3 acceptance, feedback without reference: u1 = -0.05 y, u1 delayed 13 samples."""
+    """Issue #3 acceptance, feedback without reference: u1 = -0.07 y, u1 delayed 13 samples."""
     tm = truth_system(delays=FEEDBACK_DELAYS)
-    fresh = simulate_truth(117230, rng=1000, feedback_gain=0.05, reference=False, model=tm)
+    fresh = simulate_truth(117230, rng=1000, feedback_gain=0.07, reference=False, model=tm)
     orders, h2, var_ratio = [], [], []
     for seed in range(10):
-        tc = simulate_truth(117230, rng=seed, feedback_gain=0.05, reference=False, model=tm)
+        tc = simulate_truth(117230, rng=seed, feedback_gain=0.07, reference=False, model=tm)
         assert np.max(np.abs(tc.u[:, 0])) < 3.0, f"seed {seed}: the actuator limit was reached"
         res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
         assert res.delays == dict(zip(NAMES, FB_DELAYS)), f"seed {seed}"

@@ -13,6 +13,7 @@ blocks put the removed delays back.
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Mapping, Sequence
@@ -185,6 +186,8 @@ class IdentificationResult:
             out["refinement"] = {
                 "reason": rf.reason, "fed_back": list(rf.fed_back), "cva_order": rf.cva_order,
                 "cva_aic": [[n, v] for n, v in self.order_selection.curve()],
+                "delay_likelihood": {name: [[c, v] for c, v in cands]
+                                     for name, cands in rf.delay_likelihood.items()},
                 "delay_tests": {
                     name: {"delay": fd.delay, "order": fd.order, "identifiable": fd.identifiable,
                            "tests": [{"lag": t.lag, "statistic": t.statistic, "df": t.df,
@@ -319,6 +322,12 @@ class PemRefinement:
     delay_tests : dict of str to FedBackDelay
         Their delays from Wald tests on the extended-numerator fit (empty
         when the delays were given).
+    delay_likelihood : dict of str to tuple of (int, float)
+        Per fed-back input, the candidate delays (the test's, one later and
+        up to three earlier, all past the order plus one) with ``N_e ln
+        sigma^2`` of the structured fit at the tested order on common
+        samples; the delay used is the minimiser (maximum likelihood: the
+        candidates have equally many parameters).
     delay_sweep : PemOrderSweep or None
         The order sweep with the fed-back inputs' numerators extended.
     sweep : PemOrderSweep
@@ -330,6 +339,7 @@ class PemRefinement:
     reason: str
     fed_back: tuple[str, ...]
     delay_tests: dict
+    delay_likelihood: dict
     delay_sweep: Any
     sweep: Any
     cva_order: int
@@ -343,7 +353,18 @@ class PemRefinement:
                     if t is not None else "no lag tested")
             lines.append(f"  {name}: fed back without excitation; delay {fd.delay} from Wald "
                          f"tests at order {fd.order} (lags {fd.tests[0].lag}..; {what})")
+            if name in self.delay_likelihood:
+                cands = self.delay_likelihood[name]
+                best = min(cands, key=lambda x: x[1])
+                lines.append(f"    delay by maximum likelihood among {[c for c, _ in cands]}: "
+                             f"{best[0]} (N ln s2 - min: "
+                             + ", ".join(f"{c}: {v - best[1]:.1f}" for c, v in cands) + ")")
         return "\n".join(lines)
+
+
+# Earlier candidate delays (besides the tested one and one later) of an input fed back without
+# excitation, compared by likelihood.
+_ML_DELAY_SPAN = 3
 
 
 # --------------------------------------------------------------- pipeline
@@ -679,13 +700,15 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
     Returns ``(estimate, PemRefinement, channel delays, y window, n samples)``.
     """
     from ._delays import advance_inputs
-    from ._pem import fed_back_delay, fit_common_denominator, realize, sweep_orders
+    from ._pem import (fed_back_delay, fit_common_denominator, numerator_lags, realize,
+                       sweep_orders)
 
     fed_names = tuple(input_names[j] for j in fed)
     chan_index = {c: i for i, c in enumerate(input_names)}
     chan_delays = list(chan_delays)
     top = min(int(max_order), sel.orders[-1] + 3)
     delay_tests: dict = {}
+    delay_likelihood: dict = {}
     delay_sweep = None
     initial: list = list(sel.estimates)
     if fed and auto_delays:
@@ -720,6 +743,34 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
             return None
         for j in fed:
             chan_delays[j] = int(delay_tests[input_names[j]].delay)
+        # the first significant lag can come one or more lags late when the input's first
+        # coefficient is small (a too-late delay drops a real effect and misfits): choose the
+        # delay among the test's and a few earlier ones (all past the order plus one) by
+        # maximum likelihood of the order-n structured fit, on one common set of scored samples
+        for j in fed:
+            d_test = chan_delays[j]
+            cands = list(range(max(full.order + 2, d_test - _ML_DELAY_SPAN), d_test + 2))
+            trims = {}
+            for c in cands:
+                dl = list(chan_delays)
+                dl[j] = c
+                trims[c] = max(max(min(dl[chan_index[x]] for x in t.channels) - 1, 0)
+                               for t in basis.terms)
+            start_abs = max(trims.values()) + max(past_lag, full.order)
+            scores = []
+            for c in cands:
+                dl = list(chan_delays)
+                dl[j] = c
+                td = [min(dl[chan_index[x]] for x in t.channels) for t in basis.terms]
+                wc = advance_inputs(z, td, keep=1)
+                yc_c = yc[trims[c]:]
+                lags = numerator_lags(full.order, wc.shape[1], feedthrough=feedthrough)
+                fc = fit_common_denominator(yc_c, wc, ch.denominator, lags,
+                                            burn_in=start_abs - trims[c], covariance=False)
+                scores.append((c, float(fc.n_effective * math.log(fc.residual_variance))))
+            best = min(scores, key=lambda x: x[1])[0]
+            delay_likelihood[input_names[j]] = tuple(scores)
+            chan_delays[j] = int(best)
         initial = [f.denominator for f in delay_sweep.fits]
     term_d = [min(chan_delays[chan_index[c]] for c in t.channels) for t in basis.terms]
     trim = max(max(d - 1, 0) for d in term_d)
@@ -739,6 +790,6 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
         return None
     est = realize(final)
     ref = PemRefinement(reason="fed-back input" if fed else "requested", fed_back=fed_names,
-                        delay_tests=delay_tests, delay_sweep=delay_sweep, sweep=sweep,
-                        cva_order=sel.order)
+                        delay_tests=delay_tests, delay_likelihood=delay_likelihood,
+                        delay_sweep=delay_sweep, sweep=sweep, cva_order=sel.order)
     return est, ref, chan_delays, y1, y1.shape[0]

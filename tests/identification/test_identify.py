@@ -395,6 +395,9 @@ def test_feedback_without_reference_on_a_delayed_input_is_recovered(delayed_feed
     assert fd.delay == 13 and fd.identifiable and fd.order == 7
     assert fd.tests[0].lag == 8  # lags 1..7 of u1 alias y's and are not tested
     assert all(t.pvalue > 0.01 / 19 for t in fd.tests[:-1]) and fd.tests[-1].pvalue < 0.01 / 19
+    # the delay used is the maximum-likelihood one among the test's neighbours (past order + 1)
+    cands = dict(res.refinement.delay_likelihood["u1"])
+    assert sorted(cands) == [10, 11, 12, 13, 14] and min(cands, key=cands.get) == 13
     assert res.order == 7 and res.refinement.cva_order > 7
     assert res.model.input_delays[0] == 12
     assert _h2_error(res.model, tm) < 0.05
@@ -406,8 +409,10 @@ def test_feedback_without_reference_on_a_delayed_input_is_recovered(delayed_feed
     text = res.summary()
     assert "Prediction-error refinement (fed-back input); CVA alone chose order" in text
     assert "u1: fed back without excitation; delay 13 from Wald tests at order 7" in text
+    assert "delay by maximum likelihood among [10, 11, 12, 13, 14]: 13" in text
     d = json.loads(json.dumps(res.to_json_dict()))
     assert d["refinement"]["delay_tests"]["u1"]["delay"] == 13
+    assert [c for c, _ in d["refinement"]["delay_likelihood"]["u1"]] == [10, 11, 12, 13, 14]
     assert d["order"] == 7 and d["refinement"]["cva_order"] == res.refinement.cva_order
 
 
@@ -462,3 +467,14 @@ def test_truth_recovery_feedback_without_reference_117k_ten_seeds():
     assert sum(o == 7 for o in orders) >= 9, orders
     assert max(h2) < 0.05, h2
     assert max(abs(r - 1) for r in var_ratio) < 0.02, var_ratio
+
+
+def test_delayed_feedback_at_10k_the_delay_comes_from_the_likelihood():
+    # at N = 10k u1's first coefficient is often not significant on its own (seed 100: lag 13
+    # p = 0.03, lag 14 p = 5e-11): the test says 14, the likelihood of the structured fits 13
+    tm = truth_system(delays=FEEDBACK_DELAYS)
+    tc = simulate_truth(10000, rng=100, feedback_gain=0.07, reference=False, model=tm)
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
+    assert res.refinement.delay_tests["u1"].delay == 14
+    assert res.delays == dict(zip(NAMES, FB_DELAYS))
+    assert res.order == 7 and _h2_error(res.model, tm) < 0.05

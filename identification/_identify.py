@@ -766,7 +766,8 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
                 yc_c = yc[trims[c]:]
                 lags = numerator_lags(full.order, wc.shape[1], feedthrough=feedthrough)
                 fc = fit_common_denominator(yc_c, wc, ch.denominator, lags,
-                                            burn_in=start_abs - trims[c], covariance=False)
+                                            burn_in=start_abs - trims[c], tol=1e-8,
+                                            covariance=False)
                 scores.append((c, float(fc.n_effective * math.log(fc.residual_variance))))
             best = min(scores, key=lambda x: x[1])[0]
             delay_likelihood[input_names[j]] = tuple(scores)

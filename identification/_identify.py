@@ -447,10 +447,13 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         :mod:`identification._pem`): ``"pem"`` always; ``"auto"`` only when
         an input is a function of the outputs without excitation of its own
         (a controller without reference), where the CVA future correction is
-        not consistent.  Then that input's delay comes from Wald tests on a
-        fit whose numerator for it spans lags ``n+1 .. n+max_delay-1``
-        (its lags ``1..n`` are copies of the output's), the order from the
-        prediction-error criterion curve, and the open-loop model is
+        not consistent.  Then that input's delay comes from sequential Wald
+        tests (level ``alpha / (max_delay - 1)`` each) on a fit whose
+        numerator for it spans lags ``n+1 .. n+max_delay-1`` (its lags
+        ``1..n`` are copies of the output's), settled by maximum likelihood
+        among the tested delay, one later and up to three earlier; the
+        order comes from the prediction-error criterion curve, and the
+        open-loop model is
         recovered when the delay exceeds the order plus one; otherwise an
         :class:`IdentifiabilityWarning` says it is not identifiable and the
         CVA estimate is kept.  ``"none"``: CVA only.

@@ -706,6 +706,9 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
     from ._pem import (fed_back_delay, fit_common_denominator, numerator_lags, realize,
                        sweep_orders)
 
+    # a fed-back channel none of whose terms is in the model (dropped as a linear combination of
+    # other terms, or not selected) needs nothing
+    fed = [j for j in fed if any(input_names[j] in t.channels for t in basis.terms)]
     fed_names = tuple(input_names[j] for j in fed)
     chan_index = {c: i for i, c in enumerate(input_names)}
     chan_delays = list(chan_delays)

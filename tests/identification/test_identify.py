@@ -478,3 +478,24 @@ def test_delayed_feedback_at_10k_the_delay_comes_from_the_likelihood():
     assert res.refinement.delay_tests["u1"].delay == 14
     assert res.delays == dict(zip(NAMES, FB_DELAYS))
     assert res.order == 7 and _h2_error(res.model, tm) < 0.05
+
+
+def test_a_dropped_copy_of_a_fed_back_input_does_not_block_the_refinement():
+    # u = -0.5 y acts after 6 samples; v = 0.4 y is an exact copy of -0.8 u: v's term is dropped
+    # (one warning), and u is still refined (before: v's empty term group failed the delay test)
+    from identification import IdentifiabilityWarning
+
+    rng = np.random.default_rng(31)
+    n = 20000
+    w, e = rng.standard_normal(n), 0.2 * rng.standard_normal(n)
+    y, u = np.zeros(n), np.zeros(n)
+    for t in range(n):
+        y[t] = (0.7 * y[t - 1] + w[t - 1] if t >= 1 else 0.0) + (0.5 * u[t - 6] if t >= 6 else 0.0) + e[t]
+        u[t] = -0.5 * y[t]
+    data = {"y": y, "w": w, "u": u, "v": -0.8 * u}
+    with pytest.warns(IdentifiabilityWarning, match=r"\['v'\] are linear combinations") as rec:
+        res = identify(data, output_names=["y"], input_names=["w", "u", "v"], max_order=4,
+                       criterion="bic")
+    assert len(rec) == 1
+    assert res.refinement is not None and res.refinement.fed_back == ("u",)
+    assert res.delays["u"] == 6 and res.order == 1

@@ -499,3 +499,12 @@ def test_a_dropped_copy_of_a_fed_back_input_does_not_block_the_refinement():
     assert len(rec) == 1
     assert res.refinement is not None and res.refinement.fed_back == ("u",)
     assert res.delays["u"] == 6 and res.order == 1
+
+
+def test_delayed_feedback_with_the_delays_given(delayed_feedback):
+    # the user gives every delay: no Wald tests, the prediction-error sweep alone
+    tm, tc, _ = delayed_feedback
+    res = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, delays=FB_DELAYS)
+    assert res.refinement is not None and res.refinement.delay_tests == {}
+    assert res.refinement.delay_sweep is None
+    assert res.order == 7 and _h2_error(res.model, tm) < 0.05

@@ -362,6 +362,17 @@ class PemRefinement:
         return "\n".join(lines)
 
 
+def _term_delays(basis: Basis, chan_delays: Sequence[int], input_names: Sequence[str]) -> list[int]:
+    """Delay of each term of ``basis``: the smallest delay of the channels it uses."""
+    index = {c: i for i, c in enumerate(input_names)}
+    return [min(chan_delays[index[c]] for c in t.channels) for t in basis.terms]
+
+
+def _delay_blocks(term_delays: Sequence[int]) -> list[int]:
+    """Delay block of each term, ``max(d - 1, 0)``: one sample of delay stays in the state part."""
+    return [max(d - 1, 0) for d in term_delays]
+
+
 # Earlier candidate delays (besides the tested one and one later) of an input fed back without
 # excitation, compared by likelihood.
 _ML_DELAY_SPAN = 3
@@ -587,9 +598,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
                 f"got {len(chan_delays)}")
     if any(d < 0 for d in chan_delays):
         raise IdentificationError(f"delays must be >= 0; got {chan_delays}")
-    chan_index = {c: i for i, c in enumerate(input_names)}
-    term_delays = [min(chan_delays[chan_index[c]] for c in t.channels) for t in cand.terms]
-    blocks = [max(d - 1, 0) for d in term_delays]
+    term_delays = _term_delays(cand, chan_delays, input_names)
+    blocks = _delay_blocks(term_delays)
     timings["delays"] = time.perf_counter() - t0
 
     # ---- remove the delays (one sample kept), drop the start-up rows
@@ -654,8 +664,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         if out is not None:
             est, refinement, chan_delays, yc_t, n = out
             order, curve = refinement.sweep.order, refinement.sweep.curve()
-            term_delays = [min(chan_delays[chan_index[c]] for c in t.channels) for t in cand.terms]
-            blocks = [max(d - 1, 0) for d in term_delays]
+            term_delays = _term_delays(cand, chan_delays, input_names)
+            blocks = _delay_blocks(term_delays)
     elif refine == "pem":
         raise IdentificationError("refine='pem' needs one output (the prediction-error fit is "
                                   f"for one output); got {yc.shape[1]}")
@@ -710,7 +720,6 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
     # other terms, or not selected) needs nothing
     fed = [j for j in fed if any(input_names[j] in t.channels for t in basis.terms)]
     fed_names = tuple(input_names[j] for j in fed)
-    chan_index = {c: i for i, c in enumerate(input_names)}
     chan_delays = list(chan_delays)
     top = min(int(max_order), sel.orders[-1] + 3)
     delay_tests: dict = {}
@@ -725,8 +734,8 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
         aliased = [i for j in fed for i in groups[j]
                    if len(basis.terms[i].channels) == 1 and getattr(basis.terms[i], "degree", 0) == 1]
         long_ = [i for j in fed for i in groups[j] if i not in aliased]
-        term_d = [min(chan_delays[chan_index[c]] for c in t.channels) for t in basis.terms]
-        trim = max(max(d - 1, 0) for d in term_d)
+        term_d = _term_delays(basis, chan_delays, input_names)
+        trim = max(_delay_blocks(term_d))
         w0 = advance_inputs(z, term_d, keep=1)
         y0 = yc[trim:]
         extra = max(int(max_delay) - 1, 1)
@@ -756,22 +765,15 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
         for j in fed:
             d_test = chan_delays[j]
             cands = list(range(max(full.order + 2, d_test - _ML_DELAY_SPAN), d_test + 2))
-            trims = {}
-            for c in cands:
-                dl = list(chan_delays)
-                dl[j] = c
-                trims[c] = max(max(min(dl[chan_index[x]] for x in t.channels) - 1, 0)
-                               for t in basis.terms)
+            term_ds = {c: _term_delays(basis, chan_delays[:j] + [c] + chan_delays[j + 1:],
+                                       input_names) for c in cands}
+            trims = {c: max(_delay_blocks(td)) for c, td in term_ds.items()}
             start_abs = max(trims.values()) + max(past_lag, full.order)
             scores = []
             for c in cands:
-                dl = list(chan_delays)
-                dl[j] = c
-                td = [min(dl[chan_index[x]] for x in t.channels) for t in basis.terms]
-                wc = advance_inputs(z, td, keep=1)
-                yc_c = yc[trims[c]:]
+                wc = advance_inputs(z, term_ds[c], keep=1)
                 lags = numerator_lags(full.order, wc.shape[1], feedthrough=feedthrough)
-                fc = fit_common_denominator(yc_c, wc, ch.denominator, lags,
+                fc = fit_common_denominator(yc[trims[c]:], wc, ch.denominator, lags,
                                             burn_in=start_abs - trims[c], tol=1e-8,
                                             covariance=False)
                 scores.append((c, float(fc.n_effective * math.log(fc.residual_variance))))
@@ -779,8 +781,8 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
             delay_likelihood[input_names[j]] = tuple(scores)
             chan_delays[j] = int(best)
         initial = [f.denominator for f in delay_sweep.fits]
-    term_d = [min(chan_delays[chan_index[c]] for c in t.channels) for t in basis.terms]
-    trim = max(max(d - 1, 0) for d in term_d)
+    term_d = _term_delays(basis, chan_delays, input_names)
+    trim = max(_delay_blocks(term_d))
     w1 = advance_inputs(z, term_d, keep=1)
     y1 = yc[trim:]
     sweep = sweep_orders(y1, w1, initial, max_order=top, burn_in=past_lag, criterion=criterion,

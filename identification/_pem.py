@@ -164,11 +164,10 @@ class _Design:
     """
 
     def __init__(self, n_signals: int, lags: Sequence[Sequence[int]], burn_in: int,
-                 order: int, width: int | None = None) -> None:
-        self.s = n_signals
+                 order: int) -> None:
         self.lags = [tuple(int(x) for x in lg) for lg in lags]
         self.max_lag = max((max(lg) for lg in self.lags if lg), default=0)
-        self.width = max(int(order), 1) if width is None else int(width)
+        self.width = max(int(order), 1)
         self.sig = np.array([i for i, lg in enumerate(self.lags) for _ in lg], dtype=np.intp)
         self.lag = np.array([lag for lg in self.lags for lag in lg], dtype=np.intp)
         self.n_cols = self.sig.size
@@ -326,7 +325,6 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
     converged = False
     it = 0
     rel = math.inf
-    jj = xj = None
     for it in range(1, max_iter + 1):
         jj, xj, jr = jacobian(ev)
         proj, _ = _solve_gram(ev["gram"], xj)

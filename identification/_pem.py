@@ -156,8 +156,7 @@ class _Design:
     every numerator lag; its Gram matrix and cross-products with ``y`` and
     with the Jacobian columns come from :class:`~identification._cva.LaggedMoments`
     of a record of channels (edge-exact, no regressor matrix formed).  The
-    window spans lags ``0..W`` (``W`` = the order, or the longest short
-    numerator); a lag ``l > W`` of signal ``i`` is lag ``l mod (W+1)`` of a
+    window spans lags ``0..W`` (``W`` = the order); a lag ``l > W`` of signal ``i`` is lag ``l mod (W+1)`` of a
     channel holding ``f_i`` delayed by ``(W+1) floor(l / (W+1))`` -- so the
     long numerator of a fed-back input adds a few channels instead of
     widening every channel's window.

@@ -691,8 +691,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         term_offset=offset[keep], term_scale=scale[keep], output_offset=y_off,
         sample_time=float(sample_time), info=info)
     timings["total"] = time.perf_counter() - t_start
-    order_at_limit = len(curve) > 1 and order == curve[-1][0] and (
-        refinement is None or order >= max_order)
+    # (a prediction-error sweep runs past its minimum unless it ran out of orders)
+    order_at_limit = len(curve) > 1 and order == curve[-1][0]
     past_lag_at_limit = (past_lag is None and len(res.arx_aic) > 1
                          and res.past_lag == res.arx_aic[-1][0])
     return IdentificationResult(

@@ -17,7 +17,8 @@ from ._basis import Basis
 from ._model import InnovationsModel
 
 __all__ = ["TruthCase", "truth_system", "simulate_truth", "NARX_CHANNELS", "NARX_TRUE_TERMS",
-           "simulate_narx_selection", "DEFAULT_DELAYS", "FEEDBACK_DELAYS"]
+           "simulate_narx_selection", "DEFAULT_DELAYS", "FEEDBACK_DELAYS",
+           "simulate_delayed_feedback"]
 
 #: Delay blocks of the 14 channels (``u1..u7, u1^2..u7^2``).
 DEFAULT_DELAYS = (0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
@@ -223,3 +224,29 @@ def simulate_narx_selection(seed: int, n: int = 4000, n_channels: int = 4
     x[2:] += 0.4 * w[:-2, k("fpw^2")]
     y = lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
     return y, w, b.names
+
+
+def simulate_delayed_feedback(n_samples: int, *, rng: None | int | np.random.Generator = None
+                              ) -> dict[str, np.ndarray]:
+    """A first-order loop closed without excitation through a 6-sample delay.
+
+    ``y(t) = 0.7 y(t-1) + w(t-1) + 0.5 u(t-6) + e(t)``, ``u(t) = -0.5 y(t)``
+    exactly, ``w`` white unit variance, ``e`` white with standard deviation
+    0.2, zero initial conditions: the closed loop is
+    ``(1 - 0.7 q^-1 + 0.25 q^-6) y = q^-1 w + e``.  The fed-back ``u`` acts
+    after 6 samples, more than the order plus one, so the open-loop model
+    (pole 0.7, gains 1 and 0.5) is identifiable.
+
+    Returns
+    -------
+    dict with ``"y"``, ``"w"``, ``"u"`` : (n_samples,) ndarray
+    """
+    import scipy.signal
+
+    gen = np.random.default_rng(rng)
+    n = int(n_samples)
+    w = gen.standard_normal(n)
+    e = 0.2 * gen.standard_normal(n)
+    den = [1.0, -0.7, 0.0, 0.0, 0.0, 0.0, 0.25]
+    y = scipy.signal.lfilter([0.0, 1.0], den, w) + scipy.signal.lfilter([1.0], den, e)
+    return {"y": y, "w": w, "u": -0.5 * y}

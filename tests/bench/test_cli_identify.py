@@ -16,7 +16,7 @@ from bench.cli import main
 from bench.cmd_predict import fit_percent
 from bench.dataset import Dataset, read_dataset
 from identification import InnovationsModel
-from identification._testsystems import simulate_truth, truth_system
+from identification._testsystems import simulate_delayed_feedback, simulate_truth, truth_system
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 
@@ -234,15 +234,10 @@ def test_unwritable_model_path_is_found_before_identifying(capsys, dataset_path,
 
 
 def _delayed_feedback_dataset(path):
-    # y(t) = 0.7 y(t-1) + w(t-1) + 0.5 u(t-6) + e(t), u = -0.5 y exactly (no reference)
-    rng = np.random.default_rng(31)
-    n = 8000
-    w, e = rng.standard_normal(n), 0.2 * rng.standard_normal(n)
-    y, u = np.zeros(n), np.zeros(n)
-    for t in range(n):
-        y[t] = (0.7 * y[t - 1] + w[t - 1] if t >= 1 else 0.0) + (0.5 * u[t - 6] if t >= 6 else 0.0) + e[t]
-        u[t] = -0.5 * y[t]
-    Dataset(channels=("time", "y", "w", "u"), data=np.column_stack([np.arange(n) * 0.01, y, w, u]),
+    d = simulate_delayed_feedback(8000, rng=31)
+    n = d["y"].size
+    Dataset(channels=("time", "y", "w", "u"),
+            data=np.column_stack([np.arange(n) * 0.01, d["y"], d["w"], d["u"]]),
             metadata={"sample_time": 0.01}).write(path)
     return path
 

@@ -16,7 +16,8 @@ import pytest
 
 from identification import (Basis, DataError, IdentificationError, IdentificationWarning,
                             InnovationsModel, identify, make_basis)
-from identification._testsystems import FEEDBACK_DELAYS, simulate_truth, truth_system
+from identification._testsystems import (FEEDBACK_DELAYS, simulate_delayed_feedback,
+                                         simulate_truth, truth_system)
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 TRUE_DELAYS = [b + 1 for b in truth_system().input_delays]
@@ -485,14 +486,8 @@ def test_a_dropped_copy_of_a_fed_back_input_does_not_block_the_refinement():
     # (one warning), and u is still refined (before: v's empty term group failed the delay test)
     from identification import IdentifiabilityWarning
 
-    rng = np.random.default_rng(31)
-    n = 20000
-    w, e = rng.standard_normal(n), 0.2 * rng.standard_normal(n)
-    y, u = np.zeros(n), np.zeros(n)
-    for t in range(n):
-        y[t] = (0.7 * y[t - 1] + w[t - 1] if t >= 1 else 0.0) + (0.5 * u[t - 6] if t >= 6 else 0.0) + e[t]
-        u[t] = -0.5 * y[t]
-    data = {"y": y, "w": w, "u": u, "v": -0.8 * u}
+    data = simulate_delayed_feedback(20000, rng=31)
+    data["v"] = -0.8 * data["u"]
     with pytest.warns(IdentifiabilityWarning, match=r"\['v'\] are linear combinations") as rec:
         res = identify(data, output_names=["y"], input_names=["w", "u", "v"], max_order=4,
                        criterion="bic")

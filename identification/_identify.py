@@ -373,6 +373,15 @@ def _delay_blocks(term_delays: Sequence[int]) -> list[int]:
     return [max(d - 1, 0) for d in term_delays]
 
 
+def _advanced(z: np.ndarray, yc: np.ndarray, basis: Basis, chan_delays: Sequence[int],
+              input_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Terms with their delays removed (one sample kept) and the outputs over the same rows."""
+    from ._delays import advance_inputs
+
+    term_d = _term_delays(basis, chan_delays, input_names)
+    return advance_inputs(z, term_d, keep=1), yc[max(_delay_blocks(term_d)):]
+
+
 # Earlier candidate delays (besides the tested one and one later) of an input fed back without
 # excitation, compared by likelihood.
 _ML_DELAY_SPAN = 3
@@ -662,7 +671,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
             alpha=alpha, feedthrough=feedthrough, narx_lags=narx_lags)
         timings["refine"] = time.perf_counter() - t0
         if out is not None:
-            est, refinement, chan_delays, yc_t, n = out
+            est, refinement, chan_delays, yc_t = out
+            n = yc_t.shape[0]
             order, curve = refinement.sweep.order, refinement.sweep.curve()
             term_delays = _term_delays(cand, chan_delays, input_names)
             blocks = _delay_blocks(term_delays)
@@ -710,7 +720,7 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
                                 feedthrough: np.ndarray, narx_lags: int) -> tuple | None:
     """Prediction-error fits over orders (and the fed-back inputs' delays); None if unresolved.
 
-    Returns ``(estimate, PemRefinement, channel delays, y window, n samples)``.
+    Returns ``(estimate, PemRefinement, channel delays, y window)``.
     """
     from ._delays import advance_inputs
     from ._pem import (fed_back_delay, fit_common_denominator, numerator_lags, realize,
@@ -734,10 +744,7 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
         aliased = [i for j in fed for i in groups[j]
                    if len(basis.terms[i].channels) == 1 and getattr(basis.terms[i], "degree", 0) == 1]
         long_ = [i for j in fed for i in groups[j] if i not in aliased]
-        term_d = _term_delays(basis, chan_delays, input_names)
-        trim = max(_delay_blocks(term_d))
-        w0 = advance_inputs(z, term_d, keep=1)
-        y0 = yc[trim:]
+        w0, y0 = _advanced(z, yc, basis, chan_delays, input_names)
         extra = max(int(max_delay) - 1, 1)
         delay_sweep = sweep_orders(y0, w0, initial, max_order=top, burn_in=past_lag,
                                    criterion=criterion, feedthrough=feedthrough,
@@ -781,10 +788,7 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
             delay_likelihood[input_names[j]] = tuple(scores)
             chan_delays[j] = int(best)
         initial = [f.denominator for f in delay_sweep.fits]
-    term_d = _term_delays(basis, chan_delays, input_names)
-    trim = max(_delay_blocks(term_d))
-    w1 = advance_inputs(z, term_d, keep=1)
-    y1 = yc[trim:]
+    w1, y1 = _advanced(z, yc, basis, chan_delays, input_names)
     sweep = sweep_orders(y1, w1, initial, max_order=top, burn_in=past_lag, criterion=criterion,
                          feedthrough=feedthrough)
     ch = sweep.chosen
@@ -801,4 +805,4 @@ def _refine_by_prediction_error(yc: np.ndarray, z: np.ndarray, basis: Basis, cha
     ref = PemRefinement(reason="fed-back input" if fed else "requested", fed_back=fed_names,
                         delay_tests=delay_tests, delay_likelihood=delay_likelihood,
                         delay_sweep=delay_sweep, sweep=sweep, cva_order=sel.order)
-    return est, ref, chan_delays, y1, y1.shape[0]
+    return est, ref, chan_delays, y1

@@ -24,13 +24,14 @@ Injection methods:
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 __all__ = ["AfrSensorBias", "InjectorClog", "Fault", "activity", "engine_fault_parameters",
-           "apply_recorded", "INJECTION_MODES"]
+           "apply_recorded", "INJECTION_MODES", "RecordedFaults", "recorded_faults"]
 
 INJECTION_MODES: tuple[str, ...] = ("in_loop", "recorded")
 
@@ -161,3 +162,81 @@ def apply_recorded(faults: tuple[Fault, ...], channels: tuple[str, ...],
         else:
             out[:, channels.index("fpw")] /= value
     return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RecordedFaults:
+    """What a dataset says about the faults it holds.
+
+    Attributes
+    ----------
+    known : bool
+        The dataset records its fault schedule (its scenario, or the ground-truth columns).
+    onset : float or None
+        The earliest fault onset [s]; None when ``known`` and fault-free, or unknown.
+    description : str
+        The faults in words (for messages), e.g. ``injector_clog gamma 0.7 from 585 s``.
+    """
+
+    known: bool
+    onset: float | None
+    description: str
+
+    @property
+    def fault_free(self) -> bool:
+        return self.known and self.onset is None
+
+
+def recorded_faults(metadata: Mapping[str, Any], channels: tuple[str, ...],
+                    column: Callable[[str], np.ndarray], *, schema: Any = None) -> RecordedFaults:
+    """The fault schedule of a dataset: its scenario's ``faults``, else its ground-truth columns.
+
+    Parameters
+    ----------
+    metadata : Mapping
+        The dataset's metadata (``scenario_text`` of a simulated dataset).
+    channels : tuple of str
+    column : callable
+        ``column(name) -> (n_samples,) ndarray`` (e.g. ``Dataset.column``).
+    schema : Section, optional
+        The scenario schema to parse ``scenario_text`` with (the CLI's, with every section).
+
+    Returns
+    -------
+    RecordedFaults
+        ``known=False`` for data from elsewhere (no scenario, no truth columns).
+    """
+    from .errors import BenchError
+    from .scenario import SCENARIO_SCHEMA, parse_scenario
+
+    text = metadata.get("scenario_text")
+    if isinstance(text, str):
+        try:
+            scen = parse_scenario(text, "<dataset metadata>", schema=schema or SCENARIO_SCHEMA)
+        except BenchError:
+            scen = None
+        if scen is not None:
+            if not scen.faults:
+                return RecordedFaults(known=True, onset=None, description="no fault")
+            words = ", ".join(
+                f"{f.kind} {'size' if isinstance(f, AfrSensorBias) else 'gamma'} "
+                f"{f.size if isinstance(f, AfrSensorBias) else f.gamma:g} from {f.onset:g} s"
+                for f in scen.faults)
+            return RecordedFaults(known=True, onset=min(f.onset for f in scen.faults),
+                                  description=words)
+    # truth columns: nominal bias 0 and gain 1 (the sample at the onset may show the value one
+    # internal step earlier, so this onset can be one sample late)
+    nominal = {AfrSensorBias.column: 0.0, InjectorClog.column: 1.0}
+    if "time" in channels and all(c in channels for c in nominal):
+        t = column("time")
+        starts = []
+        for c, v in nominal.items():
+            off = np.flatnonzero(column(c) != v)
+            if off.size:
+                starts.append((float(t[off[0]]), c))
+        if not starts:
+            return RecordedFaults(known=True, onset=None, description="no fault")
+        return RecordedFaults(known=True, onset=min(s for s, _ in starts),
+                              description=", ".join(f"{c} off nominal from {s:g} s"
+                                                    for s, c in starts))
+    return RecordedFaults(known=False, onset=None, description="unknown")

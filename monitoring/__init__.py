@@ -23,21 +23,52 @@ projected ``W_U``, windowed and GLR statistics with :class:`Detection` alarms, o
 time, C kernel); helpers :func:`quad_inv`, :func:`window_statistic`, :func:`glr_statistic`,
 :func:`huber_kappa`.
 
+Alarms and thresholds (§VI-VII): :func:`alarm_episodes` (start, end, peak of each run over
+the threshold), :func:`assess_onset` and ``MonitorResult.assess`` (detection delay after a
+known onset, false alarms before it), :func:`calibrate` (thresholds at K times the NoFault
+maximum, the paper's rule), :func:`block_calibration_test` (is the statistic chi-square on
+fault-free samples?), :func:`startup_samples` (the default burn-in).
+
 Theory (eqs. 12, 19-20): :func:`noncentrality`, :func:`detection_sample_size` ->
 :class:`DetectionTime`.
 """
 
 from __future__ import annotations
 
+from ._alarms import (
+    PAPER_FACTOR,
+    STATISTICS,
+    AlarmEpisode,
+    BlockCalibrationTest,
+    Calibration,
+    OnsetAssessment,
+    alarm_episodes,
+    assess_onset,
+    block_calibration_test,
+    calibrate,
+)
 from ._errors import MonitoringError, MonitoringWarning, SingularInformationWarning
 from ._faults import Fault, input_bias, input_gain, output_bias, parse_fault, transform
 from ._monitor import Detection, MonitorResult, OutlierReport, monitor
 from ._score import Evaluation, FaultModel
+from ._startup import PAPER_BURN_IN, startup_samples
 from ._stats import glr_statistic, huber_kappa, quad_inv, window_statistic
 from ._streaming import StreamingMonitor
 from ._theory import DetectionTime, detection_sample_size, noncentrality
 
 __all__ = [
+    "AlarmEpisode",
+    "BlockCalibrationTest",
+    "Calibration",
+    "OnsetAssessment",
+    "PAPER_BURN_IN",
+    "PAPER_FACTOR",
+    "STATISTICS",
+    "alarm_episodes",
+    "assess_onset",
+    "block_calibration_test",
+    "calibrate",
+    "startup_samples",
     "Detection",
     "DetectionTime",
     "Evaluation",

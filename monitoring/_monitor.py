@@ -20,14 +20,23 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.stats
 
 from identification import InnovationsModel
 
+from ._alarms import (
+    STATISTICS,
+    AlarmEpisode,
+    BlockCalibrationTest,
+    OnsetAssessment,
+    alarm_episodes,
+    assess_onset,
+    block_calibration_test,
+)
 from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault
 from ._score import FaultModel, _information_obs, _score_obs
@@ -71,9 +80,12 @@ class Detection:
     onset_index: int | None = None
     onset_time: float | None = None
 
-    @property
-    def alarmed(self) -> bool:
-        return self.index is not None
+    def to_json_dict(self) -> dict:
+        out = {"statistic": self.statistic, "threshold": self.threshold, "index": self.index,
+               "time": self.time}
+        if self.onset_index is not None:
+            out.update(onset_index=self.onset_index, onset_time=self.onset_time)
+        return out
 
     def summary(self) -> str:
         if self.index is None:
@@ -159,8 +171,14 @@ class MonitorResult:
     df : int
         ``d``.
     threshold : float
+        The threshold of the cumulative statistic in use: ``chi2_threshold``
+        unless ``thresholds`` were given to :func:`monitor` (e.g. from
+        :func:`calibrate`).
+    chi2_threshold : float
         ``chi2.isf(alpha, d)``: the pointwise level-alpha threshold of the
-        cumulative and windowed statistics.
+        cumulative, windowed and robust statistics.
+    threshold_source : str
+        ``chi2`` or ``given``.
     statistic, pvalue : float
         ``W_U(N)`` and ``chi2.sf(W_U(N), d)``.
     pvalue_marginal, pvalue_projected : (d,) ndarray
@@ -175,6 +193,8 @@ class MonitorResult:
     W_glr, glr_onset : (n_samples,) ndarray or None
         ``max_k W(k..t)`` over ``k in [t-L+1, t-m+1]`` and the maximiser.
     glr_threshold : float or None
+        The GLR threshold in use; by default ``glr_chi2_threshold``.
+    glr_chi2_threshold : float or None
         Bonferroni threshold ``chi2.isf(alpha / (L - m + 1), d)``: at each
         t the probability that any of the ``L - m + 1`` segment statistics
         exceeds it is at most alpha under H0.
@@ -215,6 +235,8 @@ class MonitorResult:
     alpha: float
     df: int
     threshold: float
+    chi2_threshold: float
+    threshold_source: str
     statistic: float
     pvalue: float
     pvalue_marginal: np.ndarray
@@ -229,15 +251,18 @@ class MonitorResult:
     W_glr: np.ndarray | None = None
     glr_onset: np.ndarray | None = None
     glr_threshold: float | None = None
+    glr_chi2_threshold: float | None = None
     glr_alarm: Detection | None = None
     huber_c: float | None = None
     W_robust: np.ndarray | None = None
     robust_alarm: Detection | None = None
-    extra: dict = field(default_factory=dict)
+    precomputed_outliers: OutlierReport | None = None
 
     @functools.cached_property
     def outliers(self) -> OutlierReport:
         """Standardised per-sample scores and robust flags (§X, Fig. 6)."""
+        if self.precomputed_outliers is not None:
+            return self.precomputed_outliers
         used = np.diff(np.concatenate([[0], self.n_used])) > 0
         return _outliers(self.score_obs, self.information_obs, self.information_per_sample,
                          used, self.outlier_threshold)
@@ -246,6 +271,95 @@ class MonitorResult:
     def detections(self) -> tuple[Detection, ...]:
         return tuple(d for d in (self.alarm, self.window_alarm, self.glr_alarm,
                                  self.robust_alarm) if d is not None)
+
+    @property
+    def used(self) -> np.ndarray:
+        """(n_samples,) bool: the samples that enter the sums (after the start-up)."""
+        return np.diff(np.concatenate([[0], self.n_used])) > 0
+
+    def statistic_paths(self) -> Iterator[tuple[str, np.ndarray, float]]:
+        """``(name, values, chi-square threshold)`` of each statistic present, in report order.
+
+        Names are those of :data:`monitoring.STATISTICS` (cumulative, window, glr, robust).
+        """
+        paths = {"cumulative": (self.W_U, self.chi2_threshold),
+                 "window": (self.W_window, self.chi2_threshold),
+                 "glr": (self.W_glr, self.glr_chi2_threshold),
+                 "robust": (self.W_robust, self.chi2_threshold)}
+        for name in STATISTICS:
+            values, level = paths[name]
+            if values is not None:
+                yield name, values, float(level)
+
+    def thresholds_in_use(self) -> dict[str, float]:
+        """The alarm threshold of each statistic present."""
+        return {d.statistic: d.threshold for d in self.detections}
+
+    def episodes(self, statistic: str = "cumulative") -> tuple[AlarmEpisode, ...]:
+        """Every alarm episode (start, end, peak) of one statistic at its threshold in use."""
+        for name, values, _ in self.statistic_paths():
+            if name == statistic:
+                return alarm_episodes(name, values, self.thresholds_in_use()[name], self.time)
+        raise MonitoringError(f"no {statistic!r} statistic in this result; present: "
+                              f"{[n for n, _, _ in self.statistic_paths()]}")
+
+    def assess(self, onset_time: float | None) -> tuple[OnsetAssessment, ...]:
+        """Each statistic's alarms against a fault onset [s] (None: a fault-free record).
+
+        The detection delay is from the onset to the first sample at or after it over the
+        threshold in use; episodes starting before the onset are false alarms.
+        """
+        thr = self.thresholds_in_use()
+        return tuple(assess_onset(name, values, thr[name], self.time, onset_time)
+                     for name, values, _ in self.statistic_paths())
+
+    def calibration_test(self, onset_time: float | None = None, *, n_blocks: int = 20
+                         ) -> BlockCalibrationTest | None:
+        """:func:`~monitoring.block_calibration_test` on the samples before ``onset_time``.
+
+        None when fewer than two blocks of 100 samples are available or the information is
+        observed (the test needs the expected information).
+        """
+        if self.information_kind != "expected":
+            return None
+        stop = None if onset_time is None else int(np.searchsorted(self.time, onset_time))
+        return block_calibration_test(self.score_obs, self.information_obs, self.used,
+                                      stop=stop, n_blocks=n_blocks, W_U=self.W_U,
+                                      level=self.chi2_threshold)
+
+    def to_json_dict(self) -> dict:
+        """The figures of :meth:`summary` as JSON-ready values (no per-sample arrays)."""
+        names = list(self.fault_names)
+        return {
+            "faults": names,
+            "fault_descriptions": list(self.fault_descriptions),
+            "df": self.df,
+            "alpha": self.alpha,
+            "burn_in": self.burn_in,
+            "information": self.information_kind,
+            "threshold": self.threshold,
+            "chi2_threshold": self.chi2_threshold,
+            "threshold_source": self.threshold_source,
+            "thresholds": self.thresholds_in_use(),
+            "n_samples": int(self.time.shape[0]),
+            "n_used": int(self.n_used[-1]),
+            "statistic": self.statistic,
+            "pvalue": self.pvalue,
+            "statistic_marginal": dict(zip(names, self.W_marginal[-1].tolist())),
+            "statistic_projected": dict(zip(names, self.W_projected[-1].tolist())),
+            "theta_hat": dict(zip(names, self.theta_hat.tolist())),
+            "information_per_sample": self.information_per_sample.tolist(),
+            "score_correlation": self.score_correlation.tolist(),
+            "alarm_time": self.alarm.time,
+            "alarm_index": self.alarm.index,
+            "window_alarm": None if self.window_alarm is None else self.window_alarm.to_json_dict(),
+            "glr_alarm": None if self.glr_alarm is None else self.glr_alarm.to_json_dict(),
+            "glr_threshold": self.glr_threshold,
+            "robust_alarm": None if self.robust_alarm is None else self.robust_alarm.to_json_dict(),
+            "robust_statistic": (None if self.W_robust is None or not math.isfinite(self.W_robust[-1])
+                                 else float(self.W_robust[-1])),
+            "flagged_samples": self.outliers.flagged.tolist(),
+        }
 
     def columns(self) -> dict[str, np.ndarray]:
         """The time series as named columns (the CLI's SCORES file)."""
@@ -276,7 +390,9 @@ class MonitorResult:
             f"  faults            : {', '.join(self.fault_descriptions)}",
             f"  samples used      : {n} (burn-in {self.burn_in}), information {self.information_kind}",
             f"  W_U(N)            : {self.statistic:.6g}   chi2({d}) p = {self.pvalue:.4g}",
-            f"  threshold (a={self.alpha:g}): {self.threshold:.6g}",
+            f"  threshold         : {self.threshold:.6g}" + (
+                f" (chi2 level at a={self.alpha:g})" if self.threshold_source == "chi2" else
+                f" (given; chi2 level at a={self.alpha:g}: {self.chi2_threshold:.6g})"),
         ]
         for a, nm in enumerate(self.fault_names):
             lines.append(
@@ -333,7 +449,8 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
             alpha: float = 0.01, window: int | None = None,
             glr_window: int | None = None, glr_min_window: int = 1,
             robust: bool = False, huber_c: float = 2.0,
-            outlier_threshold: float = 5.0) -> MonitorResult:
+            outlier_threshold: float = 5.0,
+            thresholds: Mapping[str, float] | None = None) -> MonitorResult:
     """Score-statistic monitoring of a record.
 
     Parameters
@@ -349,8 +466,9 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     time : (n_samples,) array_like, optional
         Time stamps (sample index times the model's sample time by default).
     burn_in : int, optional
-        Discarded start-up samples (29 by default, as the paper; 0 with
-        ``initial_covariance``).
+        Discarded start-up samples: by default :func:`startup_samples` of the
+        model (the paper's 29, or more while the predictor still remembers
+        its zero initial state); 0 with ``initial_covariance``.
     initial_covariance : (n, n) array_like, optional
         Time-varying Kalman start-up from ``P0`` instead of the burn-in.
     information : {'expected', 'observed'}
@@ -368,6 +486,11 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         efficiency for a bias, ``(2 Phi(c) - 1)^2 / kappa(c)``).
     outlier_threshold : float
         Flag threshold in robust (median/MAD) standard deviations.
+    thresholds : mapping of str to float, optional
+        Alarm thresholds by statistic name (``cumulative``, ``window``,
+        ``glr``, ``robust``) replacing the chi-square ones, e.g.
+        ``calibrate(nofault_result).thresholds`` (the paper's rule, §VI);
+        a statistic not named keeps its chi-square threshold.
 
     Returns
     -------
@@ -425,7 +548,10 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     sd = np.sqrt(np.diag(info[-1]))
     corr = info[-1] / np.outer(sd, sd)
     theta_hat = fm.theta0 + np.linalg.solve(info[-1], U[-1])
-    thr = float(scipy.stats.chi2.isf(alpha, d))
+    chi2_thr = float(scipy.stats.chi2.isf(alpha, d))
+    given = _check_thresholds(thresholds, window=window is not None,
+                              glr=glr_window is not None, robust=robust)
+    thr = given.get("cumulative", chi2_thr)
     stat = float(W[-1])
     alarm = _detection("cumulative", W, thr, t_arr)
     if not (outlier_threshold > 0 and math.isfinite(outlier_threshold)):
@@ -435,7 +561,8 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         if int(window) != window or window < 1:
             raise MonitoringError(f"window must be a positive integer; got {window!r}")
         Ww = window_statistic(s, info_t, int(window))
-        kw.update(window=int(window), W_window=Ww, window_alarm=_detection("window", Ww, thr, t_arr))
+        kw.update(window=int(window), W_window=Ww,
+                  window_alarm=_detection("window", Ww, given.get("window", chi2_thr), t_arr))
     if glr_window is not None:
         if int(glr_window) != glr_window or not (1 <= glr_min_window <= glr_window):
             raise MonitoringError(
@@ -443,14 +570,15 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
                 f"{glr_window}")
         Wg, onset = glr_statistic(s, info_t, int(glr_window), int(glr_min_window))
         n_tests = int(glr_window) - int(glr_min_window) + 1
-        gthr = float(scipy.stats.chi2.isf(alpha / n_tests, d))
+        gchi2 = float(scipy.stats.chi2.isf(alpha / n_tests, d))
+        gthr = given.get("glr", gchi2)
         det = _detection("glr", Wg, gthr, t_arr)
         if det.index is not None:
             k = int(onset[det.index])
             det = Detection(statistic="glr", threshold=gthr, index=det.index, time=det.time,
                             onset_index=k, onset_time=float(t_arr[k]))
         kw.update(glr_max_window=int(glr_window), glr_min_window=int(glr_min_window), W_glr=Wg,
-                  glr_onset=onset, glr_threshold=gthr, glr_alarm=det)
+                  glr_onset=onset, glr_threshold=gthr, glr_chi2_threshold=gchi2, glr_alarm=det)
     flagged = None
     if robust:
         if information != "expected":
@@ -466,20 +594,43 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         i_rob[flagged.flagged] = 0.0
         Wr = quad_inv(np.cumsum(s_rob, axis=0), kappa * np.cumsum(i_rob, axis=0))
         kw.update(huber_c=float(huber_c), W_robust=Wr,
-                  robust_alarm=_detection("robust", Wr, thr, t_arr))
+                  robust_alarm=_detection("robust", Wr, given.get("robust", chi2_thr), t_arr),
+                  precomputed_outliers=flagged)
     res = MonitorResult(
         fault_names=fm.names, fault_descriptions=tuple(f.description for f in fm.faults),
         time=t_arr, burn_in=fm.burn_in, n_used=n_used, information_kind=information,
         score_obs=s, information_obs=info_t, U=U, information=info, W_U=W, W_marginal=W_marg,
         W_projected=W_proj, information_per_sample=Is, score_correlation=corr,
         theta0=fm.theta0, theta_hat=theta_hat, alpha=float(alpha), df=d, threshold=thr,
-        statistic=stat, pvalue=float(scipy.stats.chi2.sf(stat, d)),
+        chi2_threshold=chi2_thr, threshold_source="given" if given else "chi2", statistic=stat, pvalue=float(scipy.stats.chi2.sf(stat, d)),
         pvalue_marginal=scipy.stats.chi2.sf(W_marg[-1], 1),
         pvalue_projected=scipy.stats.chi2.sf(np.maximum(W_proj[-1], 0.0), 1),
         alarm=alarm, outlier_threshold=float(outlier_threshold), **kw)
-    if flagged is not None:  # already computed: keep it
-        res.__dict__["outliers"] = flagged
     return res
+
+
+def _check_thresholds(thresholds: Mapping[str, float] | None, *, window: bool, glr: bool,
+                      robust: bool) -> dict[str, float]:
+    """Validate :func:`monitor`'s ``thresholds``: known, computed statistics, positive values."""
+    if thresholds is None:
+        return {}
+    if not isinstance(thresholds, Mapping):
+        raise MonitoringError(f"thresholds must map statistic names to numbers; got "
+                              f"{type(thresholds).__name__}")
+    present = {"cumulative": True, "window": window, "glr": glr, "robust": robust}
+    out = {}
+    for name, value in thresholds.items():
+        if name not in present:
+            raise MonitoringError(f"thresholds: unknown statistic {name!r}; expected one of "
+                                  f"{', '.join(STATISTICS)}")
+        if not present[name]:
+            raise MonitoringError(f"thresholds: a {name!r} threshold was given but that "
+                                  "statistic is not computed")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not (math.isfinite(value) and value > 0):
+            raise MonitoringError(f"thresholds[{name!r}] must be a positive number; got {value!r}")
+        out[name] = float(value)
+    return out
 
 
 def _detection(name: str, stat: np.ndarray, thr: float, t: np.ndarray) -> Detection:

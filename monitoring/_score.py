@@ -8,8 +8,9 @@ basis, scaling and delays), so all of them run through one modal
 decomposition in compiled code (:func:`identification._filter.lti_outputs_many`).
 
 Start-up: by default the predictor starts from ``x(0|-1) = 0`` and the first
-``burn_in = 29`` samples are discarded (the paper, §VI: "The first 29 points
-are used for initialization").  Alternatively an initial state covariance
+``burn_in`` samples are discarded (the paper, §VI: "The first 29 points
+are used for initialization"; :func:`~monitoring.startup_samples` takes more
+for a predictor that forgets its start more slowly).  Alternatively an initial state covariance
 ``P0`` gives the exact time-varying Kalman filter from ``x(0|-1) = 0``:
 ``R_t = H P_t H' + R``, ``K_t = (Phi P_t H' + K R) R_t^-1``,
 ``P_{t+1} = Phi P_t Phi' + K R K' - K_t R_t K_t'`` (state noise ``K nu``,
@@ -31,6 +32,7 @@ from identification._filter import lti_outputs_many
 
 from ._errors import MonitoringError
 from ._faults import Fault, check_faults
+from ._startup import startup_samples
 
 __all__ = ["FaultModel", "Evaluation"]
 
@@ -75,8 +77,10 @@ class FaultModel:
     faults : sequence of Fault
         The ``d`` fault parameters, in order.
     burn_in : int, optional
-        Samples at the start excluded from every sum; default 29 with the
-        steady-state start-up, 0 with ``initial_covariance``.
+        Samples at the start excluded from every sum; default
+        :func:`~monitoring.startup_samples` of the model (at least the
+        paper's 29) with the steady-state start-up, 0 with
+        ``initial_covariance``.
     initial_covariance : (n, n) array_like, optional
         ``P0`` of ``x(0|-1) = 0`` for the time-varying start-up.
 
@@ -114,7 +118,7 @@ class FaultModel:
         else:
             self.initial_covariance = None
         if burn_in is None:
-            burn_in = 29 if initial_covariance is None else 0
+            burn_in = startup_samples(model) if initial_covariance is None else 0
         if int(burn_in) != burn_in or burn_in < 0:
             raise MonitoringError(f"burn_in must be a non-negative integer; got {burn_in!r}")
         self.burn_in = int(burn_in)

@@ -27,6 +27,7 @@ from identification._filter import compile_shared
 
 from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault, check_faults
+from ._startup import startup_samples
 from ._stats import quad_inv
 
 __all__ = ["StreamingMonitor"]
@@ -63,7 +64,8 @@ class StreamingMonitor:
     model : InnovationsModel
     faults : sequence of Fault
     burn_in : int
-        Samples at the start excluded from the sums (default 29, as the batch).
+        Samples at the start excluded from the sums (default
+        :func:`~monitoring.startup_samples`, as the batch).
     window : int, optional
         Also keep the sliding-window statistic over the last ``window`` samples.
     engine : {'auto', 'c', 'python'}
@@ -103,12 +105,14 @@ class StreamingMonitor:
     ``dx_a <- F dx_a + (G - K A) dw_a + K dy_a`` with ``F = Phi - K H``.
     """
 
-    def __init__(self, model: InnovationsModel, faults: Sequence[Fault], *, burn_in: int = 29,
+    def __init__(self, model: InnovationsModel, faults: Sequence[Fault], *, burn_in: int | None = None,
                  window: int | None = None, engine: str = "auto") -> None:
         if not isinstance(model, InnovationsModel):
             raise MonitoringError(f"model must be an InnovationsModel; got {type(model).__name__}")
         self.model = model
         self.faults = check_faults(faults, model.output_names, model.input_channels)
+        if burn_in is None:
+            burn_in = startup_samples(model)
         if int(burn_in) != burn_in or burn_in < 0:
             raise MonitoringError(f"burn_in must be a non-negative integer; got {burn_in!r}")
         if window is not None and (int(window) != window or window < 1):

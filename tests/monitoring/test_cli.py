@@ -98,7 +98,7 @@ def test_monitor_bad_input_one_line_no_partial_output(files, tmp_path, capsys):
     data = ds.data.copy()
     data[40, 0] = np.nan  # the time column
     tnan = Dataset(channels=ds.channels, data=data, metadata={}).write(tmp_path / "tnan.csv")
-    cases.append(([str(mpath), str(tnan)] + ok, ["time contains NaN", "index 40"]))
+    cases.append(([str(mpath), str(tnan)] + ok, ["column 'time' contains NaN", "row 40"]))
     for argv, needles in cases:
         assert main(["monitor"] + argv) == 2, argv
         _one_line_error(capsys, *needles)

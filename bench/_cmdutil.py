@@ -8,6 +8,7 @@ CLI prints one line ``enginebench: error: ...`` and exits 2.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,7 +20,12 @@ if TYPE_CHECKING:
     from identification import InnovationsModel
 
 __all__ = ["positive_int", "probability", "split_names", "sample_time_of", "check_model_path",
-           "load_model", "read_model_data"]
+           "load_model", "add_data_check_options", "require_samples", "check_time_steps",
+           "read_model_data", "SAMPLE_TIME_RTOL"]
+
+#: Relative tolerance of the sample-time checks: the model's against the data's, and every time
+#: step against the median step.
+SAMPLE_TIME_RTOL = 1e-6
 
 
 def positive_int(text: str, expected: str = "a positive integer") -> int:
@@ -84,9 +90,79 @@ def load_model(path: str, error: type[Exception]) -> InnovationsModel:
         raise error(str(exc)) from None
 
 
-def read_model_data(model: InnovationsModel, data_path: str, error: type[Exception]
-                    ) -> tuple[Dataset, np.ndarray, np.ndarray]:
-    """The channels a model reads, from a dataset file.
+def add_data_check_options(parser: argparse.ArgumentParser) -> None:
+    """Add the options of :func:`read_model_data`'s checks (``--ignore-sample-time``)."""
+    parser.add_argument("--ignore-sample-time", action="store_true",
+                        help="use the model on data at another sample time than it was "
+                        "identified at (a warning instead of an error)")
+
+
+def require_samples(ds: Dataset, path: str | Path, error: type[Exception], *,
+                    minimum: int = 1) -> None:
+    """Raise ``error`` naming ``path`` unless ``ds`` has channels and ``minimum`` samples."""
+    if not ds.channels:
+        raise error(f"{path}: no channels (an empty dataset)")
+    if ds.n_samples < minimum:
+        raise error(f"{path}: expected at least {minimum} sample(s); got {ds.n_samples}"
+                    f"{' (no data rows)' if ds.n_samples == 0 else ''}")
+
+
+def check_time_steps(ds: Dataset, path: str | Path, error: type[Exception]) -> float | None:
+    """The median step of the ``time`` channel, checked to be uniform; None without one.
+
+    Raises ``error`` naming ``path`` and the first row whose step from the previous row
+    differs from the median step by more than :data:`SAMPLE_TIME_RTOL` (relative), or when
+    the median step is not positive.
+    """
+    if "time" not in ds.channels or ds.n_samples < 2:
+        return None
+    t = ds.column("time")
+    if not np.all(np.isfinite(t)):
+        raise error(f"{path}: column 'time' contains NaN or inf at row "
+                    f"{int(np.flatnonzero(~np.isfinite(t))[0])} (rows from 0)")
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    if not dt > 0:
+        raise error(f"{path}: column 'time' must increase; got a median step of {dt:g}")
+    bad = np.flatnonzero(~(np.abs(steps - dt) <= SAMPLE_TIME_RTOL * dt))
+    if bad.size:
+        r = int(bad[0]) + 1
+        raise error(f"{path}: non-uniform time steps: expected every step to be the median "
+                    f"{dt:.7g} s; got {steps[r - 1]:.7g} s from row {r - 1} to row {r} (time "
+                    f"{t[r - 1]:.7g} to {t[r]:.7g} s; {bad.size} such step(s), rows from 0); "
+                    "resample to a uniform grid")
+    return dt
+
+
+def _recorded_sample_time(ds: Dataset, path: str | Path, error: type[Exception]
+                          ) -> float | None:
+    """The dataset's sample time as :func:`sample_time_of` finds it, None when not recorded."""
+    dt = check_time_steps(ds, path, error)
+    meta = ds.metadata
+    st = meta.get("sample_time") if hasattr(meta, "get") else None
+    if isinstance(st, (int, float)) and st > 0:
+        return float(st)
+    return dt
+
+
+def read_model_data(model: InnovationsModel, data_path: str, error: type[Exception], *,
+                    ignore_sample_time: bool = False) -> tuple[Dataset, np.ndarray, np.ndarray]:
+    """The channels a model reads, from a dataset file, checked against the model.
+
+    Checks that the file has samples and the model's channels, that its ``time`` steps are
+    uniform, and that its sample time (metadata ``sample_time``, else the ``time`` step) is the
+    model's within :data:`SAMPLE_TIME_RTOL`; data without a recorded sample time pass.
+
+    Parameters
+    ----------
+    model : InnovationsModel
+    data_path : str
+        The dataset file.
+    error : type of Exception
+        The command's error class, raised with a one-line message naming ``data_path``.
+    ignore_sample_time : bool
+        A sample-time mismatch prints a one-line warning on stderr instead of raising
+        (``--ignore-sample-time``, :func:`add_data_check_options`).
 
     Returns
     -------
@@ -97,11 +173,21 @@ def read_model_data(model: InnovationsModel, data_path: str, error: type[Excepti
         The model's raw input channels.
     """
     ds = read_dataset(data_path)
+    require_samples(ds, data_path, error)
     need = list(model.input_channels) + list(model.output_names)
     missing = [c for c in need if c not in ds.channels]
     if missing:
         raise error(f"{data_path}: no channel(s) {missing} that the model needs; "
                     f"channels: {', '.join(ds.channels)}")
+    dt = _recorded_sample_time(ds, data_path, error)
+    if dt is not None and abs(dt - model.sample_time) > SAMPLE_TIME_RTOL * model.sample_time:
+        message = (f"{data_path}: sample time {dt:.7g} s, but the model was identified at "
+                   f"{model.sample_time:.7g} s")
+        if not ignore_sample_time:
+            raise error(f"{message}; resample the data, or pass --ignore-sample-time to use "
+                        "the model anyway")
+        print(f"enginebench: warning: {message}; used anyway (--ignore-sample-time), one "
+              "model step per data sample", file=sys.stderr)
     u = np.column_stack([ds.column(c) for c in model.input_channels])
     y = np.column_stack([ds.column(c) for c in model.output_names])
     return ds, y, u

@@ -10,27 +10,44 @@ command declares it, and unknown sections stay errors.  With no arguments the CL
 (:func:`bench.cmd_simulate.default_job`).
 
 Every user mistake (:class:`~bench.errors.BenchError`, including argument errors) prints one line
-``enginebench: error: ...`` on stderr and exits with status 2, without a traceback.
+``enginebench: error: ...`` on stderr and exits with status 2, without a traceback.  A reader of
+stdout that goes away early (``| head -1``) ends the command quietly with status 141.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
 
 from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_simulate, cmd_theory
+from ._cmdutil import positive_int
 from .errors import BenchError
 from .scenario import SCENARIO_SCHEMA
 from .schema import Section
 
-__all__ = ["COMMANDS", "build_parser", "main", "scenario_schema", "UsageError"]
+__all__ = ["COMMANDS", "build_parser", "main", "scenario_schema", "UsageError",
+           "DEFAULT_THREADS", "THREADS_ENV"]
 
 PROG = "enginebench"
 
 #: Subcommand modules, in the order of ``enginebench --help``.
 COMMANDS: tuple[ModuleType, ...] = (cmd_simulate, cmd_identify, cmd_predict, cmd_monitor, cmd_theory)
+
+
+#: BLAS threads of a command unless ``--threads`` or ``$ENGINEBENCH_THREADS`` says otherwise.
+#: One (benchmarks/bench_cli_threads.out.txt, 2 CPUs): two threads gain nothing on an idle
+#: machine (identify 2.7 s either way) and lose 1.6-3.4x when other jobs hold the CPUs (4.0 vs
+#: 2.5 s; 14.5 vs 4.2 s), so with OpenBLAS's default, one per CPU, the time depended on luck.
+DEFAULT_THREADS = 1
+THREADS_ENV = "ENGINEBENCH_THREADS"
+# Read by each BLAS / OpenMP runtime when it loads: a command that imports one late (scipy's
+# own OpenBLAS loads inside identify) gets the limit too, which threadpoolctl cannot give it.
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
+_THREADS_HELP = (f"BLAS threads of the command (default ${THREADS_ENV}, else {DEFAULT_THREADS}: "
+                 "more were no faster, and slower beside other jobs)")
 
 
 class UsageError(BenchError):
@@ -55,11 +72,50 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="FMU test bench for engine identification and fault "
                      "detection. With no arguments: simulate the embedded default scenario.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    parser.add_argument("--threads", type=positive_int, metavar="N", help=_THREADS_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in COMMANDS:
-        module.add_parser(sub)
+        p = module.add_parser(sub)
+        if p is not None:  # also after the command; SUPPRESS keeps a value given before it
+            p.add_argument("--threads", type=positive_int, metavar="N",
+                           default=argparse.SUPPRESS, help=_THREADS_HELP)
     parser.set_defaults(schema=scenario_schema())
     return parser
+
+
+def _threads(option: int | None) -> int:
+    """``--threads`` if given, else ``$ENGINEBENCH_THREADS``, else :data:`DEFAULT_THREADS`."""
+    if option is not None:
+        return option
+    text = os.environ.get(THREADS_ENV, "").strip()
+    if not text:
+        return DEFAULT_THREADS
+    try:
+        return positive_int(text)
+    except argparse.ArgumentTypeError as exc:
+        raise UsageError(f"{THREADS_ENV}: {exc}") from None
+
+
+def _run_with_threads(run: Callable[[], int], option: int | None) -> int:
+    """``run()`` with every BLAS / OpenMP pool limited to :func:`_threads` threads.
+
+    threadpoolctl limits the pools already loaded (numpy's) and restores them afterwards; the
+    ``*_NUM_THREADS`` variables, set for the command and restored, size the ones it loads.
+    """
+    from threadpoolctl import threadpool_limits
+
+    n = _threads(option)
+    saved = {name: os.environ.get(name) for name in _THREAD_VARS}
+    os.environ.update({name: str(n) for name in _THREAD_VARS})
+    try:
+        with threadpool_limits(limits=n):
+            return int(run())
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -73,16 +129,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 on a user error.
+        0 on success, 2 on a user error, 130 on Ctrl-C, 141 when stdout's reader went away.
     """
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         if not args_list:
-            return cmd_simulate.default_job(scenario_schema())
-        args = build_parser().parse_args(args_list)
-        if args.command is None:
-            raise UsageError("a command is required")
-        return int(args.run(args))
+            status = _run_with_threads(lambda: cmd_simulate.default_job(scenario_schema()), None)
+        else:
+            args = build_parser().parse_args(args_list)
+            if args.command is None:
+                raise UsageError("a command is required")
+            status = _run_with_threads(lambda: args.run(args), args.threads)
+        sys.stdout.flush()  # a reader gone early shows here, not in the interpreter's last flush
+        return status
     except BenchError as exc:
         message = " ".join(str(exc).split())
         print(f"{PROG}: error: {message}", file=sys.stderr)
@@ -90,3 +149,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (`enginebench identify ... | head -1`); every command
+        # writes its files before it prints, so they are complete.  Stop quietly (stdout onto
+        # devnull, or the interpreter's last flush raises again) with 141 = 128 + SIGPIPE, the
+        # status of a C filter killed by the same pipe: `set -o pipefail` sees the cut.
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (OSError, ValueError):  # stdout without a file descriptor (captured)
+            pass
+        return 141

@@ -2,8 +2,16 @@
 
 Runs :func:`identification.identify` (basis, delay tests, CVA, state order by AIC; §II-III of the
 paper) on a recorded dataset and writes the innovations model as versioned JSON, atomically.
-Prints a readable summary, or with ``--json`` the figures ``order``, ``delays``, ``aic`` (list of
-``[order, value]``), ``selected_terms``, ``past_lag`` and ``innovation_covariance``.
+Prints a readable summary and the one-step-ahead fit on the identification data, or with
+``--json`` the figures ``order``, ``delays``, ``aic`` (list of ``[order, value]``),
+``selected_terms``, ``past_lag``, ``innovation_covariance``, ``fit_percent`` (per output) and
+``constant_inputs``.
+
+Input channels that are constant over the data (a held operating point) are left out with a
+warning; a constant output, or no input left, is an error.  Inputs whose delay tests find no
+effect get the largest delay tested and stay in the model: a note on stderr names them.
+The fit is ``enginebench predict``'s, ``100 (1 - ||y - y_hat|| / ||y - mean y||)`` over all
+samples with ``y_hat`` the model's one-step-ahead prediction from a zero state.
 """
 
 from __future__ import annotations
@@ -13,16 +21,34 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ._cmdutil import check_model_path, positive_int, sample_time_of, split_names
-from .dataset import read_dataset
+import numpy as np
+
+from ._cmdutil import (
+    check_model_path,
+    check_time_steps,
+    positive_int,
+    require_samples,
+    sample_time_of,
+    split_names,
+)
+from .dataset import Dataset, read_dataset
 from .errors import BenchError
 
-__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS"]
+if TYPE_CHECKING:
+    from identification import IdentificationResult
+
+__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS", "SELECTION_BUDGET"]
 
 NAME = "identify"
 #: The seven inputs of Table I used for the afr model.
 DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
+#: :data:`identification.SELECTION_BUDGET` (the default of ``--selection-budget``), repeated for
+#: the help text because importing the identification package takes about a second, too long
+#: for every start of the CLI; tests/bench/test_cli_identify_scenario_defects.py checks the two
+#: agree.
+SELECTION_BUDGET = 20_000
 
 
 class ModelCommandError(BenchError, ValueError):
@@ -44,16 +70,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--basis", default="quadratic",
                    choices=["linear", "quadratic", "cubic", "cross", "auto"],
                    help="input basis (default quadratic, the paper's baseline)")
-    p.add_argument("--criterion", default="aic", choices=["aic", "bic"])
+    p.add_argument("--criterion", default="aic", choices=["aic", "bic"],
+                   help="information criterion for the state order, the past lag and the "
+                   "--basis auto term selection (default aic)")
     p.add_argument("--delays", default="auto", choices=["auto", "none"],
-                   help="estimate delays by LR tests, or remove none")
-    p.add_argument("--max-order", type=positive_int, default=30, metavar="N")
+                   help="estimate delays by LR tests, or remove none (default auto)")
+    p.add_argument("--max-order", type=positive_int, default=30, metavar="N",
+                   help="largest state order scored (default 30; capped by what the data "
+                   "support)")
     p.add_argument("--past-lag", type=positive_int, default=None, metavar="L",
                    help="CVA past lag (default: by AIC of ARX fits)")
-    p.add_argument("--alpha", type=float, default=0.01, help="level of the delay tests")
+    p.add_argument("--alpha", type=float, default=0.01,
+                   help="level of the delay tests of one input (default 0.01)")
     p.add_argument("--selection-budget", type=positive_int, default=None, metavar="N",
                    help="most subset regressions of the --basis auto term selection "
-                   "(default: identification.SELECTION_BUDGET; exact when not reached)")
+                   f"(default {SELECTION_BUDGET:,}; exact when not reached)")
     p.add_argument("--refine", default="auto", choices=["auto", "pem", "none"],
                    help="prediction-error refinement of the CVA model (one output): 'auto' when "
                    "an input is fed back from the output without excitation, 'pem' always")
@@ -62,9 +93,52 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
+def _constant_channels(ds: Dataset, names: list[str]) -> list[str]:
+    """The channels of ``names`` that do not vary over the dataset.
+
+    Constant: ``ptp == 0``, or a standard deviation ``<= 1e-12 max(1, |mean|)`` (round-off of a
+    held value; the test the identification applies to each input term).
+    """
+    out = []
+    for c in names:
+        x = ds.column(c)
+        if np.ptp(x) == 0 or np.std(x) <= 1e-12 * max(1.0, abs(float(np.mean(x)))):
+            out.append(c)
+    return out
+
+
+def _held_values(ds: Dataset, names: list[str]) -> str:
+    return ", ".join(f"{c} = {float(ds.column(c)[0]):.6g}" for c in names)
+
+
+def _capped_note(res: IdentificationResult) -> str | None:
+    """A note naming the inputs whose delay tests found no effect, and what became of them.
+
+    Such an input gets the largest delay tested (``max_delay``) and, with a fixed basis, stays
+    in the model: its own terms behind a delay block of ``max_delay - 1`` samples.
+    """
+    dt = res.delay_test
+    if dt is None or not any(dt.capped):
+        return None
+    capped = [name for name, cap in zip(dt.names, dt.capped) if cap]
+    terms = res.model.basis.terms
+    kept = [c for c in capped if any(c in t.channels for t in terms)]
+    dropped = [c for c in capped if c not in kept]
+    outputs = ", ".join(res.model.output_names)
+    parts = []
+    if kept:
+        parts.append(f"kept in the model with delay {dt.max_delay} (delay block "
+                     f"{dt.max_delay - 1} on their own terms): leave {kept} out of --inputs if "
+                     f"they do not act on {outputs}")
+    if dropped:
+        parts.append(f"the term selection left {dropped} out of the model")
+    return (f"enginebench: note: the delay tests found no significant effect of input(s) "
+            f"{capped} at lags {dt.first_lag}..{dt.max_delay - 1}; " + "; ".join(parts))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``identify`` with parsed ``args``."""
-    from identification import IdentificationError, IdentificationWarning, identify
+    from identification import IdentificationError, IdentificationWarning, fit_percent, identify
 
     model_path = check_model_path(Path(args.model_path), ModelCommandError)
     outputs = split_names(args.outputs, "--output", ModelCommandError)
@@ -73,10 +147,26 @@ def run(args: argparse.Namespace) -> int:
         raise ModelCommandError(f"channel(s) {sorted(set(outputs) & set(inputs))} given both as "
                                 "output and input")
     ds = read_dataset(args.data)
+    require_samples(ds, args.data, ModelCommandError)
+    check_time_steps(ds, args.data, ModelCommandError)
     missing = [c for c in outputs + inputs if c not in ds.channels]
     if missing:
         raise ModelCommandError(f"{args.data}: no channel(s) {missing}; channels: "
                                 f"{', '.join(ds.channels)}")
+    # a held input (a constant operating point) carries no information and makes the
+    # identification's terms constant: leave it out and say so; a held output is an error
+    held_out = _constant_channels(ds, outputs)
+    if held_out:
+        raise ModelCommandError(f"{args.data}: output channel(s) {held_out} are constant over "
+                                f"the data ({_held_values(ds, held_out)}); nothing to identify")
+    held_in = _constant_channels(ds, inputs)
+    if len(held_in) == len(inputs):
+        raise ModelCommandError(f"{args.data}: every input channel {held_in} is constant over the "
+                                f"data ({_held_values(ds, held_in)}); nothing to identify from")
+    if held_in:
+        inputs = [c for c in inputs if c not in held_in]
+        print(f"enginebench: warning: input channel(s) {held_in} are constant over the data "
+              f"({_held_values(ds, held_in)}) and are left out of the model", file=sys.stderr)
     data = {c: ds.column(c) for c in outputs + inputs}
     budget = {} if args.selection_budget is None else {"selection_budget": args.selection_budget}
     try:
@@ -86,6 +176,10 @@ def run(args: argparse.Namespace) -> int:
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
                            sample_time=sample_time_of(ds), refine=args.refine, **budget)
+        # one-step-ahead fit on the identification data, as `enginebench predict` scores it
+        y = np.column_stack([data[c] for c in outputs])
+        u = np.column_stack([ds.column(c) for c in res.model.input_channels])
+        fit = fit_percent(y, res.model.predict(y, u, horizon=1))
         res.model.save(model_path)
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None
@@ -95,11 +189,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"enginebench: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    note = _capped_note(res)
+    if note is not None:
+        print(note, file=sys.stderr)
+    fits = {c: float(f) if np.isfinite(f) else None for c, f in zip(outputs, fit)}
     if args.json:
         out = res.to_json_dict()
+        out["fit_percent"] = fits
+        out["constant_inputs"] = held_in
         out["model_file"] = str(model_path)
         print(json.dumps(out, indent=1, allow_nan=False))
     else:
         print(res.summary())
+        print("\none-step-ahead fit on the identification data: "
+              + ", ".join(f"{c} {f:.2f} %" if f is not None else f"{c} undefined"
+                          for c, f in fits.items()))
         print(f"\nwrote {model_path}")
     return 0

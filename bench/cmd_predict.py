@@ -2,28 +2,46 @@
 
 Runs the model's K-step-ahead predictor (``inf``: pure simulation from the inputs) on a dataset,
 writes ``time``, the measured outputs and ``<output>_pred`` (atomically, by the dataset writer) and
-prints the fit per output as MATLAB's ``compare`` does:
+prints the fit per output as MATLAB's ``compare`` does (:func:`identification.fit_percent`):
 
     fit = 100 (1 - ||y - y_hat|| / ||y - mean(y)||)  [%]
 
 over all samples (the predictor starts from a zero state, so the start-up transient counts).
+A negative fit comes with a note giving the output's sample variance over the model's innovation
+variance ``R_ii``: even the true model's one-step fit is only about ``100 (1 - 1/sqrt(ratio))``
+percent, so an output that hardly varies beyond the noise (a constant operating point) fits
+poorly with any model.  With ``--json`` the figures are printed as a JSON object: ``outputs``,
+``horizon`` (``"inf"`` or an integer), ``fit_percent`` and ``variance_ratio`` per output (null
+where undefined), ``n_samples``, ``notes`` and ``output_file``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from ._cmdutil import load_model, positive_int, read_model_data, sample_time_of
+from ._cmdutil import (add_data_check_options, load_model, positive_int, read_model_data,
+                       sample_time_of)
 from .cmd_identify import ModelCommandError
 from .dataset import Dataset, check_output_path
 
-__all__ = ["NAME", "add_parser", "run", "parse_horizon", "fit_percent"]
+__all__ = ["NAME", "add_parser", "run", "parse_horizon", "poor_fit_note"]
 
 NAME = "predict"
+
+
+def __getattr__(name: str):
+    # fit_percent moved to identification; still importable from here, but only on demand:
+    # importing the identification package takes about a second, too long for every CLI start
+    if name == "fit_percent":
+        from identification import fit_percent
+
+        return fit_percent
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def parse_horizon(text: str) -> int | float:
@@ -33,21 +51,22 @@ def parse_horizon(text: str) -> int | float:
     return positive_int(text, "a positive integer or 'inf'")
 
 
-def fit_percent(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
-    """NRMSE fit per column, ``100 (1 - ||y - y_hat|| / ||y - mean y||)``.
+def poor_fit_note(output: str, fit: float, ratio: float) -> str:
+    """One line explaining the negative ``fit`` of ``output`` by its variance ``ratio``.
 
-    Parameters
-    ----------
-    y, y_hat : (n_samples, p) ndarray
-
-    Returns
-    -------
-    (p,) ndarray
+    ``ratio`` is the output's sample variance over the model's innovation variance: with
+    one-step errors of variance ``R_ii`` the fit to expect is ``100 (1 - 1/sqrt(ratio))``.
     """
-    den = np.linalg.norm(y - y.mean(axis=0), axis=0)
-    num = np.linalg.norm(y - y_hat, axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(den > 0, 100.0 * (1.0 - num / den), np.nan)
+    expect = 100.0 * (1.0 - 1.0 / math.sqrt(ratio))
+    head = (f"note: {output}: fit {fit:.2f} % is negative, i.e. the predictions are worse than "
+            f"the output's mean; its sample variance is {ratio:.3g} times the model's innovation "
+            f"variance, ")
+    if expect < 50.0:
+        return head + (f"so even the true model would fit only about {expect:.0f} % one step "
+                       "ahead: the output hardly varies beyond the noise (e.g. a constant "
+                       "operating point), and any model fits it poorly")
+    return head + (f"so a model that describes these data should fit about {expect:.0f} % one "
+                   "step ahead: the model does not (other operating range, or a changed plant?)")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -60,33 +79,50 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--horizon", type=parse_horizon, default=1, metavar="1|K|inf",
                    help="prediction horizon in samples, or inf to simulate (default 1)")
     p.add_argument("-o", dest="out", metavar="OUT", required=True, help="dataset to write")
+    add_data_check_options(p)
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(run=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``predict`` with parsed ``args``."""
-    from identification import IdentificationError
+    from identification import IdentificationError, fit_percent
 
     out_path = check_output_path(Path(args.out))
     model = load_model(args.model, ModelCommandError)
-    ds, y, u = read_model_data(model, args.data, ModelCommandError)
+    ds, y, u = read_model_data(model, args.data, ModelCommandError,
+                               ignore_sample_time=args.ignore_sample_time)
     try:
         model.check_data(y, u)  # the measured outputs are written and scored for every horizon
         y_hat = model.predict(y, u, horizon=args.horizon)
+        fit_values = fit_percent(y, y_hat)  # raises on inf / NaN from an unstable model
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None
     t = ds.column("time") if "time" in ds.channels else np.arange(ds.n_samples) * sample_time_of(ds)
     names = ["time"] + list(model.output_names) + [f"{o}_pred" for o in model.output_names]
-    fits = fit_percent(y, y_hat)
+    fits = {o: (float(f) if math.isfinite(f) else None)
+            for o, f in zip(model.output_names, fit_values)}
+    # sample variance over the innovation variance; undefined for a single sample
+    ratios = {o: (float(np.var(y[:, i], ddof=1) / model.R[i, i]) if ds.n_samples > 1 else None)
+              for i, o in enumerate(model.output_names)}
+    notes = [poor_fit_note(o, fits[o], ratios[o]) for o in model.output_names
+             if fits[o] is not None and fits[o] < 0]
     horizon = "inf" if args.horizon == math.inf else int(args.horizon)
     meta = {"command": "predict", "model": str(args.model), "data": str(args.data),
-            "horizon": horizon,
-            "fit_percent": {o: (None if not np.isfinite(f) else float(f))
-                            for o, f in zip(model.output_names, fits)}}
+            "horizon": horizon, "fit_percent": fits}
     Dataset(channels=tuple(names), data=np.column_stack([t, y, y_hat]), metadata=meta).write(out_path)
+    if args.json:
+        print(json.dumps({"outputs": list(model.output_names), "horizon": horizon,
+                          "fit_percent": fits, "variance_ratio": ratios,
+                          "n_samples": int(ds.n_samples), "notes": notes,
+                          "output_file": str(out_path)}, indent=1, allow_nan=False))
+        return 0
     label = "simulation" if horizon == "inf" else f"{horizon}-step prediction"
-    for o, f in zip(model.output_names, fits):
-        print(f"{o}: fit {f:.2f} % ({label}, {ds.n_samples} samples)")
+    for o in model.output_names:
+        fit = "undefined (constant output)" if fits[o] is None else f"{fits[o]:.2f} %"
+        print(f"{o}: fit {fit} ({label}, {ds.n_samples} samples)")
+    for note in notes:
+        print(note)
     print(f"wrote {out_path}")
     return 0

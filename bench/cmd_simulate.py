@@ -1,4 +1,4 @@
-"""``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N]``: write one dataset.
+"""``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N] [--json]``: write one dataset.
 
 Also the CLI's default job: with no arguments, simulate the embedded default scenario into
 ``enginebench-out/default.csv``.
@@ -7,6 +7,7 @@ Also the CLI's default job: with no arguments, simulate the embedded default sce
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import sys
@@ -17,10 +18,32 @@ from .errors import FmuBuildError, OutputError
 from .scenario import SCENARIO_SCHEMA, Scenario, default_scenario, load_scenario
 from .schema import Section
 
-__all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR"]
+__all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR", "LARGE_CSV_BYTES",
+           "estimated_csv_bytes"]
 
 NAME = "simulate"
 DEFAULT_OUTPUT_DIR = Path("enginebench-out")
+#: A CSV dataset estimated above this size gets a warning before the simulation starts.
+LARGE_CSV_BYTES = 200_000_000
+# Bytes per value of the CSV writer (``repr`` of the float and a separator): measured 15.3 on the
+# 5,000,000-sample identification run (1.3 GB, 17 channels), 14.9 on a 3 s constant point.
+_CSV_BYTES_PER_VALUE = 16
+
+
+def estimated_csv_bytes(samples: int, n_channels: int) -> int:
+    """Estimated size of a CSV dataset [bytes]: ``16 samples n_channels`` (metadata aside)."""
+    return _CSV_BYTES_PER_VALUE * samples * n_channels
+
+
+def _warn_large_csv(output: Path, samples: int, n_channels: int) -> None:
+    """One warning line before a long simulation whose CSV output will be large."""
+    size = estimated_csv_bytes(samples, n_channels)
+    if output.suffix.lower() != ".csv" or size <= LARGE_CSV_BYTES:
+        return
+    shown = f"{size / 1e9:.1f} GB" if size >= 1e9 else f"{size / 1e6:.0f} MB"
+    print(f"enginebench: warning: {output} will be about {shown} of CSV ({samples} samples x "
+          f"{n_channels} channels); a .parquet output (-o {output.with_suffix('.parquet')}) is "
+          "binary, smaller and faster to read", file=sys.stderr)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -32,15 +55,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("-o", "--output", metavar="OUT",
                    help=f"dataset path (default {DEFAULT_OUTPUT_DIR}/<name>.csv)")
     p.add_argument("--seed", type=int, metavar="N", help="override the scenario seed")
-    p.add_argument("--progress", action="store_true", help="progress bar (on a terminal)")
+    p.add_argument("--progress", action="store_true",
+                   help="progress bar on a terminal, a line every 10 s otherwise")
+    p.add_argument("--json", action="store_true",
+                   help="print what was written as JSON instead of the 'wrote' line")
     p.set_defaults(run=run)
     return p
 
 
-def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
+def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
+              as_json: bool = False) -> int:
     import fmus
 
-    from .cosim import simulate
+    from .cosim import CHANNELS, simulate
 
     default = output is None
     if output is None:
@@ -50,6 +77,7 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
             raise OutputError(f"{output}: the current directory is not writable")
     else:
         output = check_output_path(output)
+    _warn_large_csv(output, scenario.samples, len(CHANNELS))
     try:
         engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
     except fmus.FmuBuildError as exc:
@@ -63,6 +91,13 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool) -> int:
             raise OutputError(f"{output.parent}: cannot create the output directory: "
                               f"{exc.strerror or exc}") from None
     data.write(output)
+    if as_json:
+        print(json.dumps({"output": str(output), "samples": data.n_samples,
+                          "channels": list(data.channels), "sample_time": scenario.sample_time,
+                          "scenario": scenario.name, "seed": scenario.seed,
+                          "noise_seed": data.metadata["noise_seed"],
+                          "fmu_sha256": dict(data.metadata["fmu_sha256"])}, indent=1))
+        return 0
     print(f"wrote {output} ({data.n_samples} samples x {len(data.channels)} channels, "
           f"scenario {scenario.name!r}, seed {scenario.seed})")
     return 0
@@ -73,9 +108,10 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, schema=args.schema)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
-    return _simulate(scenario, Path(args.output) if args.output else None, args.progress)
+    return _simulate(scenario, Path(args.output) if args.output else None, args.progress,
+                     as_json=args.json)
 
 
 def default_job(schema: Section = SCENARIO_SCHEMA) -> int:
     """The CLI with no arguments: the embedded default scenario to ``enginebench-out/``."""
-    return _simulate(default_scenario(schema=schema), None, sys.stderr.isatty())
+    return _simulate(default_scenario(schema=schema), None, True)  # bar, or a line every 10 s

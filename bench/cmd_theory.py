@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 import numpy as np
 
@@ -21,6 +22,8 @@ from .cmd_monitor import MonitorCommandError
 __all__ = ["NAME", "add_parser", "run", "parse_matrix"]
 
 NAME = "theory"
+#: Largest sample size searched; a fault needing more is reported as undetectable.
+MAX_SAMPLES = 10 ** 12
 
 
 def parse_matrix(text: str, option: str) -> np.ndarray:
@@ -31,7 +34,7 @@ def parse_matrix(text: str, option: str) -> np.ndarray:
         raise MonitorCommandError(f"{option}: expected numbers like '1.3' or '100,3;3,1.3'; "
                                   f"got {text!r}") from None
     if len({len(r) for r in rows}) != 1:
-        raise MonitorCommandError(f"{option}: rows of different lengths in {text!r}")
+        raise MonitorCommandError(f"{option}: expected rows of equal length; got {text!r}")
     return np.array(rows)
 
 
@@ -57,25 +60,56 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
+def _bad(option: str, expected: str, found: object) -> MonitorCommandError:
+    return MonitorCommandError(f"{option}: expected {expected}; got {found}")
+
+
+def _check_options(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, int]:
+    """``I_S``, ``D`` and ``df`` from ``args``; every bad value named by its option."""
+    info = parse_matrix(args.info, "--info")
+    delta = parse_matrix(args.delta, "--delta")
+    if delta.shape[0] != 1:
+        raise _bad("--delta", "a number or 'd1,d2'", repr(args.delta))
+    delta = delta[0]
+    d = delta.size
+    if info.shape != (d, d):
+        raise _bad("--info", f"shape ({d}, {d}) for the {d} parameter(s) of --delta",
+                   f"shape {info.shape} from {args.info!r}")
+    for option, value, text in (("--info", info, args.info), ("--delta", delta, args.delta)):
+        if not np.all(np.isfinite(value)):
+            raise _bad(option, "finite numbers", repr(text))
+    eig = np.linalg.eigvalsh((info + info.T) / 2)
+    if eig.min() < -1e-12 * max(1.0, np.abs(info).max()):
+        raise _bad("--info", "a positive semi-definite matrix (a Fisher information)",
+                   f"{args.info!r} with eigenvalue {eig.min():.6g}")
+    if args.df is not None and args.df < 1:
+        raise _bad("--df", "a positive integer", args.df)
+    if args.alpha is not None and not 0 < args.alpha < 1:
+        raise _bad("--alpha", "a level in (0, 1)", args.alpha)
+    if args.threshold is not None and not (math.isfinite(args.threshold)
+                                           and args.threshold > 0):
+        raise _bad("--threshold", "a positive finite number", args.threshold)
+    if not 0 < args.power < 1:
+        raise _bad("--power", "a probability in (0, 1)", args.power)
+    return info, delta, args.df if args.df is not None else d
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``theory`` with parsed ``args``."""
     from monitoring import MonitoringError, detection_sample_size, noncentrality
 
-    info = parse_matrix(args.info, "--info")
-    delta = parse_matrix(args.delta, "--delta")
-    if delta.shape[0] != 1:
-        raise MonitorCommandError(f"--delta: expected a number or 'd1,d2'; got {args.delta!r}")
-    delta = delta[0]
-    df = args.df if args.df is not None else delta.size
-    alpha = args.alpha if args.threshold is None and args.alpha is not None else None
-    if args.threshold is None and alpha is None:
-        alpha = 0.01
+    info, delta, df = _check_options(args)
+    alpha = 0.01 if args.threshold is None and args.alpha is None else args.alpha
+    ds = noncentrality(delta, info)  # shape, finiteness and definiteness checked above
+    if not ds > 0:
+        raise _bad("--delta, --info", "a positive noncentrality D' I_S D (a nonzero --delta "
+                   "in a direction that --info carries information about)", f"{ds:g}")
     try:
-        ds = noncentrality(delta, info)
         res = detection_sample_size(ds, df=df, alpha=alpha, threshold=args.threshold,
-                                    power=args.power)
-    except MonitoringError as exc:
-        raise MonitorCommandError(str(exc)) from None
+                                    power=args.power, max_samples=MAX_SAMPLES)
+    except MonitoringError:  # the options are checked: only "more than MAX_SAMPLES" is left
+        raise _bad("--delta, --info", f"a fault detectable within {MAX_SAMPLES:.0e} samples",
+                   f"delta_s = {ds:g}") from None
     if args.json:
         print(json.dumps({"delta_s": res.delta_s, "slope": res.slope, "df": res.df,
                           "threshold": res.threshold, "alpha": res.alpha, "power": res.power,

@@ -21,6 +21,7 @@ import ctypes
 import os
 import shlex
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -154,7 +155,8 @@ class Bench:
         ----------
         scenario : Scenario
         progress : bool
-            Show a tqdm bar on stderr.
+            Show progress on stderr: a tqdm bar on a terminal, otherwise (a log, CI) a plain
+            line every 10 s, none for a shorter run (see :class:`_PlainProgress`).
         extra_channels : tuple of str
             More engine/ECU outputs to record after :data:`CHANNELS` (e.g. ``fpw_eff``,
             ``trim_total``, ``map_true``).
@@ -293,10 +295,44 @@ def _bar_size(stream: Any) -> dict[str, int]:
     return {} if size.columns and size.lines else {"ncols": 80, "nrows": 24}
 
 
+#: Seconds between the plain progress lines written when stderr is not a terminal.
+_PLAIN_PROGRESS_EVERY = 10.0
+
+
+class _PlainProgress:
+    """Progress for a log (stderr not a terminal), where a tqdm bar draws nothing.
+
+    ``update(steps)`` like tqdm's; every :data:`_PLAIN_PROGRESS_EVERY` seconds one line
+    ``simulate: 42 % (49,237 / 117,230 samples, 10.0 s)``, and a last ``100 %`` line when the run
+    finishes after having printed any.  A run shorter than the interval prints nothing: a short
+    simulation needs no progress report, and scripts that read stderr see no chatter.
+    """
+
+    def __init__(self, n_samples: int, stream: Any) -> None:
+        self._n, self._stream = n_samples, stream
+        self._done = 1  # sample 0 is the initial state
+        self._start = time.monotonic()
+        self._next = self._start + _PLAIN_PROGRESS_EVERY
+        self._printed = False
+
+    def update(self, steps: int) -> None:
+        self._done += steps
+        now = time.monotonic()
+        if now >= self._next or (self._printed and self._done >= self._n):
+            self._next = now + _PLAIN_PROGRESS_EVERY
+            self._printed = True
+            pct = 100 * self._done // self._n
+            print(f"simulate: {pct} % ({self._done:,} / {self._n:,} samples, "
+                  f"{now - self._start:.1f} s)", file=self._stream, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
 def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
           ecu_vrs: tuple[Any, Any], lay: _Layout, base: int, row: int, n: int, h: float,
           progress: bool) -> None:
-    """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress bar."""
+    """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress report."""
     e_set, e_step, e_get, ec = e.set_real, e.do_step, e.get_real, e.component
     c_set, c_step, c_get, cc = c.set_real, c.do_step, c.get_real, c.component
     e_in, e_out = (_addr(a) for a in eng_vrs)
@@ -305,12 +341,14 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
     nc_in, nc_out = len(ecu_vrs[0]), len(ecu_vrs[1])
     off_e_out, off_c_in, off_c_out = lay.off_engine_out, lay.off_ecu_in, lay.off_ecu_out
     steps = n - 1
-    bar = None
-    if progress:
+    bar: Any = None
+    if progress and not sys.stderr.isatty():
+        bar = _PlainProgress(n, sys.stderr)
+    elif progress:
         from tqdm import tqdm
 
         bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr,
-                   disable=not sys.stderr.isatty(), **_bar_size(sys.stderr))
+                   **_bar_size(sys.stderr))
     chunk = 2000 if bar is not None else max(steps, 1)
     warn = FMI2_WARNING
     try:

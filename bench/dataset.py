@@ -20,6 +20,7 @@ import json
 import os
 import tempfile
 import types
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +35,8 @@ __all__ = ["Dataset", "read_dataset", "check_output_path", "FORMATS", "METADATA_
 FORMATS: tuple[str, ...] = (".csv", ".parquet")
 METADATA_KEY = "enginebench-metadata"
 _CSV_PREFIX = f"# {METADATA_KEY}: "
+# numpy's loadtxt on a file without rows ("Empty input file" before numpy 1.23)
+_NO_ROWS_WARNING = r"(loadtxt: input contained no data|Empty input file)"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -238,7 +241,8 @@ def read_dataset(path: str | Path) -> Dataset:
     Raises
     ------
     OutputError
-        Missing file, unknown extension, or not an enginebench dataset.
+        Missing file, unknown extension, not an enginebench dataset, or a file without channels
+        (no channel row).  A file with channels but no rows gives ``n_samples == 0``.
     """
     p = Path(path)
     suffix = p.suffix.lower()
@@ -259,8 +263,14 @@ def _read_csv(p: Path) -> Dataset:
         if not first.startswith(_CSV_PREFIX):
             raise ValueError(f"first line does not start with {_CSV_PREFIX.strip()!r}")
         metadata = json.loads(first[len(_CSV_PREFIX):])
-        channels = tuple(fh.readline().rstrip("\n").split(","))
-        data = np.loadtxt(fh, delimiter=",", dtype=np.float64, ndmin=2)
+        header = fh.readline().rstrip("\r\n")
+        if not header.strip():
+            raise OutputError(f"{p}: no channel row after the metadata line (an empty dataset)")
+        channels = tuple(header.split(","))
+        with warnings.catch_warnings():
+            # a header-only file is an empty dataset (n_samples = 0), not a problem to warn of
+            warnings.filterwarnings("ignore", message=_NO_ROWS_WARNING, category=UserWarning)
+            data = np.loadtxt(fh, delimiter=",", dtype=np.float64, ndmin=2)
     if data.size == 0:
         data = data.reshape(0, len(channels))
     return Dataset(channels=channels, data=data, metadata=metadata)
@@ -274,6 +284,7 @@ def _read_parquet(p: Path) -> Dataset:
     if raw is None:
         raise KeyError(f"no {METADATA_KEY!r} in the parquet schema metadata")
     channels = tuple(table.column_names)
-    data = np.column_stack([table.column(c).to_numpy() for c in channels]) if channels else \
-        np.empty((table.num_rows, 0))
+    if not channels:
+        raise OutputError(f"{p}: no channels (an empty dataset)")
+    data = np.column_stack([table.column(c).to_numpy() for c in channels])
     return Dataset(channels=channels, data=data, metadata=json.loads(raw))

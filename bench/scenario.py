@@ -27,7 +27,8 @@ from .faults import INJECTION_MODES, AfrSensorBias, Fault, InjectorClog
 from .schema import REQUIRED, Choice, Field, Section, compose, markdown_tables, validate
 
 __all__ = ["EcuSettings", "EngineSettings", "Scenario", "SCENARIO_SCHEMA", "load_scenario",
-           "parse_scenario", "default_scenario", "schema_markdown", "DEFAULT_SCENARIO_NAME"]
+           "parse_scenario", "default_scenario", "schema_markdown", "DEFAULT_SCENARIO_NAME",
+           "NAME_PATTERN"]
 
 DEFAULT_SCENARIO_NAME = "default_scenario.yaml"
 
@@ -260,7 +261,8 @@ PROFILE_CHOICE = Choice(
 def _timing_fields() -> tuple[Field, ...]:
     return (
         Field(name="onset", type="float", default=0.0, minimum=0.0,
-              description="start of the fault [s]"),
+              description="start of the fault [s]; at most the last sample's time, "
+                          "(samples - 1) x sample_time"),
         Field(name="ramp", type="float", default=0.0, minimum=0.0,
               description="linear ramp from nominal to full size [s]"),
         Field(name="duration", type="float", default=0.0, minimum=0.0,
@@ -344,12 +346,19 @@ ENGINE_SECTION = Section(
         _opt("T_amb", "float", "ambient temperature [°C] [25]", minimum=-40.0, maximum=50.0),
     ))
 
+#: A scenario name is a file stem (``enginebench-out/<name>.csv``): no path separator, no
+#: ``..``, no hidden file, no leading ``-`` that a shell command would read as an option.
+NAME_PATTERN = r"[A-Za-z0-9_][A-Za-z0-9._-]{0,63}"
+NAME_PATTERN_TEXT = "1 to 64 ASCII letters, digits, `_`, `-` or `.`, not starting with `.` or `-`"
+
 SCENARIO_SCHEMA = Section(
     name="scenario",
     description="Top level of a scenario file. Give `duration` or `samples` (not both); the "
                 "identification profile defaults to the paper's 117,230 samples.",
     fields=(
-        Field(name="name", type="str", description="scenario name (dataset file stem)"),
+        Field(name="name", type="str", pattern=NAME_PATTERN, pattern_text=NAME_PATTERN_TEXT,
+              description="scenario name: the stem of the default dataset file "
+                          "`enginebench-out/<name>.csv`, so never a path"),
         Field(name="seed", type="int", default=0, minimum=0,
               description="seed of every random stream (excitation inputs, sensor noise)"),
         Field(name="duration", type="float", default=None, minimum=0.0, exclusive_minimum=True,
@@ -414,6 +423,14 @@ def _build(values: Mapping[str, Any], text: str, source: str, v: Any) -> Scenari
     for i, kind in enumerate(kinds):
         if kind in kinds[:i]:
             raise v.error(f"at most one fault of each kind; '{kind}' appears twice", f"faults[{i}]")
+    # a fault starting after the last recorded sample (t = (samples - 1) h) never shows
+    t_last = (samples - 1) * h
+    for i, fault in enumerate(faults):
+        if fault.onset > t_last + 1e-9 * max(1.0, t_last):
+            raise v.error(f"the fault starts after the end of the run: onset must be <= "
+                          f"{t_last:.6g} s, the last sample of the {samples * h:.6g} s run "
+                          f"({samples} samples of {h:g} s from t = 0); got {fault.onset:g}",
+                          f"faults[{i}].onset")
     sections = {k: val for k, val in values.items() if k not in _BENCH_KEYS}
     return Scenario(name=values["name"], seed=values["seed"], sample_time=h, samples=samples,
                     profile=profile, ecu=values["ecu"], engine=engine, faults=tuple(faults),

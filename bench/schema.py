@@ -14,6 +14,7 @@ top-level keys stay errors unless registered that way.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -76,6 +77,11 @@ class Field:
         For ``mapping`` and ``list`` fields.
     min_items, max_items : int
         Bounds on the length of a ``list`` / ``float_list``.
+    pattern : str, optional
+        For ``str`` fields: a regular expression the whole value must match.
+    pattern_text : str
+        What ``pattern`` allows, in words (the error message and the README's Allowed column);
+        required with ``pattern``.
     """
 
     name: str
@@ -90,12 +96,21 @@ class Field:
     schema: Section | Choice | None = None
     min_items: int = 0
     max_items: int | None = None
+    pattern: str | None = None
+    pattern_text: str = ""
 
     def __post_init__(self) -> None:
         if self.type not in _TYPES:
             raise ValueError(f"Field {self.name!r}: type must be one of {_TYPES}; got {self.type!r}")
         if self.type in ("mapping", "list") and self.schema is None:
             raise ValueError(f"Field {self.name!r}: a {self.type} field needs a schema")
+        if self.pattern is not None:
+            if self.type != "str":
+                raise ValueError(f"Field {self.name!r}: pattern is for str fields; got type "
+                                 f"{self.type!r}")
+            if not self.pattern_text:
+                raise ValueError(f"Field {self.name!r}: a pattern needs a pattern_text")
+            re.compile(self.pattern)
 
     @property
     def required(self) -> bool:
@@ -105,6 +120,8 @@ class Field:
         """The allowed values or range as text (for messages and the README)."""
         if self.choices is not None:
             return ", ".join(_fmt(c) for c in self.choices)
+        if self.pattern is not None:
+            return self.pattern_text
         parts = []
         if self.minimum is not None:
             parts.append(("> " if self.exclusive_minimum else ">= ") + _fmt(self.minimum))
@@ -345,6 +362,9 @@ class _Walker:
         if f.choices is not None and value not in f.choices:
             raise self.fail(f"invalid value {node.value!r}; allowed values: {f.range_text()}",
                             node, field_path)
+        if f.pattern is not None and re.fullmatch(f.pattern, value) is None:
+            raise self.fail(f"invalid value {node.value!r}: must be {f.pattern_text}", node,
+                            field_path)
         if type_ in ("int", "float"):
             low_bad = f.minimum is not None and (value <= f.minimum if f.exclusive_minimum
                                                  else value < f.minimum)

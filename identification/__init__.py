@@ -21,6 +21,7 @@ from ._errors import (
     ModelFileError,
 )
 from ._filter import lti_states
+from ._fit import fit_percent
 from ._delays import DelayResult, LagTest, advance_inputs, estimate_delays
 from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
@@ -35,6 +36,7 @@ __all__ = [
     "Basis",
     "FunctionTerm",
     "InnovationsModel",
+    "fit_percent",
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "MonomialTerm",

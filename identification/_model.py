@@ -309,7 +309,8 @@ class InnovationsModel:
         (n_samples, p) ndarray
             Row t predicts y(t) from outputs up to t - horizon and all inputs up
             to t.  The first ``horizon - 1`` rows (no data yet) hold the
-            simulation from ``x0``.
+            simulation from ``x0``; so a horizon of at least ``n_samples``
+            gives the simulation (``horizon=inf``) on every row.
 
         Notes
         -----
@@ -324,15 +325,19 @@ class InnovationsModel:
         base = sim @ self.H.T + w @ self.A.T + self.output_offset
         if horizon == math.inf:
             return base
-        if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
+        if not (isinstance(horizon, (int, np.integer)) and not isinstance(horizon, bool)
+                and horizon >= 1):
             raise IdentificationError(f"horizon must be an integer >= 1 or inf; got {horizon!r}")
         y_arr, _ = self.check_data(y, u)
+        k, n = int(horizon), w.shape[0]
+        if k >= n:
+            # Row t corrects by the state difference of row t - k + 1; for k >= n that is at most
+            # row 0 (k = n), where the predictor and the simulation both start from x0.
+            return base
         x = self.predictor_states(y_arr, w, x0)
-        k = int(horizon)
         gain = self.H @ np.linalg.matrix_power(self.Phi, k - 1)
-        diff = x - sim
         out = base.copy()
-        out[k - 1:] += diff[: diff.shape[0] - (k - 1)] @ gain.T
+        out[k - 1:] += (x - sim)[: n - k + 1] @ gain.T
         return out
 
     def simulate(self, u: np.ndarray, *, rng: None | int | np.random.Generator = None,
@@ -477,6 +482,9 @@ class InnovationsModel:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as versioned JSON, atomically (temp file, then rename).
 
+        The file keeps the mode of the file it replaces, else gets 0666 minus the umask, as
+        ``open`` would give it (and as the bench writes datasets).
+
         Returns
         -------
         pathlib.Path
@@ -492,10 +500,14 @@ class InnovationsModel:
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(text)
+            os.chmod(tmp, _file_mode(path))  # mkstemp makes 0600; give the usual mode
             os.replace(tmp, path)
-        except BaseException:
+        except BaseException as exc:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+            if isinstance(exc, OSError):
+                raise ModelFileError(f"cannot write model file {path}: "
+                                     f"{exc.strerror or exc}") from None
             raise
         return path
 
@@ -512,6 +524,19 @@ class InnovationsModel:
         except json.JSONDecodeError as exc:
             raise ModelFileError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
         return cls.from_dict(data, source=str(path))
+
+
+def _file_mode(path: Path) -> int:
+    """The existing file's mode, else 0666 minus the umask (what ``open`` would give).
+
+    The same rule as the bench's dataset writer, which this package must not import.
+    """
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
 
 def _jsonable(obj: Any) -> Any:

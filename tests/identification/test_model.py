@@ -88,6 +88,27 @@ def test_k_step_prediction_matches_brute_force(data, k):
     np.testing.assert_allclose(pred[: k - 1], sim[: k - 1], rtol=1e-12)
 
 
+@pytest.mark.parametrize("k", [20, 39, 40, 41, 42, 60, 78, 79, 80, 81, 500])
+def test_horizon_near_and_beyond_the_record_matches_brute_force(data, k):
+    # a short record (n = 40): horizons from n/2 to past 2n, where n < k < 2n once crashed
+    y, u = data[0][:40], data[1][:40]
+    mdl = _model()
+    w = mdl.model_inputs(u)
+    xs, _ = _loop_states(mdl, y, w)
+    pred = mdl.predict(y, u, horizon=k)
+    sim = mdl.predict(y, u, horizon=math.inf)
+    assert pred.shape == (40, 2)
+    for t in range(k - 1, 40):
+        x = xs[t - k + 1].copy()
+        for s in range(t - k + 1, t):
+            x = mdl.Phi @ x + mdl.G @ w[s]
+        np.testing.assert_allclose(pred[t], mdl.H @ x + mdl.A @ w[t] + mdl.output_offset,
+                                   rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(pred[: k - 1], sim[: k - 1], rtol=1e-12)
+    if k >= 40:  # no output k samples back on any row: the simulation, exactly
+        np.testing.assert_array_equal(pred, sim)
+
+
 def test_infinite_horizon_is_noise_free_simulation(data):
     _, u = data
     mdl = _model()
@@ -105,6 +126,13 @@ def test_bad_horizon_rejected(data):
     y, u = data
     with pytest.raises(IdentificationError, match="horizon"):
         _model().predict(y, u, horizon=0)
+
+
+@pytest.mark.parametrize("horizon", [True, 2.0, -1])
+def test_horizon_must_be_an_int_not_a_bool_or_float(data, horizon):
+    y, u = data
+    with pytest.raises(IdentificationError, match="horizon must be an integer >= 1 or inf"):
+        _model().predict(y, u, horizon=horizon)
 
 
 def test_save_load_round_trip_is_exact(tmp_path):

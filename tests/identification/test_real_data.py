@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from identification import identify
+from identification import fit_percent, identify
 
 DAISY = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "daisy"
 
@@ -26,12 +26,6 @@ CASES = [
     ("dryer2", [1, 2, 3], [4, 5, 6], 600),
     ("steamgen", [1, 2, 3, 4], [5, 6, 7, 8], 6000),
 ]
-
-
-def _fit_percent(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
-    """MATLAB ``compare`` NRMSE fit, per column."""
-    return 100.0 * (1.0 - np.linalg.norm(y - y_hat, axis=0)
-                    / np.linalg.norm(y - y.mean(axis=0), axis=0))
 
 
 @pytest.mark.parametrize("name, ucols, ycols, n_train", CASES, ids=[c[0] for c in CASES])
@@ -46,8 +40,8 @@ def test_one_step_prediction_beats_persistence_on_held_out_data(name, ucols, yco
     model = res.model
     pred = model.predict(y, u, horizon=1)[n_train:]
     held = y[n_train:]
-    fit_model = _fit_percent(held[1:], pred[1:])
-    fit_naive = _fit_percent(held[1:], held[:-1])
+    fit_model = fit_percent(held[1:], pred[1:])
+    fit_naive = fit_percent(held[1:], held[:-1])
     assert np.all(fit_model > fit_naive), (fit_model, fit_naive)
     # the innovation covariance is the right scale for the held-out one-step errors: within
     # a factor 3 (measured: dryer2 2.15 / 1.60 / 0.69, steamgen 0.99 to 1.21 -- real plants

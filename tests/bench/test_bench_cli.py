@@ -218,7 +218,6 @@ def test_progress_bar_is_drawn_on_a_terminal(tmp_path: Path, rows: int, columns:
     assert "wrote p.csv" in screen
 
 
-@pytest.mark.slow
 def test_no_arguments_runs_the_embedded_default(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.chdir(tmp_path)

@@ -8,6 +8,7 @@ CLI prints one line ``enginebench: error: ...`` and exits 2.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -19,7 +20,7 @@ from .dataset import Dataset, check_writable, read_dataset
 if TYPE_CHECKING:
     from identification import InnovationsModel
 
-__all__ = ["positive_int", "probability", "split_names", "sample_time_of", "check_model_path",
+__all__ = ["positive_int", "nonnegative_int", "positive_float", "probability", "split_names", "sample_time_of", "check_model_path",
            "load_model", "add_data_check_options", "require_samples", "check_time_steps",
            "read_model_data", "SAMPLE_TIME_RTOL"]
 
@@ -28,26 +29,35 @@ __all__ = ["positive_int", "probability", "split_names", "sample_time_of", "chec
 SAMPLE_TIME_RTOL = 1e-6
 
 
-def positive_int(text: str, expected: str = "a positive integer") -> int:
-    """argparse type: an integer >= 1 (``expected`` words the error message)."""
+def _number(text: str, kind: type, ok, expected: str) -> int | float:
+    """``kind(text)`` if it converts and ``ok(value)`` holds, else an argparse type error."""
     try:
-        v = int(text)
+        v = kind(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected {expected}; got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected {expected}; got {v}")
+    if not ok(v):
+        raise argparse.ArgumentTypeError(f"expected {expected}; got {text.strip()}")
     return v
+
+
+def positive_int(text: str, expected: str = "a positive integer") -> int:
+    """argparse type: an integer >= 1 (``expected`` words the error message)."""
+    return _number(text, int, lambda v: v >= 1, expected)
+
+
+def nonnegative_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    return _number(text, int, lambda v: v >= 0, "an integer >= 0")
 
 
 def probability(text: str) -> float:
     """argparse type: a number in (0, 1)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1); got {text!r}") from None
-    if not 0 < v < 1:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1); got {v}")
-    return v
+    return _number(text, float, lambda v: 0 < v < 1, "a number in (0, 1)")
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    return _number(text, float, lambda v: math.isfinite(v) and v > 0, "a positive number")
 
 
 def split_names(text: str, option: str, error: type[Exception]) -> list[str]:

@@ -1,13 +1,9 @@
 """The ``enginebench`` command line: one module per subcommand.
 
 Each module in :data:`COMMANDS` exposes ``NAME``, ``add_parser(subparsers)`` and
-``run(args) -> int``; adding ``identify``, ``predict``, ``monitor`` or ``theory`` is one more module
-and one more entry here.  A module may also declare ``SCENARIO_FIELDS`` (a tuple of
-:class:`bench.schema.Field`): the top-level scenario sections it reads (``identification:``,
-``monitoring:``, ``expect:``).  :func:`scenario_schema` registers them all, and every command
-loads scenarios with that schema (``args.schema``), so a section is valid everywhere once one
-command declares it, and unknown sections stay errors.  With no arguments the CLI runs the main job on its embedded default
-(:func:`bench.cmd_simulate.default_job`).
+``run(args) -> int``; a new command is one more module and one more entry here.  Commands parse,
+call and print: the numbers and their serialisation belong to the packages' result objects.  With
+no arguments the CLI runs the main job on its embedded default (:func:`bench.cmd_simulate.default_job`).
 
 Every user mistake (:class:`~bench.errors.BenchError`, including argument errors) prints one line
 ``enginebench: error: ...`` on stderr and exits with status 2, without a traceback.  A reader of
@@ -24,11 +20,9 @@ from types import ModuleType
 
 from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_simulate, cmd_theory
 from ._cmdutil import positive_int
-from .errors import BenchError
-from .scenario import SCENARIO_SCHEMA
-from .schema import Section
+from .errors import BenchError, FmuBuildError
 
-__all__ = ["COMMANDS", "build_parser", "main", "scenario_schema", "UsageError",
+__all__ = ["COMMANDS", "build_parser", "main", "UsageError",
            "DEFAULT_THREADS", "THREADS_ENV"]
 
 PROG = "enginebench"
@@ -61,12 +55,6 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def scenario_schema() -> Section:
-    """:data:`bench.scenario.SCENARIO_SCHEMA` plus every command's ``SCENARIO_FIELDS``."""
-    extra = [f for module in COMMANDS for f in getattr(module, "SCENARIO_FIELDS", ())]
-    return SCENARIO_SCHEMA.with_fields(*extra)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :data:`COMMANDS`."""
     parser = _Parser(prog=PROG, description="FMU test bench for engine identification and fault "
@@ -79,7 +67,6 @@ def build_parser() -> argparse.ArgumentParser:
         if p is not None:  # also after the command; SUPPRESS keeps a value given before it
             p.add_argument("--threads", type=positive_int, metavar="N",
                            default=argparse.SUPPRESS, help=_THREADS_HELP)
-    parser.set_defaults(schema=scenario_schema())
     return parser
 
 
@@ -134,7 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         if not args_list:
-            status = _run_with_threads(lambda: cmd_simulate.default_job(scenario_schema()), None)
+            status = _run_with_threads(cmd_simulate.default_job, None)
         else:
             args = build_parser().parse_args(args_list)
             if args.command is None:
@@ -142,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             status = _run_with_threads(lambda: args.run(args), args.threads)
         sys.stdout.flush()  # a reader gone early shows here, not in the interpreter's last flush
         return status
-    except BenchError as exc:
+    except (BenchError, FmuBuildError) as exc:
         message = " ".join(str(exc).split())
         print(f"{PROG}: error: {message}", file=sys.stderr)
         return 2

@@ -34,7 +34,7 @@ from ._cmdutil import (
     split_names,
 )
 from .dataset import Dataset, read_dataset
-from .errors import BenchError
+from .errors import ModelCommandError
 
 if TYPE_CHECKING:
     from identification import IdentificationResult
@@ -49,10 +49,6 @@ DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
 #: for every start of the CLI; tests/bench/test_cli_identify_scenario_defects.py checks the two
 #: agree.
 SELECTION_BUDGET = 20_000
-
-
-class ModelCommandError(BenchError, ValueError):
-    """A user mistake in ``identify`` / ``predict`` (bad option, data the model cannot use)."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -47,7 +47,7 @@ from ._cmdutil import (
     sample_time_of,
 )
 from .dataset import Dataset, check_output_path
-from .errors import BenchError
+from .errors import MonitorCommandError
 from .faults import RecordedFaults, recorded_faults
 
 __all__ = ["NAME", "add_parser", "run", "MonitorCommandError"]
@@ -57,10 +57,6 @@ NAME = "monitor"
 CALIBRATION_LEVEL = 1e-3
 #: Alarm episodes listed per statistic in the text summary (the JSON has all).
 EPISODES_SHOWN = 5
-
-
-class MonitorCommandError(BenchError, ValueError):
-    """A user mistake in ``monitor`` / ``theory`` (bad fault spec, data the model cannot use)."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -171,14 +167,14 @@ def _score(model, options: _Options, ds: Dataset, y: np.ndarray, u: np.ndarray, 
         raise MonitorCommandError(f"{path}: {exc}") from None
 
 
-def _faults_of(ds: Dataset, onset_option: float | str | None, schema) -> RecordedFaults:
+def _faults_of(ds: Dataset, onset_option: float | str | None) -> RecordedFaults:
     """The data's fault schedule: ``--onset`` if given, else the dataset's own record."""
     if onset_option == "none":
         return RecordedFaults(known=True, onset=None, description="no fault (--onset none)")
     if onset_option is not None:
         return RecordedFaults(known=True, onset=float(onset_option),
                               description=f"a fault from {onset_option:g} s (--onset)")
-    return recorded_faults(ds.metadata, ds.channels, ds.column, schema=schema)
+    return recorded_faults(ds.metadata, ds.channels, ds.column)
 
 
 def _calibration(model, options: _Options, args: argparse.Namespace):
@@ -191,7 +187,7 @@ def _calibration(model, options: _Options, args: argparse.Namespace):
         return None
     ds, y, u = read_model_data(model, args.calibrate, MonitorCommandError,
                                ignore_sample_time=args.ignore_sample_time)
-    schedule = recorded_faults(ds.metadata, ds.channels, ds.column, schema=args.schema)
+    schedule = recorded_faults(ds.metadata, ds.channels, ds.column)
     if schedule.known and not schedule.fault_free:
         raise MonitorCommandError(f"--calibrate {args.calibrate}: expected fault-free data; its "
                                   f"record says {schedule.description}")
@@ -229,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         thresholds = None
     res = _score(model, options, ds, y, u, args.data, thresholds)
-    schedule = _faults_of(ds, args.onset, args.schema)
+    schedule = _faults_of(ds, args.onset)
     try:
         assessments = res.assess(schedule.onset)
     except MonitoringError as exc:

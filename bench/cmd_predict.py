@@ -26,22 +26,12 @@ import numpy as np
 
 from ._cmdutil import (add_data_check_options, load_model, positive_int, read_model_data,
                        sample_time_of)
-from .cmd_identify import ModelCommandError
+from .errors import ModelCommandError
 from .dataset import Dataset, check_output_path
 
 __all__ = ["NAME", "add_parser", "run", "parse_horizon", "poor_fit_note"]
 
 NAME = "predict"
-
-
-def __getattr__(name: str):
-    # fit_percent moved to identification; still importable from here, but only on demand:
-    # importing the identification package takes about a second, too long for every CLI start
-    if name == "fit_percent":
-        from identification import fit_percent
-
-        return fit_percent
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def parse_horizon(text: str) -> int | float:

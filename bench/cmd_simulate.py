@@ -15,8 +15,7 @@ from pathlib import Path
 
 from .dataset import FORMATS, check_output_path
 from .errors import FmuBuildError, OutputError
-from .scenario import SCENARIO_SCHEMA, Scenario, default_scenario, load_scenario
-from .schema import Section
+from .scenario import Scenario, default_scenario, load_scenario
 
 __all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR", "LARGE_CSV_BYTES",
            "estimated_csv_bytes"]
@@ -80,8 +79,8 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
     _warn_large_csv(output, scenario.samples, len(CHANNELS))
     try:
         engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
-    except fmus.FmuBuildError as exc:
-        raise FmuBuildError(f"cannot build the FMUs: {exc}") from None
+    except FmuBuildError as exc:
+        raise FmuBuildError(f"cannot build the FMUs: {exc}") from None  # the same class, context added
     data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
                     command=shlex.join(["enginebench", *sys.argv[1:]]))
     if default:
@@ -105,13 +104,13 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
 
 def run(args: argparse.Namespace) -> int:
     """Run ``simulate`` with parsed ``args``."""
-    scenario = load_scenario(args.scenario, schema=args.schema)
+    scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     return _simulate(scenario, Path(args.output) if args.output else None, args.progress,
                      as_json=args.json)
 
 
-def default_job(schema: Section = SCENARIO_SCHEMA) -> int:
+def default_job() -> int:
     """The CLI with no arguments: the embedded default scenario to ``enginebench-out/``."""
-    return _simulate(default_scenario(schema=schema), None, True)  # bar, or a line every 10 s
+    return _simulate(default_scenario(), None, True)  # bar, or a line every 10 s

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .cmd_monitor import MonitorCommandError
+from .errors import MonitorCommandError
 
 __all__ = ["NAME", "add_parser", "run", "parse_matrix"]
 
@@ -111,10 +111,7 @@ def run(args: argparse.Namespace) -> int:
         raise _bad("--delta, --info", f"a fault detectable within {MAX_SAMPLES:.0e} samples",
                    f"delta_s = {ds:g}") from None
     if args.json:
-        print(json.dumps({"delta_s": res.delta_s, "slope": res.slope, "df": res.df,
-                          "threshold": res.threshold, "alpha": res.alpha, "power": res.power,
-                          "n_samples": res.n_samples, "achieved_power": res.achieved_power,
-                          "mean_path": res.mean_path}, indent=1))
+        print(json.dumps(res.to_json_dict(), indent=1, allow_nan=False))
     else:
         print(res.summary())
     return 0

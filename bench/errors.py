@@ -1,10 +1,15 @@
 """Exceptions and warnings of the bench (co-simulation, scenarios, CLI).
 
 :class:`BenchError` and its subclasses are user mistakes or environment
-problems that the CLI reports on one line with exit status 2.
+problems that the CLI reports on one line with exit status 2, and so is
+:class:`fmus.FmuBuildError` (re-exported here).
 """
 
 from __future__ import annotations
+
+# One build error for the whole project: the FMU builder's own (fmus cannot import bench).  The
+# CLI reports it like a BenchError, on one line with status 2.
+from fmus import FmuBuildError
 
 __all__ = [
     "BenchError",
@@ -12,6 +17,8 @@ __all__ = [
     "FmiStatusError",
     "FmuBuildError",
     "OutputError",
+    "ModelCommandError",
+    "MonitorCommandError",
     "BenchWarning",
 ]
 
@@ -57,12 +64,16 @@ class FmiStatusError(BenchError, RuntimeError):
         self.detail = detail
 
 
-class FmuBuildError(BenchError, RuntimeError):
-    """The FMU could not be compiled or packed."""
-
-
 class OutputError(BenchError, OSError):
     """An output path that cannot be written."""
+
+
+class ModelCommandError(BenchError, ValueError):
+    """A user mistake in ``identify`` / ``predict`` (bad option, data the model cannot use)."""
+
+
+class MonitorCommandError(BenchError, ValueError):
+    """A user mistake in ``monitor`` / ``theory`` (bad fault spec, data the model cannot use)."""
 
 
 class BenchWarning(UserWarning):

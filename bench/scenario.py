@@ -5,10 +5,9 @@ excitation profile, the ECU calibration, the faults and how they are injected.  
 below (:data:`SCENARIO_SCHEMA`) are the single source of truth: the loader validates against them,
 and the README's schema section is generated from them (:func:`schema_markdown`).
 
-Later sections (``identification:``, ``monitoring:``, ``expect:``) are registered by passing
-``SCENARIO_SCHEMA.with_fields(Field(name=..., type="mapping", schema=Section(...)))`` as ``schema``
-to :func:`load_scenario` (the CLI does this for every command module's ``SCENARIO_FIELDS``, see
-:mod:`bench.cli`); their validated values land in :attr:`Scenario.sections`.
+More top-level sections are declared by passing ``SCENARIO_SCHEMA.with_fields(Field(name=...,
+type="mapping", schema=Section(...)))`` as ``schema`` to :func:`load_scenario`; their validated
+values land in :attr:`Scenario.sections`.
 """
 
 from __future__ import annotations
@@ -155,7 +154,7 @@ _ID = IdentificationProfile()
 IDENTIFICATION_SECTION = Section(
     name="profile identification", factory=IdentificationProfile,
     description="Warm idle, shuffled operating-point blocks with simultaneous independent "
-                "multi-level APRBS, then idle with tip-ins (engine-model.md §4). The last idle "
+                "multi-level APRBS, then idle with tip-ins (fmus/MODEL.md §4). The last idle "
                 "segment takes whatever time is left.",
     fields=(
         Field(name="idle_time", type="float", default=_ID.idle_time, minimum=0.0,

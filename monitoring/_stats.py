@@ -66,11 +66,6 @@ def quad_inv(U: np.ndarray, info: np.ndarray) -> np.ndarray:
     return out
 
 
-def cumulative(s: np.ndarray, info: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cumulative score ``U(t)`` (n, d) and information ``I(t)`` (n, d, d) including sample t."""
-    return np.cumsum(s, axis=0), np.cumsum(info, axis=0)
-
-
 def window_statistic(s: np.ndarray, info: np.ndarray, window: int) -> np.ndarray:
     """Sliding-window score statistic on samples ``t-L+1 .. t``.
 

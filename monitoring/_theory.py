@@ -84,6 +84,13 @@ class DetectionTime:
     achieved_power: float
     mean_path: float
 
+    def to_json_dict(self) -> dict:
+        """Every attribute (and ``slope``) as JSON-ready values."""
+        return {"delta_s": self.delta_s, "slope": self.slope, "df": self.df,
+                "threshold": self.threshold, "alpha": self.alpha, "power": self.power,
+                "n_samples": self.n_samples, "achieved_power": self.achieved_power,
+                "mean_path": self.mean_path}
+
     @property
     def slope(self) -> float:
         """Expected slope of ``W_U`` after the fault, ``delta_s``."""

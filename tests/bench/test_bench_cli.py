@@ -238,33 +238,3 @@ def test_no_arguments_in_a_directory_that_refuses_files(monkeypatch: pytest.Monk
     lines = cap.err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("enginebench: error: enginebench-out")
     assert cap.out == "" and not Path("/proc/enginebench-out").exists()
-
-
-def test_command_scenario_fields_register_sections(tmp_path: Path,
-                                                   monkeypatch: pytest.MonkeyPatch,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    """A command module's SCENARIO_FIELDS make its section valid for every command."""
-    import types
-
-    import bench.cli as cli
-    from bench.schema import Field, Section
-
-    scen = _write(tmp_path, SHORT + "monitoring:\n  window: 50\n")
-    out = tmp_path / "m.csv"
-    assert main(["simulate", str(scen), "-o", str(out)]) == 2
-    assert "unknown key 'monitoring'" in capsys.readouterr().err
-    fake = types.ModuleType("cmd_fake")
-    fake.NAME = "fake"
-    fake.add_parser = lambda sub: sub.add_parser("fake")
-    fake.run = lambda args: 0
-    fake.SCENARIO_FIELDS = (Field(name="monitoring", type="mapping", default=None,
-                                  description="monitor settings",
-                                  schema=Section(name="monitoring", fields=(
-                                      Field(name="window", type="int", minimum=1,
-                                            description="window"),))),)
-    monkeypatch.setattr(cli, "COMMANDS", cli.COMMANDS + (fake,))
-    assert main(["simulate", str(scen), "-o", str(out)]) == 0
-    assert out.exists()
-    bad = _write(tmp_path, SHORT + "monitoring:\n  window: 0\n", "bad.yaml")
-    assert main(["simulate", str(bad), "-o", str(tmp_path / "n.csv")]) == 2
-    assert ":7: field 'monitoring.window': out of range" in capsys.readouterr().err

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bench.cli import main
-from bench.cmd_predict import fit_percent
+from identification import fit_percent
 from bench.dataset import Dataset, read_dataset
 from identification import InnovationsModel
 from identification._testsystems import simulate_delayed_feedback, simulate_truth, truth_system

@@ -303,10 +303,15 @@ def test_model_file_keeps_the_mode_of_the_file_it_replaces(tmp_path):
 
 # ------------------------------------------------------------- 6. public fit_percent
 def test_fit_percent_is_public_and_the_cli_uses_it():
+    import inspect
+
     import bench.cmd_predict
 
     assert "fit_percent" in identification.__all__
-    assert bench.cmd_predict.fit_percent is identification.fit_percent
+    # the command computes nothing itself: no copy of the formula left in it
+    src = inspect.getsource(bench.cmd_predict)
+    assert "from identification import" in src and "fit_percent" in src
+    assert "np.linalg.norm" not in src
     y = np.array([[1.0, 0.0], [2.0, 1.0], [3.0, 0.0]])
     y_hat = np.array([[1.0, 1.0], [2.0, 1.0], [4.0, 1.0]])
     # column 0: ||y - y_hat|| = 1, ||y - mean|| = sqrt(2); column 1: sqrt(2) / sqrt(2/3)

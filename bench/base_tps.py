@@ -1,6 +1,6 @@
 """Base throttle for a target manifold pressure: the calibrated lookup table of the bench.
 
-The identification profile (engine-model.md §4) visits operating points given as (rpm, MAP); the
+The identification profile (fmus/MODEL.md §4) visits operating points given as (rpm, MAP); the
 dyno holds the rpm, and the throttle that gives the MAP comes from this table, interpolated
 bilinearly.  ``python -m bench.calibrate`` regenerates the table against the engine FMU (closed
 loop, noise off, steady state); paste its output here.

@@ -1,4 +1,4 @@
-"""Excitation profiles: the bench's input trajectories, vectorised (engine-model.md §4).
+"""Excitation profiles: the bench's input trajectories, vectorised (fmus/MODEL.md §4).
 
 A profile turns a frozen spec into an ``(n_samples, 5)`` array of the inputs in
 :data:`INPUT_NAMES`: throttle ``TPS`` [%], dyno ``rpm_setpoint`` [rpm], ``VIgnition`` [V], the spark

@@ -1,6 +1,6 @@
 """Fault schedules and their two injection methods.
 
-Faults (engine-model.md §2.4, the paper §VI-VII):
+Faults (fmus/MODEL.md §2.4, the paper §VI-VII):
 
 ``afr_sensor_bias``
     the UEGO reads ``afr_true + b`` (``size`` = b [AFR]).

@@ -1,7 +1,7 @@
 """Independent random streams of one scenario, all derived from its single integer seed.
 
 Every excitation input and the FMU's sensor noise get their own stream from
-``numpy.random.SeedSequence(seed).spawn(...)`` (engine-model.md §4: "separate seeds per input, and a
+``numpy.random.SeedSequence(seed).spawn(...)`` (fmus/MODEL.md §4.4: "separate seeds per input, and a
 separate seed for sensor noise"), so changing one input's design never shifts another's sequence.
 The order of :data:`STREAMS` is part of the data format: append new streams, never reorder.
 """

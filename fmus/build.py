@@ -47,9 +47,9 @@ _SOURCE_SUFFIXES = (".c", ".h")
 _DESCRIPTIONS = {
     "engine": "Mean-value model of a 5.3 L V8 (GM LM7) on a speed-controlled dyno: throttle, manifold, "
               "speed-density air, injector dead time, X-tau wall wetting, torque, exhaust transport "
-              "delay, UEGO, sensor noise and faults (engine-model.md 1).",
+              "delay, UEGO, sensor noise and faults (fmus/MODEL.md section 1).",
     "ecu": "Production-style closed-loop fuel and spark controller: MAF feed-forward, wall-wetting "
-           "compensation, STFT PI, LTFT block learn, dead-time table, base spark map (engine-model.md 2).",
+           "compensation, STFT PI, LTFT block learn, dead-time table, base spark map (fmus/MODEL.md section 2).",
 }
 
 # name -> (BaseUnit attributes); factor/offset convert to SI: value_SI = factor * value + offset

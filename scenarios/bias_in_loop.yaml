@@ -1,4 +1,4 @@
-# Identification data set of the paper: 117,230 samples at 10 ms, identification profile (engine-model.md §4).
+# Identification data set of the paper: 117,230 samples at 10 ms, identification profile (fmus/MODEL.md §4).
 # All identification scenarios share seed 2026, so excitation and sensor noise are identical and only
 # the fault differs.
 # afr sensor bias +0.2 from the start; the ECU regulates the biased reading (true afr 14.5).

@@ -1,4 +1,4 @@
-# Identification data set of the paper: 117,230 samples at 10 ms, identification profile (engine-model.md §4).
+# Identification data set of the paper: 117,230 samples at 10 ms, identification profile (fmus/MODEL.md §4).
 # All identification scenarios share seed 2026, so excitation and sensor noise are identical and only
 # the fault differs.
 # the paper's method (§VII): nominal simulation, then the recorded fpw divided by gamma = 0.7.

@@ -1,4 +1,4 @@
-# +20 % fuel step at 10 s in closed loop (engine-model.md §5 check 9), noise off.
+# +20 % fuel step at 10 s in closed loop (fmus/MODEL.md §5.9), noise off.
 name: fuel_step_short
 seed: 1
 sample_time: 0.01

@@ -4,7 +4,7 @@
  * One place checks every argument (NULL pointers, unknown value references, wrong
  * variable kind, setting a non-tunable parameter after initialisation, calls in the
  * wrong state) and reports it through the environment's logger with fmi2Error, in the
- * spirit of modelica/Reference-FMUs fmi2Functions.c (engine-model.md [S21]).
+ * spirit of modelica/Reference-FMUs fmi2Functions.c (fmus/MODEL.md [S21]).
  * Optional capabilities that the modelDescription declares false (FMU state,
  * directional derivatives, input interpolation, asynchronous steps) return fmi2Error
  * with a logged explanation.

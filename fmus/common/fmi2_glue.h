@@ -1,7 +1,7 @@
 /*
  * fmi2_glue.h - generic FMI 2.0 co-simulation glue shared by the engine and ecu FMUs.
  *
- * Layout follows modelica/Reference-FMUs (engine-model.md [S21], style.md): the glue
+ * Layout follows modelica/Reference-FMUs (fmus/MODEL.md [S21]): the glue
  * (fmi2_glue.c) implements every fmi2* entry point, the state machine and all argument
  * checks once; each FMU provides a variable table generated from its variables.h
  * X-macro file plus four model hooks (reset, exit-initialisation, step, free).

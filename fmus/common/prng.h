@@ -1,5 +1,5 @@
 /*
- * prng.h - deterministic sensor-noise generator (engine-model.md 1.8, 5.20: identical seeds
+ * prng.h - deterministic sensor-noise generator (fmus/MODEL.md sections 1.8, 5.20: identical seeds
  * give bit-identical outputs). xoshiro256** seeded through splitmix64 (Blackman & Vigna),
  * normal deviates by the Box-Muller transform, both written from the published algorithms.
  */

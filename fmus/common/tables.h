@@ -3,7 +3,7 @@
  * engine (plant) and the ecu (controller) both start from. Where the two deliberately differ,
  * a parameter says so, not a second copy of a table: the plant's dead time is deadtime_scale x
  * the Bosch table (1.4), its wall wetting wallwet_X / wallwet_tau x the tables, the ECU's
- * compensation wallwet_X_factor x the tables (1.5). Section numbers: engine-model.md.
+ * compensation wallwet_X_factor x the tables (1.5). Section numbers: fmus/MODEL.md.
  * Static inline: each FMU compiles its own copy, and a helper one model does not use costs nothing.
  */
 #ifndef ENGINEBENCH_TABLES_H

@@ -1,6 +1,6 @@
 /*
  * config.h - ecu FMU (production-style closed-loop fuel and spark controller): identity,
- * value references and calibration constants. Sections refer to engine-model.md.
+ * value references and calibration constants. Sections refer to fmus/MODEL.md.
  */
 #ifndef ECU_CONFIG_H
 #define ECU_CONFIG_H

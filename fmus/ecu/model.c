@@ -1,5 +1,5 @@
 /*
- * model.c - ecu FMU: a production-style 10 ms fuel and spark task (engine-model.md 2).
+ * model.c - ecu FMU: a production-style 10 ms fuel and spark task (fmus/MODEL.md section 2).
  *
  *   2.1 MAF feed-forward  m_air,cyl = mdot_cyl,est 120/(N n_cyl). mdot_cyl,est comes from the
  *       ECU's manifold observer dp/dt = (R T_m/V_m)(maf - k(N, p) p), mdot_cyl,est = k(N, p) p with
@@ -15,7 +15,7 @@
  *   2.3 LTFT: rpm x MAP block-learn table absorbing the STFT with time constant ltft_tau,
  *       bumpless transfer so the product (1+stft)(1+ltft) is unchanged by learning.
  *   Total trim (1+stft)(1+ltft)-1 clamped to +-trim_limit; closed_loop = false holds both trims at 0.
- *   Spark: MBT estimate (S3 Crossley & Cook) minus an idle torque reserve (~10 deg) and a
+ *   2.5 Spark: MBT estimate (S3 Crossley & Cook) minus an idle torque reserve (~10 deg) and a
  *   knock retard near WOT, plus SA_offset.
  */
 #include <math.h>

@@ -1,6 +1,6 @@
 /*
  * config.h - engine FMU (mean-value model of a 5.3 L V8, GM LM7): identity, value
- * references and model constants. Section numbers refer to /work/shared/design/engine-model.md.
+ * references and model constants. Section numbers refer to fmus/MODEL.md.
  */
 #ifndef ENGINE_CONFIG_H
 #define ENGINE_CONFIG_H

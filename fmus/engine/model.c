@@ -1,7 +1,7 @@
 /*
  * model.c - engine FMU: mean-value model of the 5.3 L V8 on a speed-controlled dyno.
  *
- * Equations follow /work/shared/design/engine-model.md:
+ * Equations follow fmus/MODEL.md (the numbers below are its sections):
  *   1.2 compressible throttle (choked / subsonic / linear segment above Pi = 0.97 / reverse flow)
  *       plus an idle-air bypass;
  *   1.3 isothermal manifold filling and speed-density air charge eta_v = eta_p(p_m) eta_N(N);

@@ -3,7 +3,7 @@
  * VAR(type, name, valueReference, causality, variability, initial, start, unit, description)
  * Names/units follow fmus/INTERFACE.md; variables marked (added) are extras for tests/diagnostics.
  * Parsed by fmus/build.py: one VAR per line, description in double quotes without '"' inside. */
-VAR(Real, TPS, 1, input, continuous, exact, 0.0, "%", "throttle position 0..100 (engine-model.md 1.2)")
+VAR(Real, TPS, 1, input, continuous, exact, 0.0, "%", "throttle position 0..100 (fmus/MODEL.md section 1.2)")
 VAR(Real, fpw, 2, input, continuous, exact, 4.0, "ms", "injector pulse width commanded by the ECU (1.4)")
 VAR(Real, SA, 3, input, continuous, exact, 22.0, "deg", "spark advance BTDC commanded by the ECU (1.6)")
 VAR(Real, VIgnition, 4, input, continuous, exact, 14.0, "V", "battery/ignition voltage, sets the injector dead time (1.4)")

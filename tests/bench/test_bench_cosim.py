@@ -1,4 +1,4 @@
-"""The coupled bench (engine + ECU FMUs): engine-model.md §5 physics checks in closed loop,
+"""The coupled bench (engine + ECU FMUs): fmus/MODEL.md §5 physics checks in closed loop,
 recorded vs in-loop faults, determinism, instance reuse, FMI error reporting.
 
 Steady values are means over the last 10 s of 40-60 s noise-free runs at 2000 rpm / 12 % TPS.
@@ -240,7 +240,6 @@ def test_base_tps_table_still_calibrated(bench: Bench) -> None:
         assert steady_map(bench, rpm, base_tps(rpm, target)) == pytest.approx(target, abs=1.0)
 
 
-@pytest.mark.slow
 def test_default_dataset_full_size(bench: Bench) -> None:
     """The paper-sized default: shape, finite, the 15 operating points reach their MAP targets
     (mean of the last settle second, +- 1 kPa: the base-TPS table at work), the clog from 585 s."""

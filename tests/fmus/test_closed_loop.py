@@ -1,4 +1,4 @@
-"""Engine + ECU in closed loop (engine-model.md checks 1, 2, 9, 10, 11, 12; section 2.4).
+"""Engine + ECU in closed loop (fmus/MODEL.md §5.1, 5.2, 5.9-5.12; §2.4).
 
 A minimal Python master (conftest ``couple``, the step order of INTERFACE.md) connects the
 two FMUs. The fault cases use a matched injector dead time (deadtime_scale = 1), the "nominal

@@ -1,4 +1,4 @@
-"""The ecu FMU alone (engine-model.md section 2): feed-forward, dead time, trims, spark.
+"""The ecu FMU alone (fmus/MODEL.md §2): feed-forward, dead time, trims, spark.
 
 Fixed inputs are set directly; reference numbers are worked out from the equations of
 section 2.1 (MAF feed-forward, Bosch dead-time table of section 1.4).

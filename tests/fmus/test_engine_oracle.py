@@ -1,6 +1,6 @@
-"""A slow, obviously correct oracle for the engine FMU's steady state (style.md habit 7).
+"""A slow, obviously correct oracle for the engine FMU's steady state (every fast path has a slow, obviously correct oracle).
 
-The equations of engine-model.md 1.2 (throttle area, compressible flow with the linear segment),
+The equations of fmus/MODEL.md §1.2 (throttle area, compressible flow with the linear segment),
 1.3 (speed-density with eta_p(p_m) eta_N(N), exhaust back-pressure), 1.6 (Hendricks efficiencies,
 spark efficiency, Barnes-Moss friction, pumping) and 1.7 (transport delay) are re-written here in
 plain Python and solved with scipy's brentq; the FMU's steady outputs must agree. The scalar
@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 CONFIG = pathlib.Path(__file__).resolve().parents[2] / "fmus" / "engine" / "config.h"
 C = {m.group(1): float(m.group(2)) for m in
      re.finditer(r"^#define\s+(\w+)\s+([-+0-9.eE]+)\b", CONFIG.read_text(), re.M)}
-ETAN_RPM = [600, 1000, 2000, 3000, 4000, 5200, 6500]     # engine-model.md 1.3 (A)
+ETAN_RPM = [600, 1000, 2000, 3000, 4000, 5200, 6500]     # fmus/MODEL.md §1.3 (A)
 ETAN_VAL = [0.69, 0.75, 0.85, 0.895, 0.92, 0.90, 0.85]
 
 

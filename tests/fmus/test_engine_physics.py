@@ -1,4 +1,4 @@
-"""Physics checks of the engine FMU alone (engine-model.md section 5), open loop, noise off.
+"""Physics checks of the engine FMU alone (fmus/MODEL.md §5), open loop, noise off.
 
 FMPy drives the engine with a fixed fpw. "Matched" fuelling means the fpw that an ECU with the
 plant's own dead time and k_inj = 3.15 g/s would command for afr 14.7 from the steady maf:
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-K_INJ = 3.15      # g/s, engine-model.md section 0
+K_INJ = 3.15      # g/s, fmus/MODEL.md §0
 N_CYL = 8
 V_D = 5.327e-3    # m^3
 R_AIR = 287.0

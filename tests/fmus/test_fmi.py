@@ -1,6 +1,6 @@
 """FMI behaviour of both FMUs: validation, the interface contract, errors, reset, determinism.
 
-Covers engine-model.md check 20 (identical seeds bit-identical, 5/10/20 ms communication steps
+Covers fmus/MODEL.md §5.20 (identical seeds bit-identical, 5/10/20 ms communication steps
 agree noise-free, no NaN at TPS = 0 / the choke boundary / reverse flow, fpw_eff >= 0) and
 the fmi2Error paths (bad communication step, unknown value reference, non-tunable parameter
 after initialisation, outputs, NULL arrays, unsupported capabilities).

@@ -1,6 +1,6 @@
 """Property tests (Hypothesis) of invariants of the two FMUs.
 
-- ECU feed-forward (engine-model.md 2.1): with trims frozen, fuel_cmd = maf 120/(N 8)/afr_target
+- ECU feed-forward (fmus/MODEL.md §2.1): with trims frozen, fuel_cmd = maf 120/(N 8)/afr_target
   exactly and fpw = fuel/k_inj + t_dead(V) >= t_dead, for any operating point.
 - Fault schedule (INTERFACE.md): the active bias follows the onset/ramp/duration rule.
 - Robustness (5.20): arbitrary bounded input sequences never produce non-finite outputs, and

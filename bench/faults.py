@@ -30,8 +30,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["AfrSensorBias", "InjectorClog", "Fault", "activity", "engine_fault_parameters",
-           "apply_recorded", "INJECTION_MODES", "RecordedFaults", "recorded_faults"]
+__all__ = ["AfrSensorBias", "InjectorClog", "ScheduledFault", "activity", "engine_fault_parameters",
+           "apply_recorded", "INJECTION_MODES", "RecordedFaults", "recorded_faults",
+           "MonitoredAs", "MONITORED_AS", "monitor_fault"]
 
 INJECTION_MODES: tuple[str, ...] = ("in_loop", "recorded")
 
@@ -121,10 +122,68 @@ class InjectorClog(_Scheduled):
         return 1.0 + (self.gamma - 1.0) * self._activity(t)
 
 
-Fault = AfrSensorBias | InjectorClog
+ScheduledFault = AfrSensorBias | InjectorClog
 
 
-def engine_fault_parameters(faults: tuple[Fault, ...]) -> dict[str, float]:
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MonitoredAs:
+    """How the monitor parameterises one of the bench's faults (monitoring, Table II).
+
+    Attributes
+    ----------
+    kind : str
+        The monitor's fault kind (:func:`monitoring.parse_fault`'s ``KIND``).
+    channel : str
+        The dataset channel the parameter acts on.
+    size_field : str
+        The bench fault's attribute that is the parameter's true value ``theta*``.
+    null_value : float
+        ``theta0``, the value without the fault.
+    """
+
+    kind: str
+    channel: str
+    size_field: str
+    null_value: float
+
+
+#: The bench's fault kinds as the monitor scores them.  ``afr_sensor_bias`` of size b reads
+#: ``afr_true + b``: the monitor's ``output_bias`` on afr, theta* = b.  ``injector_clog`` gamma
+#: delivers gamma times the commanded fuel: the monitor's ``input_gain`` on fpw (the engine sees
+#: gamma fpw), theta* = gamma, both in the loop (the ECU commands fpw, the engine gets gamma fpw) and
+#: recorded (recorded fpw / gamma, whose gamma multiple is the nominal fpw).
+MONITORED_AS: dict[str, MonitoredAs] = {
+    AfrSensorBias.kind: MonitoredAs(kind="output_bias", channel="afr", size_field="size",
+                                    null_value=0.0),
+    InjectorClog.kind: MonitoredAs(kind="input_gain", channel="fpw", size_field="gamma",
+                                   null_value=1.0),
+}
+
+
+def monitor_fault(fault: ScheduledFault, *, name: str | None = None) -> tuple[Any, float]:
+    """The monitor's parameter for a bench fault and its true value.
+
+    Parameters
+    ----------
+    fault : AfrSensorBias or InjectorClog
+    name : str, optional
+        The parameter's label (default the monitor's own, e.g. ``output_bias[afr]``).
+
+    Returns
+    -------
+    parameter : monitoring.Fault
+    theta_star : float
+        The parameter's value while the fault is fully active (``dtheta = theta_star - null``).
+    """
+    import monitoring
+
+    how = MONITORED_AS[fault.kind]
+    make = {"output_bias": monitoring.output_bias, "input_gain": monitoring.input_gain,
+            "input_bias": monitoring.input_bias}[how.kind]
+    return make(how.channel, name=name), float(getattr(fault, how.size_field))
+
+
+def engine_fault_parameters(faults: tuple[ScheduledFault, ...]) -> dict[str, float]:
     """All engine fault parameters for in-loop injection (nominal values for absent faults)."""
     params = {**AfrSensorBias(size=0.0).engine_parameters(),
               **InjectorClog(gamma=1.0).engine_parameters()}
@@ -133,13 +192,13 @@ def engine_fault_parameters(faults: tuple[Fault, ...]) -> dict[str, float]:
     return params
 
 
-def apply_recorded(faults: tuple[Fault, ...], channels: tuple[str, ...],
+def apply_recorded(faults: tuple[ScheduledFault, ...], channels: tuple[str, ...],
                    data: np.ndarray) -> np.ndarray:
     """Add the faults to a fault-free record, the paper's way.
 
     Parameters
     ----------
-    faults : tuple of Fault
+    faults : tuple of ScheduledFault
     channels : tuple of str
         Column names of ``data``; must include ``time``, ``afr``, ``fpw``, ``afr_sensor_bias`` and
         ``injector_gain``.

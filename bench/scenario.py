@@ -22,7 +22,7 @@ from typing import Any
 from .errors import ScenarioError
 from .excitation import (ConstantProfile, IdentificationProfile, OperatingPoint, Profile,
                          StepPoint, StepsProfile)
-from .faults import INJECTION_MODES, AfrSensorBias, Fault, InjectorClog
+from .faults import INJECTION_MODES, AfrSensorBias, InjectorClog, ScheduledFault
 from .schema import REQUIRED, Choice, Field, Section, compose, markdown_tables, validate
 
 __all__ = ["EcuSettings", "EngineSettings", "Scenario", "SCENARIO_SCHEMA", "load_scenario",
@@ -124,7 +124,7 @@ class Scenario:
     profile: Profile
     ecu: EcuSettings
     engine: EngineSettings
-    faults: tuple[Fault, ...]
+    faults: tuple[ScheduledFault, ...]
     injection: str
     noise: bool
     text: str = ""

@@ -3,7 +3,7 @@
 Each module in :data:`COMMANDS` exposes ``NAME``, ``add_parser(subparsers)`` and
 ``run(args) -> int``; a new command is one more module and one more entry here.  Commands parse,
 call and print: the numbers and their serialisation belong to the packages' result objects.  With
-no arguments the CLI runs the main job on its embedded default (:func:`bench.cmd_simulate.default_job`).
+no arguments the CLI runs the main job: the embedded default suite (:func:`bench.cmd_run.default_suite`).
 
 Every user mistake (:class:`~bench.errors.BenchError`, including argument errors) prints one line
 ``enginebench: error: ...`` on stderr and exits with status 2, without a traceback.  A reader of
@@ -18,7 +18,7 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_simulate, cmd_theory
+from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_run, cmd_simulate, cmd_theory
 from ._cmdutil import positive_int
 from .errors import BenchError, FmuBuildError
 
@@ -28,7 +28,8 @@ __all__ = ["COMMANDS", "build_parser", "main", "UsageError",
 PROG = "enginebench"
 
 #: Subcommand modules, in the order of ``enginebench --help``.
-COMMANDS: tuple[ModuleType, ...] = (cmd_simulate, cmd_identify, cmd_predict, cmd_monitor, cmd_theory)
+COMMANDS: tuple[ModuleType, ...] = (cmd_run, cmd_simulate, cmd_identify, cmd_predict, cmd_monitor,
+                                     cmd_theory)
 
 
 #: BLAS threads of a command unless ``--threads`` or ``$ENGINEBENCH_THREADS`` says otherwise.
@@ -58,7 +59,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :data:`COMMANDS`."""
     parser = _Parser(prog=PROG, description="FMU test bench for engine identification and fault "
-                     "detection. With no arguments: simulate the embedded default scenario.")
+                     "detection. With no arguments: run the embedded default suite of virtual tests.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     parser.add_argument("--threads", type=positive_int, metavar="N", help=_THREADS_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -121,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         if not args_list:
-            status = _run_with_threads(cmd_simulate.default_job, None)
+            status = _run_with_threads(cmd_run.default_suite, None)
         else:
             args = build_parser().parse_args(args_list)
             if args.command is None:

@@ -89,20 +89,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _constant_channels(ds: Dataset, names: list[str]) -> list[str]:
-    """The channels of ``names`` that do not vary over the dataset.
-
-    Constant: ``ptp == 0``, or a standard deviation ``<= 1e-12 max(1, |mean|)`` (round-off of a
-    held value; the test the identification applies to each input term).
-    """
-    out = []
-    for c in names:
-        x = ds.column(c)
-        if np.ptp(x) == 0 or np.std(x) <= 1e-12 * max(1.0, abs(float(np.mean(x)))):
-            out.append(c)
-    return out
-
-
 def _held_values(ds: Dataset, names: list[str]) -> str:
     return ", ".join(f"{c} = {float(ds.column(c)[0]):.6g}" for c in names)
 
@@ -151,11 +137,11 @@ def run(args: argparse.Namespace) -> int:
                                 f"{', '.join(ds.channels)}")
     # a held input (a constant operating point) carries no information and makes the
     # identification's terms constant: leave it out and say so; a held output is an error
-    held_out = _constant_channels(ds, outputs)
+    held_out = ds.constant_channels(outputs)
     if held_out:
         raise ModelCommandError(f"{args.data}: output channel(s) {held_out} are constant over "
                                 f"the data ({_held_values(ds, held_out)}); nothing to identify")
-    held_in = _constant_channels(ds, inputs)
+    held_in = ds.constant_channels(inputs)
     if len(held_in) == len(inputs):
         raise ModelCommandError(f"{args.data}: every input channel {held_in} is constant over the "
                                 f"data ({_held_values(ds, held_in)}); nothing to identify from")

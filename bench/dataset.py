@@ -21,7 +21,7 @@ import os
 import tempfile
 import types
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -85,6 +85,19 @@ class Dataset:
             return self.data[:, self.channels.index(name)]
         except ValueError:
             raise KeyError(f"no channel {name!r}; channels: {', '.join(self.channels)}") from None
+
+    def constant_channels(self, names: Sequence[str]) -> list[str]:
+        """The channels of ``names`` that do not vary over the dataset.
+
+        Constant: ``ptp == 0``, or a standard deviation ``<= 1e-12 max(1, |mean|)`` (round-off of
+        a held value; the test the identification applies to each input term).
+        """
+        out = []
+        for c in names:
+            x = self.column(c)
+            if np.ptp(x) == 0 or np.std(x) <= 1e-12 * max(1.0, abs(float(np.mean(x)))):
+                out.append(c)
+        return out
 
     def summary(self) -> str:
         """A few lines: size, provenance and per-channel min / mean / max."""

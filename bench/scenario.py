@@ -25,7 +25,7 @@ from .excitation import (ConstantProfile, IdentificationProfile, OperatingPoint,
 from .faults import INJECTION_MODES, AfrSensorBias, InjectorClog, ScheduledFault
 from .schema import REQUIRED, Choice, Field, Section, compose, markdown_tables, validate
 
-__all__ = ["EcuSettings", "EngineSettings", "Scenario", "SCENARIO_SCHEMA", "load_scenario",
+__all__ = ["scenario_from_node", "EcuSettings", "EngineSettings", "Scenario", "SCENARIO_SCHEMA", "load_scenario",
            "parse_scenario", "default_scenario", "schema_markdown", "DEFAULT_SCENARIO_NAME",
            "NAME_PATTERN"]
 
@@ -459,7 +459,25 @@ def parse_scenario(text: str, source: str = "<string>", *,
     ScenarioError
         Naming ``source``, the line and the field, with the allowed keys or values.
     """
-    v = validate(compose(text, source), schema, source)
+    return scenario_from_node(compose(text, source), text, source, schema=schema)
+
+
+def scenario_from_node(node: Any, text: str, source: str, *,
+                       schema: Section = SCENARIO_SCHEMA) -> Scenario:
+    """Validate an already composed node tree (e.g. merged from several files by ``extends:``).
+
+    Parameters
+    ----------
+    node : yaml.Node
+        From :func:`bench.schema.compose`; each node's mark names the file it came from, and
+        errors cite that file.
+    text : str
+        The YAML the scenario is recorded as (datasets carry it in their metadata).
+    source : str
+        File name for messages.
+    schema : Section
+    """
+    v = validate(node, schema, source)
     if not isinstance(v.value, Mapping):
         raise ScenarioError("the root section must not have a factory", path=source)
     return _build(v.value, text, source, v)

@@ -13,6 +13,7 @@ top-level keys stay errors unless registered that way.
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -49,7 +50,7 @@ class _Required:
 REQUIRED: Any = _Required()
 
 _SCALAR_TYPES = ("int", "float", "bool", "str")
-_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list")
+_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list", "str_list", "range_map")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -63,7 +64,9 @@ class Field:
     type : {'int', 'float', 'bool', 'str', 'mapping', 'list', 'float_list'}
         ``float`` accepts YAML ints too; ``bool`` and ``int`` are never mixed.  ``mapping`` is
         validated by ``schema``; ``list`` is a list of mappings each validated by ``schema``;
-        ``float_list`` is a list of numbers (each checked against the range).
+        ``float_list`` is a list of numbers (each checked against the range); ``str_list`` a list
+        of strings (each checked against ``choices`` / ``pattern``); ``range_map`` a mapping from
+        names to ``[low, high]`` number pairs with ``low <= high`` (a dict of tuples).
     description : str
         One line for the README table.
     default : object, optional
@@ -98,6 +101,7 @@ class Field:
     max_items: int | None = None
     pattern: str | None = None
     pattern_text: str = ""
+    numbers_as_text: bool = False
 
     def __post_init__(self) -> None:
         if self.type not in _TYPES:
@@ -105,7 +109,7 @@ class Field:
         if self.type in ("mapping", "list") and self.schema is None:
             raise ValueError(f"Field {self.name!r}: a {self.type} field needs a schema")
         if self.pattern is not None:
-            if self.type != "str":
+            if self.type not in ("str", "str_list"):
                 raise ValueError(f"Field {self.name!r}: pattern is for str fields; got type "
                                  f"{self.type!r}")
             if not self.pattern_text:
@@ -185,19 +189,24 @@ class Validated:
     value: Any
     lines: Mapping[str, int] = field(default_factory=dict)
     path: str | None = None
+    files: Mapping[str, str] = field(default_factory=dict)
 
     def error(self, message: str, field_path: str) -> ScenarioError:
-        """A :class:`ScenarioError` for ``field_path`` with its line (or the nearest parent's)."""
+        """A :class:`ScenarioError` for ``field_path`` with its file and line (or the nearest
+        parent's); the file is the one the key came from (``extends:`` merges several)."""
         probe = field_path
         while probe and probe not in self.lines:
             probe = probe.rpartition(".")[0] if "." in probe else ""
-        return ScenarioError(message, path=self.path, line=self.lines.get(probe), field=field_path)
+        return ScenarioError(message, path=self.files.get(probe, self.path),
+                             line=self.lines.get(probe), field=field_path)
 
 
 def compose(text: str, path: str | None) -> yaml.Node:
     """Parse ``text`` into a PyYAML node tree, turning syntax errors into :class:`ScenarioError`."""
+    stream = io.StringIO(text)
+    stream.name = path or "<string>"  # the marks of every node then name their file
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(stream, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -234,18 +243,29 @@ def validate(node: yaml.Node, schema: Section, path: str | None) -> Validated:
     """
     walker = _Walker(path)
     value = walker.section(node, schema, "")
-    return Validated(value, walker.lines, path)
+    return Validated(value, walker.lines, path, walker.files)
 
 
 class _Walker:
     def __init__(self, path: str | None) -> None:
         self.path = path
         self.lines: dict[str, int] = {}
+        self.files: dict[str, str] = {}
         self._constructor = SafeConstructor()
+
+    def file_of(self, node: yaml.Node | None) -> str | None:
+        """The file a node was read from (see :func:`compose`), else the validated path."""
+        name = getattr(getattr(node, "start_mark", None), "name", None)
+        return name if isinstance(name, str) and not name.startswith("<") else self.path
+
+    def mark(self, field_path: str, node: yaml.Node) -> None:
+        self.lines[field_path] = node.start_mark.line + 1
+        self.files[field_path] = self.file_of(node)
 
     def fail(self, message: str, node: yaml.Node | None, field_path: str) -> ScenarioError:
         line = node.start_mark.line + 1 if node is not None else None
-        return ScenarioError(message, path=self.path, line=line, field=field_path or None)
+        return ScenarioError(message, path=self.file_of(node), line=line,
+                             field=field_path or None)
 
     def mapping_items(self, node: yaml.Node, field_path: str,
                       what: str) -> dict[str, tuple[yaml.Node, yaml.Node]]:
@@ -263,7 +283,8 @@ class _Walker:
 
     def section(self, node: yaml.Node, schema: Section, field_path: str) -> Any:
         items = self.mapping_items(node, field_path, f"section '{schema.name}'")
-        self.lines.setdefault(field_path, node.start_mark.line + 1)
+        if field_path not in self.lines:
+            self.mark(field_path, node)
         allowed = [f.name for f in schema.fields]
         for key, (key_node, _) in items.items():
             if key not in allowed:
@@ -280,7 +301,7 @@ class _Walker:
                 values[f.name] = f.default
                 continue
             key_node, value_node = items[f.name]
-            self.lines[sub] = key_node.start_mark.line + 1
+            self.mark(sub, key_node)
             values[f.name] = self.value(value_node, f, sub)
         if schema.factory is None:
             return values
@@ -309,7 +330,7 @@ class _Walker:
         if kind not in schema.options:
             raise self.fail(f"unknown {schema.name} {schema.key} '{kind}'; allowed: {options}",
                             kind_node, _join(field_path, schema.key))
-        self.lines[_join(field_path, schema.key)] = key_node.start_mark.line + 1
+        self.mark(_join(field_path, schema.key), key_node)
         rest = yaml.MappingNode(node.tag, [(k, v) for k, v in node.value if k is not key_node],
                                 node.start_mark, node.end_mark)
         return self.section(rest, schema.options[kind], field_path)
@@ -317,7 +338,9 @@ class _Walker:
     def value(self, node: yaml.Node, f: Field, field_path: str) -> Any:
         if f.type == "mapping":
             return self.nested(node, f.schema, field_path)
-        if f.type in ("list", "float_list"):
+        if f.type == "range_map":
+            return self.range_map(node, f, field_path)
+        if f.type in ("list", "float_list", "str_list"):
             if not isinstance(node, yaml.SequenceNode):
                 raise self.fail(f"expected a list; got {_describe(node)}", node, field_path)
             n = len(node.value)
@@ -329,13 +352,29 @@ class _Walker:
             out = []
             for i, item in enumerate(node.value):
                 sub = f"{field_path}[{i}]"
-                self.lines[sub] = item.start_mark.line + 1
+                self.mark(sub, item)
                 if f.type == "list":
                     out.append(self.nested(item, f.schema, sub))
                 else:
-                    out.append(self.scalar(item, f, sub, "float"))
+                    out.append(self.scalar(item, f, sub, "float" if f.type == "float_list"
+                                           else "str"))
             return tuple(out)
         return self.scalar(node, f, field_path, f.type)
+
+    def range_map(self, node: yaml.Node, f: Field, field_path: str) -> dict[str, tuple]:
+        items = self.mapping_items(node, field_path, "names to [low, high]")
+        out = {}
+        for key, (key_node, value_node) in items.items():
+            sub = _join(field_path, key)
+            self.mark(sub, key_node)
+            if not isinstance(value_node, yaml.SequenceNode) or len(value_node.value) != 2:
+                raise self.fail(f"expected [low, high]; got {_describe(value_node)}", value_node,
+                                sub)
+            lo, hi = (self.scalar(item, f, sub, "float") for item in value_node.value)
+            if lo > hi:
+                raise self.fail(f"expected low <= high; got [{lo:g}, {hi:g}]", value_node, sub)
+            out[key] = (lo, hi)
+        return out
 
     def nested(self, node: yaml.Node, schema: Section | Choice | None, field_path: str) -> Any:
         if isinstance(schema, Choice):
@@ -349,6 +388,9 @@ class _Walker:
         raw = self._constructor.construct_object(node)
         if raw is None and f.default is None:
             return None
+        if f.numbers_as_text and type_ == "str" and isinstance(raw, (int, float)) \
+                and not isinstance(raw, bool):
+            raw = node.value
         ok = {"int": isinstance(raw, int) and not isinstance(raw, bool),
               "float": isinstance(raw, (int, float)) and not isinstance(raw, bool),
               "bool": isinstance(raw, bool),

@@ -218,14 +218,25 @@ def test_progress_bar_is_drawn_on_a_terminal(tmp_path: Path, rows: int, columns:
     assert "wrote p.csv" in screen
 
 
-def test_no_arguments_runs_the_embedded_default(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.slow
+def test_no_arguments_runs_the_embedded_default_suite(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """The main job: the embedded default suite (the default scenario as a virtual test) passes
+    and says where everything went."""
+    import json
+
     monkeypatch.chdir(tmp_path)
     assert main([]) == 0
     out = capsys.readouterr().out
-    assert "enginebench-out/default.csv" in out
-    d = read_dataset(tmp_path / "enginebench-out" / "default.csv")
-    assert d.n_samples == 117_230 and d.metadata["scenario_name"] == "default"
+    assert out.splitlines()[0].startswith("PASS  default  alarm +")
+    assert "1 passed, 0 failed" in out and "enginebench-out/summary.json" in out
+    summary = json.loads((tmp_path / "enginebench-out" / "summary.json").read_text())
+    assert summary["passed"] and summary["runs"][0]["name"] == "default"
+    run_dir = tmp_path / "enginebench-out" / "default"
+    data = next(run_dir.glob("data.*"))
+    d = read_dataset(data)
+    assert d.n_samples == 117_230 and (run_dir / "model.json").is_file()
 
 
 def test_no_arguments_in_a_directory_that_refuses_files(monkeypatch: pytest.MonkeyPatch,

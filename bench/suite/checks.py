@@ -1,0 +1,183 @@
+"""The ``expect:`` checks: each judged on a run's measurements, reported measured vs expected.
+
+Every check present in the scenario is evaluated (not only up to the first failure), so a failed
+scenario shows all that broke.  A check that needs something the scenario lacks (``detect_within``
+without a fault) is rejected when the scenario is loaded, not here: see :func:`check_applicable`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..dataset import Dataset
+from .load import Run
+from .measure import monitor_fault_names
+
+__all__ = ["Check", "evaluate", "check_applicable"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Check:
+    """One expectation's verdict.
+
+    Attributes
+    ----------
+    name : str
+        ``expect.<key>`` (``expect.channel_mean[0]`` for list items).
+    passed : bool
+    measured, expected : str
+        Both in words with numbers, for the report line.
+    """
+
+    name: str
+    passed: bool
+    measured: str
+    expected: str
+
+    @property
+    def message(self) -> str:
+        verdict = "holds" if self.passed else "FAILED"
+        return f"{self.name} {verdict}: measured {self.measured}; expected {self.expected}"
+
+    def to_json_dict(self) -> dict:
+        return {"name": self.name, "passed": self.passed, "measured": self.measured,
+                "expected": self.expected}
+
+
+def check_applicable(run: Run) -> None:
+    """Reject expectations the scenario cannot have (one-line error naming file and field)."""
+    e = run.expect
+    if e is None:
+        return
+    if not run.scenario.faults:
+        for key in ("detect_within", "slope_ratio"):
+            if getattr(e, key) is not None:
+                raise run.error("needs a fault with an onset; the scenario has no faults",
+                                f"expect.{key}")
+        if e.no_alarm_before == "onset":
+            raise run.error("'onset' needs a fault; the scenario has no faults (give a time in "
+                            "seconds)", "expect.no_alarm_before")
+    names = set(monitor_fault_names(run))
+    for key, given in (("isolated", e.isolated), ("theta_hat", e.theta_hat)):
+        if given is not None and not set(given) <= names:
+            raise run.error(f"unknown fault name(s) {sorted(set(given) - names)}; the monitor's "
+                            f"are {sorted(names)}", f"expect.{key}")
+
+
+def _fmt(x: float | None, unit: str = "") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "undefined"
+    return f"{x:.4g}{unit}"
+
+
+def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
+    """Every check of ``run.expect`` on the measurements ``m`` (:func:`bench.suite.measure.
+    measure`) and the scenario's data (for ``channel_mean``)."""
+    e = run.expect
+    if e is None:
+        return ()
+    out: list[Check] = []
+    alarm = m["alarm"]
+    onset = m["onset_time"]
+    if e.alarm is not None:
+        happened = alarm["detected"] if onset is not None else alarm["episodes"] > 0
+        where = "at or after the onset" if onset is not None else "anywhere"
+        out.append(Check(name="expect.alarm", passed=happened == e.alarm,
+                         measured=f"{'an' if happened else 'no'} alarm {where}"
+                         + (f" (at {_fmt(alarm['detection_time'], ' s')})"
+                            if happened and onset is not None else ""),
+                         expected=f"{'an' if e.alarm else 'no'} alarm {where}"))
+    if e.no_alarm_before is not None:
+        t = onset if e.no_alarm_before == "onset" else float(e.no_alarm_before)
+        first = _first_episode_start(m)
+        ok = first is None or first >= t
+        out.append(Check(name="expect.no_alarm_before", passed=ok,
+                         measured="no alarm episode" if first is None else
+                         f"first alarm episode starts at {_fmt(first, ' s')}",
+                         expected=f"none before {_fmt(t, ' s')}"
+                         + (" (the onset)" if e.no_alarm_before == "onset" else "")))
+    if e.detect_within is not None:
+        out.append(_detect_within(e.detect_within, m))
+    if e.slope_ratio is not None:
+        lo, hi = e.slope_ratio
+        r = m["slope_ratio"]
+        ok = r is not None and lo <= r <= hi
+        th = m["theory"]
+        out.append(Check(name="expect.slope_ratio", passed=ok,
+                         measured=f"slope {_fmt(m['slope'])} / delta_s "
+                         f"{_fmt(th['delta_s'] if th else None)} = {_fmt(r)}",
+                         expected=f"in [{lo:g}, {hi:g}]"))
+    if e.isolated is not None:
+        got, want = sorted(m["isolated"]), sorted(e.isolated)
+        out.append(Check(name="expect.isolated", passed=got == want,
+                         measured=f"projected tests over their thresholds: {got} ("
+                         + ", ".join(f"{k} {_fmt(v)} vs {_fmt(m['projected_levels'][k])}"
+                                     for k, v in m["projected_final"].items()) + ")",
+                         expected=f"exactly {want}"))
+    if e.h0_max_below is not None:
+        mx = m["nofault_max"].get("cumulative")
+        out.append(Check(name="expect.h0_max_below", passed=mx is not None and mx < e.h0_max_below,
+                         measured=f"NoFault maximum of W_U {_fmt(mx)}",
+                         expected=f"below {e.h0_max_below:g}"))
+    if e.theta_hat is not None:
+        for name, (lo, hi) in e.theta_hat.items():
+            v = m["theta_hat"].get(name)
+            out.append(Check(name=f"expect.theta_hat.{name}",
+                             passed=v is not None and lo <= v <= hi,
+                             measured=f"theta_hat {_fmt(v)}", expected=f"in [{lo:g}, {hi:g}]"))
+    for i, cm in enumerate(e.channel_mean):
+        out.append(_channel_mean(i, cm, data))
+    return tuple(out)
+
+
+def _first_episode_start(m: dict[str, Any]) -> float | None:
+    det = m["detection"]["cumulative"]
+    starts = [fa["start_time"] for fa in det["false_alarms"]]
+    if starts:
+        return min(starts)
+    return m["alarm"]["detection_time"] if m["alarm"]["detected"] else None
+
+
+def _detect_within(d: Any, m: dict[str, Any]) -> Check:
+    alarm = m["alarm"]
+    h = m["sample_time"]
+    delay = alarm["delay_samples"]
+    measured = ("not detected" if delay is None else
+                f"detection delay {delay} samples ({_fmt(alarm['delay_seconds'], ' s')})")
+    if d.samples is not None:
+        bound, expected = d.samples, f"at most {d.samples} samples"
+    elif d.seconds is not None:
+        bound, expected = d.seconds / h, f"at most {d.seconds:g} s ({d.seconds / h:.0f} samples)"
+    else:
+        th = m["theory"]
+        least = None if th is None else th["least_n"]
+        if least is None:
+            return Check(name="expect.detect_within", passed=False, measured=measured,
+                         expected=f"{d.theory_factor:g} x the theoretical least N, which is "
+                         "undefined here (zero noncentrality, or beyond the search limit)")
+        bound = d.theory_factor * least
+        expected = (f"at most {d.theory_factor:g} x theory {least} = {bound:.0f} samples "
+                    f"(noncentral chi-square, power {th['power']:g}, delta_s "
+                    f"{_fmt(th['delta_s'])}; mean path {_fmt(th['mean_path_n'])})")
+    ok = delay is not None and delay <= bound + 1e-9
+    return Check(name="expect.detect_within", passed=ok, measured=measured, expected=expected)
+
+
+def _channel_mean(i: int, cm: Any, data: Dataset) -> Check:
+    name = f"expect.channel_mean[{i}]"
+    if cm.channel not in data.channels:
+        return Check(name=name, passed=False, measured=f"no channel {cm.channel!r} in the data",
+                     expected=f"mean of {cm.channel} in [{cm.range[0]:g}, {cm.range[1]:g}]")
+    t = data.column("time")
+    sel = (t >= cm.between[0]) & (t <= cm.between[1])
+    mean = float(np.mean(data.column(cm.channel)[sel])) if sel.any() else None
+    lo, hi = cm.range
+    return Check(name=name, passed=mean is not None and lo <= mean <= hi,
+                 measured=(f"mean of {cm.channel} over {cm.between[0]:g}-{cm.between[1]:g} s "
+                           f"{_fmt(mean)}" if mean is not None else
+                           f"no sample of {cm.channel} in {cm.between[0]:g}-{cm.between[1]:g} s"),
+                 expected=f"in [{lo:g}, {hi:g}]")

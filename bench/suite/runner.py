@@ -1,0 +1,436 @@
+"""Run virtual tests: simulate, identify the baseline, monitor, check; a pool of local workers.
+
+Per run (:class:`Worker.execute`): the scenario's dataset (cached by its simulation fields), the
+baseline's model and fault-free data (the NoFault twin, another scenario, or a model file), the
+measurements (:func:`bench.suite.measure.measure`, cached by the keys of everything they depend
+on) and the checks (:func:`bench.suite.checks.evaluate`, always re-evaluated).  Outputs go to
+``out/<run_id>/``: ``summary.json``, ``model.json`` and the data and scores (``.parquet`` when
+pyarrow is installed, else ``.csv``), rewritten only when their key changed.
+
+:func:`run_suite` runs the list in order in this process (``jobs=1``) or on a process pool; each
+worker reuses one pair of FMU instances (:class:`bench.cosim.Bench`) and limits BLAS to one
+thread, and the results come back in the input order, so the summary is the same for any
+``jobs`` but the elapsed times.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from fnmatch import fnmatchcase
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..dataset import Dataset, check_writable
+from ..errors import BenchError, ScenarioError
+from .cache import Cache, digest
+from .checks import Check, check_applicable, evaluate
+from .load import Run, load_runs
+from .measure import measure, run_monitor
+
+__all__ = ["RunResult", "SuiteResult", "Worker", "run_suite", "select", "DEFAULT_CACHE"]
+
+#: The cache's place under the output directory unless ``cache_dir`` says otherwise.
+DEFAULT_CACHE = "cache"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunResult:
+    """The outcome of one run.
+
+    Attributes
+    ----------
+    name, run_id : str
+    source : str
+    tags : tuple of str
+    passed : bool
+        Every check held (a run without ``expect:`` passes).
+    checks : tuple of Check
+    measurement : dict
+        :func:`bench.suite.measure.measure`'s figures.
+    elapsed : float
+        Seconds in this run (0.0 when every step came from the cache is possible but rare).
+    cached : dict of str to bool
+        Which steps came from the cache (``data``, ``baseline``, ``model``, ``measurement``).
+    outputs : dict of str to str
+        The files written under the output directory.
+    """
+
+    name: str
+    run_id: str
+    source: str
+    tags: tuple[str, ...]
+    passed: bool
+    checks: tuple[Check, ...]
+    measurement: dict
+    elapsed: float
+    cached: dict
+    outputs: dict
+
+    @property
+    def failures(self) -> tuple[Check, ...]:
+        return tuple(c for c in self.checks if not c.passed)
+
+    def line(self) -> str:
+        """One report line: verdict, alarm vs theory, slope ratio, isolation, elapsed."""
+        m = self.measurement
+        a, th = m["alarm"], m["theory"]
+        if m["onset_time"] is None:
+            alarm = (f"no fault, {a['false_alarms']} false alarm(s)" if a["episodes"]
+                     else "no fault, no alarm")
+        elif a["detected"]:
+            alarm = f"alarm +{a['delay_seconds']:.3g} s"
+            if th and th.get("least_n") is not None:
+                alarm += f" (theory +{th['least_n'] * m['sample_time']:.3g} s)"
+        else:
+            alarm = "not detected"
+        if m["onset_time"] is not None and a["false_alarms"]:
+            alarm += f", {a['false_alarms']} false alarm(s)"
+        parts = [f"{'PASS' if self.passed else 'FAIL'}  {self.name}", alarm]
+        if m["slope_ratio"] is not None:
+            parts.append(f"slope/delta_s {m['slope_ratio']:.3g}")
+        parts.append(f"isolated {m['isolated']}")
+        parts.append(f"{self.elapsed:.1f} s")
+        return "  ".join(parts)
+
+    def to_json_dict(self) -> dict:
+        return {"name": self.name, "run_id": self.run_id, "source": self.source,
+                "tags": list(self.tags), "passed": self.passed,
+                "checks": [c.to_json_dict() for c in self.checks],
+                "measurement": self.measurement, "elapsed": self.elapsed,
+                "cached": self.cached, "outputs": self.outputs}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SuiteResult:
+    """All runs of a suite, in the order given."""
+
+    runs: tuple[RunResult, ...]
+    elapsed: float
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.runs)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(not r.passed for r in self.runs)
+
+    def summary(self) -> str:
+        n = len(self.runs)
+        return (f"{n - self.n_failed} passed, {self.n_failed} failed ({n} scenario(s), "
+                f"{self.elapsed:.1f} s)")
+
+    def to_json_dict(self) -> dict:
+        return {"passed": self.passed, "n_runs": len(self.runs), "n_failed": self.n_failed,
+                "elapsed": self.elapsed, "version": __version__,
+                "runs": [r.to_json_dict() for r in self.runs]}
+
+
+def select(runs: Sequence[Run], *, pattern: str | None = None,
+           tags: Sequence[str] | None = None) -> list[Run]:
+    """The runs whose name matches ``pattern`` (a substring, or a glob with ``*?[``) and that
+    carry every tag in ``tags``."""
+    out = []
+    for r in runs:
+        if pattern is not None:
+            glob = any(ch in pattern for ch in "*?[")
+            if not (fnmatchcase(r.name, pattern) if glob else pattern in r.name):
+                continue
+        if tags and not set(tags) <= set(r.tags):
+            continue
+        out.append(r)
+    return out
+
+
+class Worker:
+    """Runs :class:`Run`s with one open bench and one cache (one per process).
+
+    Parameters
+    ----------
+    out_dir : Path
+        Where each run's outputs go.
+    cache_dir : Path
+        The cache (shared by every worker; entries are written atomically).
+    """
+
+    def __init__(self, out_dir: Path, cache_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        self.cache_dir = Path(cache_dir)
+        self._bench: Any = None
+        self._cache: Cache | None = None
+
+    # ---------------------------------------------------------- resources
+    def _open(self) -> tuple[Any, Cache]:
+        if self._bench is None:
+            import fmus
+
+            from ..cosim import Bench
+
+            engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
+            bench = Bench(engine, ecu)
+            bench.__enter__()
+            self._bench = bench
+            self._cache = Cache(self.cache_dir, {"engine": fmus.sha256_of(engine),
+                                                 "ecu": fmus.sha256_of(ecu)})
+        assert self._cache is not None
+        return self._bench, self._cache
+
+    def close(self) -> None:
+        if self._bench is not None:
+            bench, self._bench = self._bench, None
+            bench.__exit__(None, None, None)
+
+    # --------------------------------------------------------------- steps
+    def _dataset(self, scenario: Any) -> tuple[Dataset, str, bool]:
+        bench, cache = self._open()
+        key = cache.dataset_key(scenario)
+        ds, hit = cache.dataset(key, lambda: bench.run(scenario, command="enginebench run"))
+        return ds, key, hit
+
+    def _model(self, run: Run, data: Dataset, data_key: str) -> tuple[Any, str, bool]:
+        _, cache = self._open()
+        key = cache.model_key(data_key, run.identify)
+        model, hit = cache.model(key, lambda: _identify(run, data))
+        return model, key, hit
+
+    def _baseline(self, run: Run) -> tuple[Any, Dataset, dict[str, str], dict[str, bool]]:
+        """The model, its fault-free data, their keys, and which came from the cache."""
+        from identification import IdentificationError, InnovationsModel
+
+        b = run.baseline
+        if b is not None and b.model is not None:
+            path = (run.source.parent / b.model)
+            try:
+                model = InnovationsModel.load(path)
+            except IdentificationError as exc:
+                raise run.error(str(exc), "baseline.model") from None
+            twin = replace(run.scenario, faults=())
+            data, dkey, hit = self._dataset(twin)
+            return model, data, {"nofault": dkey, "model": digest(model.to_dict())}, \
+                {"baseline": hit, "model": True}
+        if b is not None and b.scenario is not None:
+            path = run.source.parent / b.scenario
+            if not path.is_file():
+                raise run.error(f"no such scenario file {str(path)!r}", "baseline.scenario")
+            base_runs = load_runs(path)
+            if len(base_runs) != 1:
+                raise run.error(f"the baseline scenario must be one run; {path} has a sweep of "
+                                f"{len(base_runs)}", "baseline.scenario")
+            scen = base_runs[0].scenario
+            if scen.faults:
+                raise run.error(f"the baseline scenario must be fault-free (NoFault data); {path} "
+                                f"has {len(scen.faults)} fault(s)", "baseline.scenario")
+        else:
+            scen = replace(run.scenario, faults=())
+        data, dkey, hit = self._dataset(scen)
+        model, mkey, mhit = self._model(run, data, dkey)
+        return model, data, {"nofault": dkey, "model": mkey}, {"baseline": hit, "model": mhit}
+
+    def execute(self, run: Run) -> RunResult:
+        """Simulate, identify (or reuse), monitor, check, write the outputs."""
+        t0 = time.perf_counter()
+        check_applicable(run)
+        _, cache = self._open()
+        data, dkey, dhit = self._dataset(run.scenario)
+        model, nofault, keys, hits = self._baseline(run)
+        mkey = digest({"what": "measurement", "data": dkey, **keys, "monitor": run.monitor,
+                       "faults": run.scenario.faults, "version": __version__})
+        mon_box: list[Any] = []
+
+        def compute() -> dict:
+            mon_box.append(run_monitor(run, data, model, nofault))
+            return measure(run, mon_box[0])
+
+        m, mhit = cache.result(mkey, compute)
+        checks = evaluate(run, m, data)
+        outputs = self._write_outputs(run, data, dkey, model, mkey, m,
+                                      lambda: mon_box[0] if mon_box else
+                                      run_monitor(run, data, model, nofault))
+        return RunResult(name=run.name, run_id=run.run_id, source=str(run.source),
+                         tags=run.tags, passed=all(c.passed for c in checks), checks=checks,
+                         measurement=m, elapsed=time.perf_counter() - t0,
+                         cached={"data": dhit, **hits, "measurement": mhit}, outputs=outputs)
+
+    def _write_outputs(self, run: Run, data: Dataset, dkey: str, model: Any, mkey: str,
+                       m: dict, monitored: Callable[[], Any]) -> dict[str, str]:
+        d = self.out_dir / run.run_id
+        d.mkdir(parents=True, exist_ok=True)
+        ext = _data_suffix()
+        files = {"summary": d / "summary.json", "model": d / "model.json",
+                 "data": d / f"data{ext}", "scores": d / f"scores{ext}"}
+        previous = _read_json(files["summary"])
+        old_keys = previous.get("keys", {}) if isinstance(previous, dict) else {}
+        if old_keys.get("data") != dkey or not files["data"].is_file():
+            data.write(files["data"])
+        if old_keys.get("measurement") != mkey or not files["scores"].is_file():
+            res = monitored().result
+            cols = res.columns()
+            import numpy as np
+
+            Dataset(channels=tuple(cols), data=np.column_stack(list(cols.values())),
+                    metadata={"scenario": run.name, "measurement_key": mkey}
+                    ).write(files["scores"])
+        model.save(files["model"])
+        summary = {"name": run.name, "run_id": run.run_id, "source": str(run.source),
+                   "keys": {"data": dkey, "measurement": mkey}, "measurement": m}
+        _write_json(files["summary"], summary)
+        return {k: str(v) for k, v in files.items()}
+
+
+def _identify(run: Run, data: Dataset) -> Any:
+    """The baseline model: identification with the scenario's options (constant inputs out)."""
+    import warnings
+
+    from identification import IdentificationError, IdentificationWarning, identify
+
+    spec = run.identify
+    outputs, inputs = list(spec.output_names), list(spec.input_names)
+    missing = [c for c in outputs + inputs if c not in data.channels]
+    if missing:
+        raise run.error(f"no channel(s) {missing} in the simulated data; channels: "
+                        f"{', '.join(data.channels)}", "identify")
+    held = data.constant_channels(inputs)
+    inputs = [c for c in inputs if c not in held]
+    if not inputs or data.constant_channels(outputs):
+        raise run.error("the baseline's data do not vary (a constant operating point?): "
+                        "nothing to identify", "identify")
+    budget = {} if spec.selection_budget is None else {"selection_budget": spec.selection_budget}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentificationWarning)
+            res = identify({c: data.column(c) for c in outputs + inputs}, output_names=outputs,
+                           input_names=inputs, basis=spec.basis, criterion=spec.criterion,
+                           delays=spec.delays, max_order=spec.max_order,
+                           past_lag=spec.past_lag, alpha=spec.alpha,
+                           sample_time=run.scenario.sample_time, refine=spec.refine, **budget)
+    except IdentificationError as exc:
+        raise run.error(f"identifying the baseline: {exc}", "identify") from None
+    return res.model
+
+
+def _data_suffix() -> str:
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return ".csv"
+    return ".parquet"
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _write_json(path: Path, value: Any) -> None:
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        Path(tmp).write_text(json.dumps(value, indent=1, allow_nan=False), encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ------------------------------------------------------------------ the pool
+_WORKER: Worker | None = None  # one per pool process, made by _init_worker
+
+
+def _init_worker(out_dir: str, cache_dir: str) -> None:
+    global _WORKER
+    from threadpoolctl import threadpool_limits
+
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = "1"
+    threadpool_limits(limits=1)
+    _WORKER = Worker(Path(out_dir), Path(cache_dir))
+
+
+def _execute_in_worker(source: str, index: int) -> RunResult:
+    # a Run holds read-only mappings that do not pickle: the worker loads it again
+    assert _WORKER is not None
+    return _WORKER.execute(load_runs(source)[index])
+
+
+def _index_in_file(run: Run) -> int:
+    return [r.name for r in load_runs(run.source)].index(run.name)
+
+
+def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path | None = None,
+              jobs: int = 1, on_result: Callable[[RunResult], None] | None = None
+              ) -> SuiteResult:
+    """Run ``runs`` and return their results in the same order.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+    out_dir : path
+        Per-run outputs under ``out_dir/<run_id>/``.
+    cache_dir : path, optional
+        The cache (default ``out_dir/cache``).
+    jobs : int
+        Worker processes; 1 runs in this process.
+    on_result : callable, optional
+        Called with each result in the input order as soon as it and all before it are done
+        (the report lines).
+
+    Raises
+    ------
+    BenchError
+        A scenario the bench cannot run (a monitor fault on a channel the model lacks, an
+        identification that fails): the first one in the input order.
+    """
+    if int(jobs) != jobs or jobs < 1:
+        raise BenchError(f"jobs must be a positive integer; got {jobs!r}")
+    out = Path(out_dir)
+    cache = Path(cache_dir) if cache_dir is not None else out / DEFAULT_CACHE
+    out.mkdir(parents=True, exist_ok=True)
+    check_writable(out / "summary.json", BenchError)
+    ids = [r.run_id for r in runs]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise ScenarioError(f"two scenarios have the same name {dup}: their outputs would "
+                            "collide; give each its own name")
+    t0 = time.perf_counter()
+    results: list[RunResult | None] = [None] * len(runs)
+    shown = 0
+
+    def deliver() -> None:
+        nonlocal shown
+        while shown < len(results) and results[shown] is not None:
+            if on_result is not None:
+                on_result(results[shown])  # type: ignore[arg-type]
+            shown += 1
+
+    if jobs == 1 or len(runs) <= 1:
+        worker = Worker(out, cache)
+        try:
+            for i, r in enumerate(runs):
+                results[i] = worker.execute(r)
+                deliver()
+        finally:
+            worker.close()
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(runs)), initializer=_init_worker,
+                                 initargs=(str(out), str(cache))) as pool:
+            futures = [pool.submit(_execute_in_worker, str(r.source), _index_in_file(r))
+                       for r in runs]
+            for i, f in enumerate(futures):
+                results[i] = f.result()  # the first error in input order propagates
+                deliver()
+    done = [r for r in results if r is not None]
+    suite = SuiteResult(runs=tuple(done), elapsed=time.perf_counter() - t0)
+    _write_json(out / "summary.json", suite.to_json_dict())
+    sys.stdout.flush()
+    return suite

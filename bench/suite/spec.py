@@ -1,0 +1,394 @@
+"""What a scenario file says beyond the simulation: the whole virtual test.
+
+Five top-level sections join the simulation's schema (:data:`bench.scenario.SCENARIO_SCHEMA`),
+validated by the same strict walker (file:line:field errors) and documented in the README from
+these declarations:
+
+``baseline``
+    where the monitoring model comes from: ``{scenario: nominal.yaml}`` (identified on that
+    scenario's data), ``{model: model.json}``, or absent: this scenario with ``faults: []`` and
+    the same seed (the paper's NoFault twin, §VI-VII).
+``identify``
+    the identification options, named and defaulted as on ``enginebench identify``.
+``monitor``
+    the fault parameters, the statistics, the start-up and the threshold rule (``{alpha: A}``,
+    ``{value: H}`` or ``{h0_max_factor: K}``: K times each statistic's maximum on the baseline's
+    fault-free data, the paper's rule).
+``expect``
+    the checks that make the scenario pass or fail.
+``tags``
+    labels for selecting scenarios (``--tags ci``).
+
+``extends:`` and ``sweep:`` are structural and handled before validation (:mod:`bench.suite.load`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..scenario import NAME_PATTERN, NAME_PATTERN_TEXT, SCENARIO_SCHEMA
+from ..schema import Field, FieldCheckError, Section
+
+__all__ = ["Baseline", "IdentifySpec", "MonitorFaultSpec", "ThresholdRule", "MonitorSpec",
+           "DetectWithin", "ChannelMean", "Expectations", "SUITE_SCHEMA", "SUITE_SECTIONS",
+           "DEFAULT_INPUTS", "STRUCTURAL_KEYS"]
+
+#: The seven inputs of Table I used for the afr model (as ``enginebench identify``).
+DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
+#: Keys the loader consumes before validation.
+STRUCTURAL_KEYS = ("extends", "sweep")
+
+
+def _exactly_one(section: str, values: dict, names: tuple[str, ...]) -> str | None:
+    given = [n for n in names if values.get(n) is not None]
+    if len(given) > 1:
+        raise FieldCheckError(given[1], f"give one of {', '.join(names)} in '{section}', "
+                                        f"not {' and '.join(given)}")
+    return given[0] if given else None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Baseline:
+    """Where the monitoring model comes from (exactly one of the two, or the NoFault twin)."""
+
+    scenario: str | None = None
+    model: str | None = None
+
+    def __post_init__(self) -> None:
+        _exactly_one("baseline", {"scenario": self.scenario, "model": self.model},
+                     ("scenario", "model"))
+        if self.scenario is None and self.model is None:
+            raise FieldCheckError("scenario", "give scenario: FILE or model: FILE (or leave "
+                                              "baseline out for the NoFault twin)")
+
+
+BASELINE_SECTION = Section(
+    name="baseline", factory=Baseline,
+    description="Where the monitoring model comes from. Absent: this scenario with `faults: []` "
+                "and the same seed (the NoFault twin, §VI-VII). Paths are relative to the file.",
+    fields=(
+        Field(name="scenario", type="str", default=None,
+              description="identify the model on this scenario's data"),
+        Field(name="model", type="str", default=None,
+              description="a model file written by `enginebench identify` (NoFault data for the "
+                          "threshold rule then come from the twin)"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IdentifySpec:
+    """The options of :func:`identification.identify`, as on the ``identify`` command line."""
+
+    output: str = "afr"
+    inputs: str = DEFAULT_INPUTS
+    basis: str = "quadratic"
+    criterion: str = "aic"
+    delays: str = "auto"
+    max_order: int = 30
+    past_lag: int | None = None
+    alpha: float = 0.01
+    refine: str = "auto"
+    selection_budget: int | None = None
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(s.strip() for s in self.output.split(","))
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(s.strip() for s in self.inputs.split(","))
+
+    def __post_init__(self) -> None:
+        for key in ("output", "inputs"):
+            names = [s.strip() for s in getattr(self, key).split(",")]
+            if any(not n for n in names) or len(set(names)) != len(names):
+                raise FieldCheckError(key, f"expected comma-separated distinct channel names; "
+                                           f"got {getattr(self, key)!r}")
+        both = set(self.output_names) & set(self.input_names)
+        if both:
+            raise FieldCheckError("inputs", f"channel(s) {sorted(both)} given both as output "
+                                            "and input")
+
+
+IDENTIFY_SECTION = Section(
+    name="identify", factory=IdentifySpec,
+    description="Identification of the baseline model, named and defaulted as on `enginebench "
+                "identify`.",
+    fields=(
+        Field(name="output", type="str", default="afr", description="output channel(s), "
+              "comma-separated"),
+        Field(name="inputs", type="str", default=DEFAULT_INPUTS,
+              description="input channels, comma-separated"),
+        Field(name="basis", type="str", default="quadratic",
+              choices=("linear", "quadratic", "cubic", "cross", "auto"),
+              description="input basis"),
+        Field(name="criterion", type="str", default="aic", choices=("aic", "bic"),
+              description="order and selection criterion"),
+        Field(name="delays", type="str", default="auto", choices=("auto", "none"),
+              description="estimate delays by tests, or remove none"),
+        Field(name="max_order", type="int", default=30, minimum=1, maximum=200,
+              description="largest state order tried"),
+        Field(name="past_lag", type="int", default=None, minimum=1, maximum=500,
+              description="CVA past lag (absent: by AIC of ARX fits)"),
+        Field(name="alpha", type="float", default=0.01, minimum=0.0, exclusive_minimum=True,
+              maximum=0.5, description="level of the delay tests"),
+        Field(name="refine", type="str", default="auto", choices=("auto", "pem", "none"),
+              description="prediction-error refinement (one output)"),
+        Field(name="selection_budget", type="int", default=None, minimum=1,
+              description="most subset regressions of `basis: auto` (absent: the package's)"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MonitorFaultSpec:
+    """One fault parameter: ``NAME:KIND:CHANNEL`` of ``enginebench monitor --fault``."""
+
+    name: str
+    kind: str
+    channel: str
+
+    @property
+    def text(self) -> str:
+        return f"{self.name}:{self.kind}:{self.channel}"
+
+
+MONITOR_FAULT_SECTION = Section(
+    name="monitor fault", factory=MonitorFaultSpec,
+    description="A fault parameter of the score statistic (Table II).",
+    fields=(
+        Field(name="name", type="str", pattern=NAME_PATTERN, pattern_text=NAME_PATTERN_TEXT,
+              description="label (W_U[name], expectations)"),
+        Field(name="kind", type="str", choices=("output_bias", "input_bias", "input_gain"),
+              description="parameterisation"),
+        Field(name="channel", type="str", description="the data channel it acts on"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ThresholdRule:
+    """The alarm threshold: the chi-square level, a value, or K x the NoFault maximum."""
+
+    alpha: float | None = None
+    value: float | None = None
+    h0_max_factor: float | None = None
+
+    def __post_init__(self) -> None:
+        _exactly_one("monitor.threshold", {"alpha": self.alpha, "value": self.value,
+                                           "h0_max_factor": self.h0_max_factor},
+                     ("alpha", "value", "h0_max_factor"))
+
+    @property
+    def level(self) -> float:
+        """The alpha of the chi-square levels (0.01 unless given)."""
+        return 0.01 if self.alpha is None else self.alpha
+
+    def describe(self) -> str:
+        if self.value is not None:
+            return f"value {self.value:g}"
+        if self.h0_max_factor is not None:
+            return f"{self.h0_max_factor:g} x NoFault maximum"
+        return f"chi-square level at alpha {self.level:g}"
+
+
+THRESHOLD_SECTION = Section(
+    name="monitor threshold", factory=ThresholdRule,
+    description="One of the three rules; absent: `{alpha: 0.01}`.",
+    fields=(
+        Field(name="alpha", type="float", default=None, minimum=0.0, exclusive_minimum=True,
+              maximum=0.5, description="the chi-square level at this alpha"),
+        Field(name="value", type="float", default=None, minimum=0.0, exclusive_minimum=True,
+              description="this threshold for every statistic"),
+        Field(name="h0_max_factor", type="float", default=None, minimum=0.0,
+              exclusive_minimum=True, maximum=1000.0,
+              description="K x each statistic's maximum on the baseline's fault-free data "
+                          "(the paper's rule: 2 for the bias, 3 for the clog)"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MonitorSpec:
+    """The monitor's options (``enginebench monitor``)."""
+
+    faults: tuple[MonitorFaultSpec, ...] = ()
+    window: int | None = None
+    glr_window: int | None = None
+    glr_min_window: int = 1
+    robust: bool = False
+    information: str = "expected"
+    start: str = "steady"
+    burn_in: int | None = None
+    threshold: ThresholdRule = ThresholdRule()
+
+    def __post_init__(self) -> None:
+        names = [f.name for f in self.faults]
+        if len(set(names)) != len(names):
+            raise FieldCheckError("faults", f"fault names must be distinct; got {names}")
+        if self.glr_window is not None and self.glr_min_window > self.glr_window:
+            raise FieldCheckError("glr_min_window", f"must be <= glr_window = {self.glr_window}; "
+                                                    f"got {self.glr_min_window}")
+
+
+MONITOR_SECTION = Section(
+    name="monitor", factory=MonitorSpec,
+    description="Score-statistic monitoring of the scenario's data with the baseline model.",
+    fields=(
+        Field(name="faults", type="list", schema=MONITOR_FAULT_SECTION, default=(),
+              description="fault parameters (absent: one per scenario fault, by the bench's "
+                          "table: afr_sensor_bias -> output_bias on afr, injector_clog -> "
+                          "input_gain on fpw)"),
+        Field(name="window", type="int", default=None, minimum=1,
+              description="also the sliding-window statistic over N samples"),
+        Field(name="glr_window", type="int", default=None, minimum=1,
+              description="also the window-limited GLR over the onset (L)"),
+        Field(name="glr_min_window", type="int", default=1, minimum=1,
+              description="shortest GLR segment (m)"),
+        Field(name="robust", type="bool", default=False,
+              description="also the Huber-robust statistic"),
+        Field(name="information", type="str", default="expected",
+              choices=("expected", "observed"), description="information in W_U"),
+        Field(name="start", type="str", default="steady", choices=("steady", "kalman"),
+              description="steady-state predictor after a burn-in, or time-varying Kalman"),
+        Field(name="burn_in", type="int", default=None, minimum=0,
+              description="start-up samples discarded (absent: the predictor's start-up)"),
+        Field(name="threshold", type="mapping", schema=THRESHOLD_SECTION, default=ThresholdRule(),
+              description="the alarm threshold rule"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DetectWithin:
+    """A bound on the detection delay: samples, seconds, or F x the theoretical least N."""
+
+    samples: int | None = None
+    seconds: float | None = None
+    theory_factor: float | None = None
+
+    def __post_init__(self) -> None:
+        which = _exactly_one("expect.detect_within", {
+            "samples": self.samples, "seconds": self.seconds,
+            "theory_factor": self.theory_factor}, ("samples", "seconds", "theory_factor"))
+        if which is None:
+            raise FieldCheckError("samples", "give samples, seconds or theory_factor")
+
+
+DETECT_SECTION = Section(
+    name="expect detect_within", factory=DetectWithin,
+    description="The detection delay after the fault onset must be at most this.",
+    fields=(
+        Field(name="samples", type="int", default=None, minimum=0, description="samples"),
+        Field(name="seconds", type="float", default=None, minimum=0.0, description="seconds"),
+        Field(name="theory_factor", type="float", default=None, minimum=0.0,
+              exclusive_minimum=True,
+              description="F x the least N of the noncentral chi-square theory (eq. 20, power "
+                          "0.9) at the threshold in use, from the baseline's information and "
+                          "the fault's size"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ChannelMean:
+    """The mean of a simulated channel over a time window must lie in a range."""
+
+    channel: str
+    between: tuple[float, float]
+    range: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for key in ("between", "range"):
+            lo, hi = getattr(self, key)
+            if lo > hi:
+                raise FieldCheckError(key, f"expected [low, high] with low <= high; got "
+                                           f"[{lo:g}, {hi:g}]")
+
+
+CHANNEL_MEAN_SECTION = Section(
+    name="expect channel_mean", factory=ChannelMean,
+    description="A check on the simulated channels (trims, afr).",
+    fields=(
+        Field(name="channel", type="str", description="dataset channel"),
+        Field(name="between", type="float_list", min_items=2, max_items=2, minimum=0.0,
+              description="[t0, t1] in seconds"),
+        Field(name="range", type="float_list", min_items=2, max_items=2,
+              description="[low, high] of the mean"),
+    ))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Expectations:
+    """What must happen; every check present is evaluated and reported."""
+
+    alarm: bool | None = None
+    no_alarm_before: str | None = None
+    detect_within: DetectWithin | None = None
+    slope_ratio: tuple[float, float] | None = None
+    isolated: tuple[str, ...] | None = None
+    h0_max_below: float | None = None
+    theta_hat: dict | None = None
+    channel_mean: tuple[ChannelMean, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.no_alarm_before is not None and self.no_alarm_before != "onset":
+            try:
+                t = float(self.no_alarm_before)
+            except ValueError:
+                raise FieldCheckError("no_alarm_before", f"expected 'onset' or a time in "
+                                                         f"seconds; got {self.no_alarm_before!r}"
+                                      ) from None
+            if not (math.isfinite(t) and t >= 0):
+                raise FieldCheckError("no_alarm_before", f"expected a time >= 0; got {t:g}")
+        if self.slope_ratio is not None and self.slope_ratio[0] > self.slope_ratio[1]:
+            raise FieldCheckError("slope_ratio", "expected [low, high] with low <= high")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The checks present, in report order."""
+        return tuple(n for n in ("alarm", "no_alarm_before", "detect_within", "slope_ratio",
+                                 "isolated", "h0_max_below", "theta_hat", "channel_mean")
+                     if getattr(self, n) not in (None, ()))
+
+
+EXPECT_SECTION = Section(
+    name="expect", factory=Expectations,
+    description="Checks that make the scenario pass or fail; each failure is reported with the "
+                "measured and the expected value. The statistic is the cumulative W_U at the "
+                "threshold in use.",
+    fields=(
+        Field(name="alarm", type="bool", default=None,
+              description="an alarm at or after the fault onset (no fault: anywhere) must "
+                          "(true) or must not (false) happen"),
+        Field(name="no_alarm_before", type="str", default=None, numbers_as_text=True,
+              pattern=r"onset|[0-9.eE+]+", pattern_text="`onset` or a time in seconds",
+              description="no alarm episode may start before this time"),
+        Field(name="detect_within", type="mapping", schema=DETECT_SECTION, default=None,
+              description="bound on the detection delay"),
+        Field(name="slope_ratio", type="float_list", min_items=2, max_items=2, default=None,
+              description="[low, high] of the measured W_U slope after the onset over delta_s"),
+        Field(name="isolated", type="str_list", default=None,
+              description="the faults whose nuisance-projected tests exceed their threshold at "
+                          "the end: exactly these (§VIII)"),
+        Field(name="h0_max_below", type="float", default=None, minimum=0.0,
+              description="the maximum of W_U on the baseline's fault-free data must be below "
+                          "this"),
+        Field(name="theta_hat", type="range_map", default=None,
+              description="{fault: [low, high]} of the one-step estimate theta0 + I^-1 U"),
+        Field(name="channel_mean", type="list", schema=CHANNEL_MEAN_SECTION, default=(),
+              description="means of simulated channels over time windows"),
+    ))
+
+#: The sections a scenario file may have beyond the simulation's.
+SUITE_SECTIONS: tuple[Field, ...] = (
+    Field(name="baseline", type="mapping", schema=BASELINE_SECTION, default=None,
+          description="where the monitoring model comes from (absent: the NoFault twin)"),
+    Field(name="identify", type="mapping", schema=IDENTIFY_SECTION, default=IdentifySpec(),
+          description="identification of the baseline model"),
+    Field(name="monitor", type="mapping", schema=MONITOR_SECTION, default=MonitorSpec(),
+          description="the monitor and its threshold rule"),
+    Field(name="expect", type="mapping", schema=EXPECT_SECTION, default=None,
+          description="checks that make the scenario pass or fail"),
+    Field(name="tags", type="str_list", default=(), pattern=NAME_PATTERN,
+          pattern_text=NAME_PATTERN_TEXT, description="labels for `--tags` and `pytest -m`"),
+)
+
+#: The whole scenario file: the simulation and the virtual test.
+SUITE_SCHEMA: Section = SCENARIO_SCHEMA.with_fields(*SUITE_SECTIONS)

@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ from ..dataset import Dataset
 from ..errors import OutputError
 from ..scenario import Scenario
 
-__all__ = ["Cache", "simulation_fields", "digest"]
+__all__ = ["Cache", "simulation_fields", "digest", "atomic_write"]
 
 
 def digest(payload: Any) -> str:
@@ -100,7 +101,7 @@ class Cache:
                     ds = Dataset(channels=tuple(str(c) for c in z["channels"]),
                                  data=z["data"], metadata=json.loads(str(z["metadata"])))
                 return ds, True
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
                 pass  # a damaged entry (written by something else): make it again
         ds = make()
 
@@ -109,7 +110,7 @@ class Cache:
                 np.savez(fh, data=ds.data, channels=np.array(ds.channels),
                          metadata=np.array(json.dumps(dict(ds.metadata), sort_keys=True)))
 
-        self._atomic(p, write)
+        atomic_write(p, write, what="the cache")
         return ds, False
 
     def model(self, key: str, make: Callable[[], Any]) -> tuple[Any, bool]:
@@ -123,7 +124,7 @@ class Cache:
             except IdentificationError:
                 pass
         model = make()
-        self._atomic(p, lambda tmp: model.save(tmp))
+        atomic_write(p, lambda tmp: model.save(tmp), what="the cache")
         return model, False
 
     def result(self, key: str, make: Callable[[], dict]) -> tuple[dict, bool]:
@@ -136,23 +137,49 @@ class Cache:
                 pass
         value = make()
         text = json.dumps(value, sort_keys=True, allow_nan=False)
-        self._atomic(p, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+        atomic_write(p, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"),
+                     what="the cache")
         return value, False
 
-    def _atomic(self, path: Path, write: Callable[[str], None]) -> None:
+
+def atomic_write(path: str | Path, write: Callable[[str], None], *, what: str = "") -> Path:
+    """Write ``path`` through ``write(tmp)`` on a temporary file in its directory, then rename.
+
+    Readers (another run sharing the cache) see the old file or the new one, never half of
+    one; a failed write leaves nothing behind.  The file gets the mode ``open`` would give it
+    (0666 minus the umask), not ``mkstemp``'s 0600, so a cache or an output directory shared
+    by a team stays readable.
+
+    Raises
+    ------
+    OutputError
+        The directory cannot be created or written (naming it and ``what``).
+    """
+    path = Path(path)
+    label = f"cannot write {what}" if what else "cannot write"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
+                                   suffix=f".tmp{path.suffix}")
+    except OSError as exc:
+        raise OutputError(f"{path.parent}: {label}: {exc.strerror or exc}") from None
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, _new_file_mode())
+        os.replace(tmp, path)
+    except BaseException as exc:
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
-        except OSError as exc:
-            raise OutputError(f"{path.parent}: cannot write the cache: "
-                              f"{exc.strerror or exc}") from None
-        os.close(fd)
-        try:
-            write(tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(f"{path}: {label}: {exc.strerror or exc}") from None
+        raise
+    return path
+
+
+def _new_file_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask

@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from ..dataset import Dataset
-from .load import Run
-from .measure import monitor_fault_names
+from ..scenario import Scenario
+from .load import Run, load_runs
+from .measure import check_fault_channels, monitor_fault_names
 
-__all__ = ["Check", "evaluate", "check_applicable"]
+__all__ = ["Check", "evaluate", "check_applicable", "baseline_scenario"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -49,7 +50,18 @@ class Check:
 
 
 def check_applicable(run: Run) -> None:
-    """Reject expectations the scenario cannot have (one-line error naming file and field)."""
+    """Reject what the scenario cannot run or check (one-line error naming file and field):
+    a monitor fault on a channel the ``identify`` section leaves out of the model, and
+    expectations the scenario cannot have."""
+    b = run.baseline
+    if b is not None and b.model is not None:
+        if not (run.source.parent / b.model).is_file():
+            raise run.error(f"no such model file {str(run.source.parent / b.model)!r}",
+                            "baseline.model")
+    else:  # a model file's channels are known when it is read
+        baseline_scenario(run)
+        check_fault_channels(run, run.identify.output_names, run.identify.input_names,
+                             what="the baseline model (the 'identify' section)")
     e = run.expect
     if e is None:
         return
@@ -66,6 +78,32 @@ def check_applicable(run: Run) -> None:
         if given is not None and not set(given) <= names:
             raise run.error(f"unknown fault name(s) {sorted(set(given) - names)}; the monitor's "
                             f"are {sorted(names)}", f"expect.{key}")
+
+
+def baseline_scenario(run: Run) -> Scenario:
+    """The scenario whose data the baseline model is identified on: ``baseline.scenario``
+    (one fault-free run at the same sample time), else the NoFault twin (``faults: []``)."""
+    from dataclasses import replace
+
+    b = run.baseline
+    if b is None or b.scenario is None:
+        return replace(run.scenario, faults=())
+    path = run.source.parent / b.scenario
+    if not path.is_file():
+        raise run.error(f"no such scenario file {str(path)!r}", "baseline.scenario")
+    base_runs = load_runs(path)
+    if len(base_runs) != 1:
+        raise run.error(f"the baseline scenario must be one run; {path} has a sweep of "
+                        f"{len(base_runs)}", "baseline.scenario")
+    scen = base_runs[0].scenario
+    if scen.faults:
+        raise run.error(f"the baseline scenario must be fault-free (NoFault data); {path} has "
+                        f"{len(scen.faults)} fault(s)", "baseline.scenario")
+    if scen.sample_time != run.scenario.sample_time:
+        raise run.error(f"the baseline scenario's sample_time is {scen.sample_time:g} s; this "
+                        f"scenario's is {run.scenario.sample_time:g} s (a model predicts at "
+                        "its own sample time)", "baseline.scenario")
+    return scen
 
 
 def _fmt(x: float | None, unit: str = "") -> str:

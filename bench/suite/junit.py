@@ -4,11 +4,10 @@ failed run whose message names every failed expectation with both numbers."""
 
 from __future__ import annotations
 
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from .cache import atomic_write
 from .runner import SuiteResult
 
 __all__ = ["junit_xml", "write_junit"]
@@ -37,13 +36,5 @@ def junit_xml(suite: SuiteResult, *, name: str = "enginebench") -> str:
 
 def write_junit(suite: SuiteResult, path: str | Path) -> Path:
     """Write :func:`junit_xml` atomically to ``path``."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        Path(tmp).write_text(junit_xml(suite), encoding="utf-8")
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
+    text = junit_xml(suite)
+    return atomic_write(Path(path), lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))

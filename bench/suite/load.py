@@ -3,7 +3,11 @@
 ``extends: other.yaml`` (a path relative to the file) merges the other file under this one on the
 YAML node tree: mappings are merged key by key (this file wins), lists and scalars are replaced,
 and every node keeps the mark of the file it came from, so an error in an inherited key names
-the parent file and its line.  A cycle is an error.
+the parent file and its line.  A cycle is an error.  A mapping that states a choice is replaced
+whole, not merged: the rules of which exactly one key is given (``baseline``,
+``monitor.threshold``, ``expect.detect_within``) and a ``kind:`` mapping whose kind differs from
+the parent's (``profile``), so that a child's ``threshold: {alpha: 0.05}`` overrides the
+parent's ``{h0_max_factor: 2}`` instead of colliding with it.
 
 ``sweep:`` maps field paths (``seed``, ``faults[0].gamma``, ``monitor.threshold.h0_max_factor``)
 to lists of values; the cartesian product gives one run per combination, named
@@ -33,6 +37,8 @@ __all__ = ["Run", "load_runs", "discover", "MAX_RUNS"]
 
 #: A sweep that expands to more runs than this is an error (a typo, not a test plan).
 MAX_RUNS = 10_000
+#: Mappings whose keys are alternatives (exactly one given): ``extends`` replaces them whole.
+_ONE_OF = frozenset({"baseline", "monitor.threshold", "expect.detect_within"})
 _TOKEN = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 
@@ -163,8 +169,8 @@ def _merged(p: Path, chain: tuple[Path, ...]) -> yaml.MappingNode:
     return _merge(base, node)
 
 
-def _merge(base: yaml.MappingNode, top: yaml.MappingNode) -> yaml.MappingNode:
-    """Mappings merged key by key (``top`` wins); lists and scalars replaced."""
+def _merge(base: yaml.MappingNode, top: yaml.MappingNode, path: str = "") -> yaml.MappingNode:
+    """Mappings merged key by key (``top`` wins); lists, scalars and choices replaced."""
     items = list(base.value)
     index = {k.value: i for i, (k, _) in enumerate(items) if isinstance(k, yaml.ScalarNode)}
     for k, v in top.value:
@@ -174,11 +180,21 @@ def _merge(base: yaml.MappingNode, top: yaml.MappingNode) -> yaml.MappingNode:
             items.append((k, v))
             continue
         old = items[i][1]
-        if isinstance(old, yaml.MappingNode) and isinstance(v, yaml.MappingNode):
-            items[i] = (k, _merge(old, v))
+        sub = f"{path}.{k.value}" if path else str(k.value)
+        if (isinstance(old, yaml.MappingNode) and isinstance(v, yaml.MappingNode)
+                and sub not in _ONE_OF and _kind(v) in (None, _kind(old))):
+            items[i] = (k, _merge(old, v, sub))
         else:
             items[i] = (k, v)
     return yaml.MappingNode(top.tag, items, top.start_mark, top.end_mark)
+
+
+def _kind(node: yaml.MappingNode) -> str | None:
+    """The ``kind:`` of a mapping (a profile or fault), None when it has none: a child that
+    names no kind refines the parent's."""
+    found = _get(node, "kind")
+    return found[1].value if found is not None and isinstance(found[1], yaml.ScalarNode) \
+        else None
 
 
 def _get(node: yaml.MappingNode, key: str) -> tuple[yaml.Node, yaml.Node] | None:

@@ -23,7 +23,8 @@ from ..dataset import Dataset
 from ..faults import MONITORED_AS, monitor_fault
 from .load import Run
 
-__all__ = ["Monitored", "monitor_faults", "monitor_fault_names", "run_monitor", "measure", "DEFAULT_FAULT_NAMES", "POWER"]
+__all__ = ["Monitored", "monitor_faults", "monitor_fault_names", "check_fault_channels",
+           "run_monitor", "measure", "DEFAULT_FAULT_NAMES", "POWER"]
 
 #: Names of the monitor parameters made from the bench's fault table.
 DEFAULT_FAULT_NAMES = {"afr_sensor_bias": "bias", "injector_clog": "clog"}
@@ -55,6 +56,32 @@ def monitor_fault_names(run: Run) -> tuple[str, ...]:
         return tuple(f.name for f in run.monitor.faults)
     kinds = [f.kind for f in run.scenario.faults] or list(MONITORED_AS)
     return tuple(DEFAULT_FAULT_NAMES[k] for k in kinds)
+
+
+def check_fault_channels(run: Run, outputs: tuple[str, ...], inputs: tuple[str, ...], *,
+                         what: str) -> None:
+    """Reject a monitor fault on a channel that the baseline model lacks (or will lack).
+
+    Called with the ``identify`` section's channels before anything runs, and with the
+    model's after it is identified or loaded (a constant input is left out of the model, a
+    model file has its own channels).  The error names the fault's ``channel`` key (for the
+    table's default faults, the ``identify`` key that lacks the channel).
+    """
+    if run.monitor.faults:
+        specs = [(f"monitor.faults[{i}].channel", f.name, f.kind, f.channel)
+                 for i, f in enumerate(run.monitor.faults)]
+    else:
+        specs = []
+        for kind in [f.kind for f in run.scenario.faults] or list(MONITORED_AS):
+            how = MONITORED_AS[kind]
+            key = "identify.output" if how.kind == "output_bias" else "identify.inputs"
+            specs.append((key, DEFAULT_FAULT_NAMES[kind], how.kind, how.channel))
+    for key, name, kind, channel in specs:
+        role = "output" if kind == "output_bias" else "input"
+        have = outputs if role == "output" else inputs
+        if channel not in have:
+            raise run.error(f"fault '{name}' ({kind}) acts on {role} '{channel}', which {what} "
+                            f"lacks; its {role}s are {list(have)}", key)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -103,6 +130,8 @@ def run_monitor(run: Run, data: Dataset, model: Any, nofault: Dataset) -> Monito
     """Score the NoFault data, set the thresholds by the rule, score the scenario's data."""
     from monitoring import calibrate
 
+    check_fault_channels(run, tuple(model.output_names), tuple(model.input_channels),
+                         what="the baseline model")
     faults = monitor_faults(run)
     base = _score(model, faults, nofault, run, "baseline's fault-free")
     rule = run.monitor.threshold

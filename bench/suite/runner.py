@@ -8,17 +8,22 @@ on) and the checks (:func:`bench.suite.checks.evaluate`, always re-evaluated).  
 pyarrow is installed, else ``.csv``), rewritten only when their key changed.
 
 :func:`run_suite` runs the list in order in this process (``jobs=1``) or on a process pool; each
-worker reuses one pair of FMU instances (:class:`bench.cosim.Bench`) and limits BLAS to one
-thread, and the results come back in the input order, so the summary is the same for any
-``jobs`` but the elapsed times.
+worker reuses one pair of FMU instances (:class:`bench.cosim.Bench`, closed when the worker
+ends) and limits BLAS to one thread, and the results come back in the input order, so the
+summary is the same for any ``jobs`` but the elapsed times and, where runs share a step (one
+NoFault twin, one model, one measurement for two sets of checks), which of them found it in the
+cache: in parallel both may compute it.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import pickle
 import sys
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -28,11 +33,11 @@ from typing import Any
 
 from .. import __version__
 from ..dataset import Dataset, check_writable
-from ..errors import BenchError, ScenarioError
-from .cache import Cache, digest
-from .checks import Check, check_applicable, evaluate
+from ..errors import BenchError, FmuBuildError, OutputError, ScenarioError
+from .cache import Cache, atomic_write, digest
+from .checks import Check, baseline_scenario, check_applicable, evaluate
 from .load import Run, load_runs
-from .measure import measure, run_monitor
+from .measure import check_fault_channels, measure, run_monitor
 
 __all__ = ["RunResult", "SuiteResult", "Worker", "run_suite", "select", "DEFAULT_CACHE"]
 
@@ -136,12 +141,15 @@ class SuiteResult:
 def select(runs: Sequence[Run], *, pattern: str | None = None,
            tags: Sequence[str] | None = None) -> list[Run]:
     """The runs whose name matches ``pattern`` (a substring, or a glob with ``*?[``) and that
-    carry every tag in ``tags``."""
+    carry every tag in ``tags``.
+
+    A substring is tried first: a sweep point's name ``clog[seed=1,gamma=0.9]``, copied from
+    a report into ``-k``, would as a glob be a character class and match nothing."""
     out = []
     for r in runs:
         if pattern is not None:
             glob = any(ch in pattern for ch in "*?[")
-            if not (fnmatchcase(r.name, pattern) if glob else pattern in r.name):
+            if not (pattern in r.name or (glob and fnmatchcase(r.name, pattern))):
                 continue
         if tags and not set(tags) <= set(r.tags):
             continue
@@ -211,24 +219,15 @@ class Worker:
                 model = InnovationsModel.load(path)
             except IdentificationError as exc:
                 raise run.error(str(exc), "baseline.model") from None
+            if not math.isclose(model.sample_time, run.scenario.sample_time, rel_tol=1e-9):
+                raise run.error(f"the model's sample time is {model.sample_time:g} s; this "
+                                f"scenario's is {run.scenario.sample_time:g} s",
+                                "baseline.model")
             twin = replace(run.scenario, faults=())
             data, dkey, hit = self._dataset(twin)
             return model, data, {"nofault": dkey, "model": digest(model.to_dict())}, \
                 {"baseline": hit, "model": True}
-        if b is not None and b.scenario is not None:
-            path = run.source.parent / b.scenario
-            if not path.is_file():
-                raise run.error(f"no such scenario file {str(path)!r}", "baseline.scenario")
-            base_runs = load_runs(path)
-            if len(base_runs) != 1:
-                raise run.error(f"the baseline scenario must be one run; {path} has a sweep of "
-                                f"{len(base_runs)}", "baseline.scenario")
-            scen = base_runs[0].scenario
-            if scen.faults:
-                raise run.error(f"the baseline scenario must be fault-free (NoFault data); {path} "
-                                f"has {len(scen.faults)} fault(s)", "baseline.scenario")
-        else:
-            scen = replace(run.scenario, faults=())
+        scen = baseline_scenario(run)
         data, dkey, hit = self._dataset(scen)
         model, mkey, mhit = self._model(run, data, dkey)
         return model, data, {"nofault": dkey, "model": mkey}, {"baseline": hit, "model": mhit}
@@ -238,8 +237,12 @@ class Worker:
         t0 = time.perf_counter()
         check_applicable(run)
         _, cache = self._open()
-        data, dkey, dhit = self._dataset(run.scenario)
+        # the baseline first: a model that cannot monitor this scenario (a fault on a channel
+        # it lacks) stops the run before the scenario's own simulation
         model, nofault, keys, hits = self._baseline(run)
+        check_fault_channels(run, tuple(model.output_names), tuple(model.input_channels),
+                             what="the baseline model")
+        data, dkey, dhit = self._dataset(run.scenario)
         mkey = digest({"what": "measurement", "data": dkey, **keys, "monitor": run.monitor,
                        "faults": run.scenario.faults, "version": __version__})
         mon_box: list[Any] = []
@@ -331,16 +334,8 @@ def _read_json(path: Path) -> Any:
 
 
 def _write_json(path: Path, value: Any) -> None:
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        Path(tmp).write_text(json.dumps(value, indent=1, allow_nan=False), encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    text = json.dumps(value, indent=1, allow_nan=False)
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 # ------------------------------------------------------------------ the pool
@@ -349,18 +344,52 @@ _WORKER: Worker | None = None  # one per pool process, made by _init_worker
 
 def _init_worker(out_dir: str, cache_dir: str) -> None:
     global _WORKER
+    from multiprocessing.util import Finalize
+
     from threadpoolctl import threadpool_limits
 
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[name] = "1"
     threadpool_limits(limits=1)
     _WORKER = Worker(Path(out_dir), Path(cache_dir))
+    # a pool process ends through os._exit, which skips atexit: without this its FMU
+    # instances are never terminated nor freed and their extracted files stay in the
+    # temporary directory
+    Finalize(None, _close_worker, exitpriority=10)
+
+
+def _close_worker() -> None:
+    global _WORKER
+    worker, _WORKER = _WORKER, None
+    if worker is not None:
+        worker.close()
 
 
 def _execute_in_worker(source: str, index: int) -> RunResult:
     # a Run holds read-only mappings that do not pickle: the worker loads it again
     assert _WORKER is not None
-    return _WORKER.execute(load_runs(source)[index])
+    try:
+        return _WORKER.execute(load_runs(source)[index])
+    except Exception as exc:
+        raise _portable(exc) from None
+
+
+def _portable(exc: Exception) -> Exception:
+    """``exc`` if it survives pickling (the way back from a pool process), else a plain
+    :class:`BenchError` with its message (a user error) or a RuntimeError with its traceback.
+
+    An exception whose ``__init__`` takes other arguments than its message (FmiStatusError)
+    fails to unpickle in the parent, which then reports a broken pool instead of the error.
+    """
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        pass
+    if isinstance(exc, (BenchError, FmuBuildError)):
+        return BenchError(str(exc))
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    return RuntimeError(f"{type(exc).__name__} in a worker process: {exc}\n{text}")
 
 
 def _index_in_file(run: Run) -> int:
@@ -395,13 +424,18 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
         raise BenchError(f"jobs must be a positive integer; got {jobs!r}")
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / DEFAULT_CACHE
-    out.mkdir(parents=True, exist_ok=True)
-    check_writable(out / "summary.json", BenchError)
     ids = [r.run_id for r in runs]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
-        raise ScenarioError(f"two scenarios have the same name {dup}: their outputs would "
-                            "collide; give each its own name")
+        where = sorted({str(r.source) for r in runs if r.run_id in dup})
+        raise ScenarioError(f"two scenarios have the same name {dup} ({', '.join(where)}): "
+                            "their outputs would collide; give each its own name")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the output directory: "
+                          f"{exc.strerror or exc}") from None
+    check_writable(out / "summary.json", OutputError)
     t0 = time.perf_counter()
     results: list[RunResult | None] = [None] * len(runs)
     shown = 0
@@ -422,13 +456,19 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
         finally:
             worker.close()
     else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(runs)), initializer=_init_worker,
-                                 initargs=(str(out), str(cache))) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(runs)), initializer=_init_worker,
+                                   initargs=(str(out), str(cache)))
+        try:
             futures = [pool.submit(_execute_in_worker, str(r.source), _index_in_file(r))
                        for r in runs]
             for i, f in enumerate(futures):
                 results[i] = f.result()  # the first error in input order propagates
                 deliver()
+        except BaseException:
+            # the suite has failed: the runs still queued would only write outputs
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
     done = [r for r in results if r is not None]
     suite = SuiteResult(runs=tuple(done), elapsed=time.perf_counter() - t0)
     _write_json(out / "summary.json", suite.to_json_dict())

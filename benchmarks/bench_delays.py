@@ -23,7 +23,8 @@ from scipy.signal import lfilter
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from identification import estimate_delays  # noqa: E402
-from identification._narx import _columns, check_narx_data, lagged_moments  # noqa: E402
+from identification._moments import lagged_moments  # noqa: E402
+from identification._narx_design import check_narx_data, regressor_columns  # noqa: E402
 
 DELAYS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 4)
 
@@ -56,7 +57,7 @@ def main() -> None:
     lagged_moments(np.concatenate([c.y, c.w], axis=1), c.max_lag)
     t_mom = time.perf_counter() - t0
     print(f"estimate_delays: N={args.n}, 14 inputs, na=10, nb=15 "
-          f"({len(_columns(c)[0]) + 1} coefficients)")
+          f"({len(regressor_columns(c).pairs) + 1} coefficients)")
     print(f"  wall time: best {min(times) * 1e3:.0f} ms, median {statistics.median(times) * 1e3:.0f}"
           f" ms over {args.repeat} runs (lagged cross-products alone: {t_mom * 1e3:.0f} ms)")
     print(f"  delays   : {r.delays}")

@@ -133,7 +133,7 @@ def order_with_without_delays(tc) -> None:
         fresh = simulate_truth(50000, rng=999)
         nu = r.model.innovations(fresh.y, fresh.u)[500:]
         print(f"{label:<28} order {r.order:>2}, past lag {r.past_lag:>2}, min AIC "
-              f"{min(v for _, v in r.aic):.1f}, fresh one-step variance {nu.var():.4f} "
+              f"{min(v for _, v in r.criterion_curve):.1f}, fresh one-step variance {nu.var():.4f} "
               f"(true 0.25), H2 error {h2_error(r.model, tc.model):.4f}")
     print()
 

@@ -5,7 +5,7 @@ removed (LR tests, §II) and with none removed, prints the AIC curve of the
 afr model (inputs of Table I), the chosen order, and the model chosen overall
 (the smallest AIC).
 
-Data: a dataset written by ``enginebench simulate scenarios/nominal.yaml -o
+Data: a dataset written by ``enginebench simulate scenarios/paper/nominal.yaml -o
 /tmp/nominal.csv`` (the default path; another may be given).
 
 Orders up to 40 and past lags up to 60 are searched (with the old 30/40 both
@@ -61,7 +61,8 @@ def main() -> int:
             results[(basis, delays)] = r
             label = "delays removed" if delays == "auto" else "no delays removed"
             print(f"{basis:<9} {label:<18} order {r.order:>2}  past lag {r.past_lag:>2}  "
-                  f"min AIC {min(v for _, v in r.aic):>14.1f}  {len(r.selected_terms)} terms  "
+                  f"min AIC {min(v for _, v in r.criterion_curve):>14.1f}  "
+                  f"{len(r.selected_terms)} terms  "
                   f"({time.perf_counter() - t0:.1f} s)"
                   + ("  [order at max-order]" if r.order_at_limit else "")
                   + ("  [past lag at max-past-lag]" if r.past_lag_at_limit else ""))
@@ -69,17 +70,17 @@ def main() -> int:
                 dl = ", ".join(f"{k} {v}" for k, v in r.delays.items() if "^" not in k and "*" not in k)
                 print(f"{'':<9} delays (samples): {dl}")
     print("\nAIC - min over all curves, per order (Fig. 1):")
-    best_all = min(min(v for _, v in r.aic) for r in results.values())
+    best_all = min(min(v for _, v in r.criterion_curve) for r in results.values())
     keys = list(results)
     print("order " + " ".join(f"{b[:5]}/{'d' if d == 'auto' else 'nd':<3}".rjust(12) for b, d in keys))
-    n_max = max(len(r.aic) for r in results.values())
+    n_max = max(len(r.criterion_curve) for r in results.values())
     for i in range(n_max):
         cells = []
         for k in keys:
-            aic = results[k].aic
+            aic = results[k].criterion_curve
             cells.append(f"{aic[i][1] - best_all:12.1f}" if i < len(aic) else " " * 12)
         print(f"{i + 1:>5} " + " ".join(cells))
-    (b, d), r = min(results.items(), key=lambda kv: min(v for _, v in kv[1].aic))
+    (b, d), r = min(results.items(), key=lambda kv: min(v for _, v in kv[1].criterion_curve))
     print(f"\nchosen model: basis {b}, {'delays removed' if d == 'auto' else 'no delays removed'}, "
           f"order {r.order}, innovation variance {r.innovation_covariance.ravel().tolist()}")
     print(r.summary())

@@ -13,18 +13,18 @@ H1  static nonlinearity / operating-point offsets: the afr map
     the ground-truth cylinder fuel/air ratio) to afr and to the cylinder afr.
 H2  delays: the ground-truth fuel->UEGO delay (``transport_delay`` channel), the
     delay tests on the closed-loop run and on the same run with the lambda loop off
-    (``scenarios/nominal_open_loop.yaml``) and with the maf/map sensor noise off
-    (``scenarios/nominal_afr_noise_only.yaml``), for several NARX lag lengths and
+    (``scenarios/bench/nominal_open_loop.yaml``) and with the maf/map sensor noise off
+    (``scenarios/bench/nominal_afr_noise_only.yaml``), for several NARX lag lengths and
     delay caps, the LR statistics of the first lags of fpw and maf, and the AIC
     with the tested, the open-loop and no delays.
 H3  noise level: AIC order and curve with the FMU's afr noise (0.03 AFR) against a
-    paper-like 0.1 AFR (``scenarios/nominal_afr_noise01.yaml``).
+    paper-like 0.1 AFR (``scenarios/bench/nominal_afr_noise01.yaml``).
 H4  inputs and options: the inputs, basis terms and ``identify`` defaults used.
 
 Last: the Fisher information per sample of a constant afr bias (the paper's
 I_s = 100) for each model, ``I_s = g^2 / R`` with ``g`` the DC gain of ``y -> nu``.
 
-Data: four datasets (the scenarios above and ``scenarios/nominal.yaml``), simulated
+Data: four datasets (the scenarios above and ``scenarios/paper/nominal.yaml``), simulated
 with the extra ground-truth channels ``transport_delay``, ``t_dead``, ``fpw_eff``,
 ``lambda_cyl``, ``mdot_fuel_cyl``, ``mdot_cyl`` into ``--cache`` (default
 ``/tmp/enginebench_investigation``, ~15 s each) unless they are there already; or
@@ -63,9 +63,10 @@ from identification._order import StateSpaceEstimate  # noqa: E402
 
 INPUTS = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 EXTRA = ("transport_delay", "t_dead", "fpw_eff", "lambda_cyl", "mdot_fuel_cyl", "mdot_cyl")
-SCENARIOS = {"nominal": "scenarios/nominal.yaml", "open_loop": "scenarios/nominal_open_loop.yaml",
-             "noise": "scenarios/nominal_afr_noise01.yaml",
-             "afr_noise_only": "scenarios/nominal_afr_noise_only.yaml"}
+SCENARIOS = {"nominal": "scenarios/paper/nominal.yaml",
+             "open_loop": "scenarios/bench/nominal_open_loop.yaml",
+             "noise": "scenarios/bench/nominal_afr_noise01.yaml",
+             "afr_noise_only": "scenarios/bench/nominal_afr_noise_only.yaml"}
 WINDOW = 3500  # samples per window of the per-operating-point tables (35 s)
 
 
@@ -324,7 +325,8 @@ def h2_delays(nom: Dataset, ol: Dataset, quiet: Dataset) -> None:
         r = identify(data, output_names=["afr"], input_names=INPUTS, basis="quadratic",
                      delays=d, sample_time=0.01, max_order=40)
         print(f"    delays {lab:<24}: order {r.order:>2}, past lag {r.past_lag:>2}, min AIC "
-              f"{min(v for _, v in r.aic):12.1f}, AIC at n=7 {r.aic[6][1]:12.1f}, "
+              f"{min(v for _, v in r.criterion_curve):12.1f}, "
+              f"AIC at n=7 {r.criterion_curve[6][1]:12.1f}, "
               f"R {r.innovation_covariance[0, 0]:.5f}, {r.n_samples} samples")
     print()
 
@@ -356,14 +358,15 @@ def h1_h4(nom: Dataset, quiet: Dataset) -> IdentificationResult:
         reso = identify(data_o, output_names=["afr"], input_names=INPUTS, basis=ob,
                         delays="auto", sample_time=0.01, max_order=40)
         print(f"  order {reso.order}, past lag {reso.past_lag}, min AIC "
-              f"{min(v for _, v in reso.aic):.1f} (quadratic {min(v for _, v in res.aic):.1f})")
+              f"{min(v for _, v in reso.criterion_curve):.1f} "
+              f"(quadratic {min(v for _, v in res.criterion_curve):.1f})")
         describe("quadratic + oracle term", reso, (4, 7))
         y = nom.column("afr")[:, None]
         u = np.column_stack([nom.column(c) for c in INPUTS])
         e_sim = y[500:, 0] - reso.model.predict(y, u, horizon=np.inf)[500:, 0]
         print(f"  simulation error sd {e_sim.std():.3f}")
     print("\nLTI representability, on the run with maf/map noise off "
-          "(scenarios/nominal_afr_noise_only.yaml):")
+          "(scenarios/bench/nominal_afr_noise_only.yaml):")
     h1_fir_bounds(quiet)
     print()
     return res
@@ -378,7 +381,7 @@ def h3_noise(nom: Dataset, noisy: Dataset) -> dict[str, Any]:
                               ("cross", "auto")):
             r = identify(data, output_names=["afr"], input_names=INPUTS, basis=basis,
                          delays=delays, sample_time=0.01, max_order=40)
-            curve = np.array([v for _, v in r.aic])
+            curve = np.array([v for _, v in r.criterion_curve])
             rel = curve - curve.min()
             pts = ", ".join(f"{n}:{rel[n - 1]:.0f}" for n in (4, 7, 10, 16, 20, 30)
                             if n <= len(rel))

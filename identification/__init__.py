@@ -12,7 +12,7 @@ This package knows nothing of FMUs, YAML or the CLI.
 
 from __future__ import annotations
 
-from ._basis import Basis, FunctionTerm, MonomialTerm
+from ._basis import Basis, FunctionTerm, MonomialTerm, make_basis
 from ._errors import (
     DataError,
     IdentifiabilityWarning,
@@ -20,14 +20,17 @@ from ._errors import (
     IdentificationWarning,
     ModelFileError,
 )
-from ._filter import lti_states
+from ._ckernel import KernelUnavailableError, load_kernel
+from ._filter import lti_outputs_many, lti_states, markov_parameters
 from ._fit import fit_percent
 from ._delays import DelayResult, LagTest, advance_inputs, estimate_delays
 from ._leaps import SubsetResult, best_subsets_brute_force, leaps_and_bounds
 from ._model import MODEL_FORMAT, MODEL_VERSION, InnovationsModel
-from ._narx import NarxDesign, NarxResult, fit_narx, narx_design
+from ._narx_design import NarxDesign, narx_design
+from ._narx import NarxResult, fit_narx
 from ._cva import CvaResult, cva
-from ._identify import SELECTION_BUDGET, IdentificationResult, PemRefinement, identify, make_basis
+from ._identify import SELECTION_BUDGET, identify
+from ._results import IdentificationResult, PemRefinement
 from ._pem import (CommonDenominatorFit, FedBackDelay, PemOrderSweep, fed_back_delay,
                    fit_common_denominator, sweep_orders)
 from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
@@ -41,6 +44,10 @@ __all__ = [
     "MODEL_VERSION",
     "MonomialTerm",
     "lti_states",
+    "lti_outputs_many",
+    "markov_parameters",
+    "KernelUnavailableError",
+    "load_kernel",
     "NarxDesign",
     "NarxResult",
     "fit_narx",

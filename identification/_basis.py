@@ -21,7 +21,7 @@ import numpy as np
 
 from ._errors import IdentificationError
 
-__all__ = ["Basis", "MonomialTerm", "FunctionTerm"]
+__all__ = ["Basis", "MonomialTerm", "FunctionTerm", "BASIS_KINDS", "make_basis"]
 
 _TERM_FACTOR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.\[\]]*)\s*(?:\^\s*(\d+))?\s*$")
 
@@ -333,3 +333,32 @@ def parse_monomial(name: str, channels: Sequence[str]) -> MonomialTerm:
         powers[c] = powers.get(c, 0) + p
     order = {c: i for i, c in enumerate(channels)}
     return MonomialTerm(tuple(sorted(powers.items(), key=lambda cp: order[cp[0]])))
+
+
+#: The named candidate bases of :func:`make_basis`.
+BASIS_KINDS = ("linear", "quadratic", "cubic", "cross", "auto")
+
+
+def make_basis(kind: str | Basis, channels: Sequence[str]) -> Basis:
+    """The candidate basis of a named kind.
+
+    ``linear``: the channels; ``quadratic``: and their squares; ``cubic``: and
+    their cubes; ``cross``: quadratic, cubic and the pairwise products (the
+    paper's richest model of Fig. 1); ``auto``: the ``cross`` candidates, to
+    be thinned by subset selection.  A given :class:`Basis` is returned as it
+    is, once its channels are checked to be ``channels``.
+    """
+    if isinstance(kind, Basis):
+        if tuple(kind.channels) != tuple(channels):
+            raise IdentificationError(
+                f"basis channels {list(kind.channels)} differ from input_names {list(channels)}")
+        return kind
+    if kind == "linear":
+        return Basis.linear(channels)
+    if kind == "quadratic":
+        return Basis.polynomial(channels, degree=2)
+    if kind == "cubic":
+        return Basis.polynomial(channels, degree=3)
+    if kind in ("cross", "auto"):
+        return Basis.polynomial(channels, degree=3, cross=True)
+    raise IdentificationError(f"basis must be one of {list(BASIS_KINDS)} or a Basis; got {kind!r}")

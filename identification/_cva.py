@@ -28,13 +28,10 @@ Covariances from lagged cross-products
 --------------------------------------
 Every covariance needed (past, future, one-step-ahead state, state
 regressions) is a sub-block of the exact second-moment matrix of the window
-``v(t) = [z(t-L); ...; z(t+f-1)]`` over ``t = L .. N-f``.  Its ``(i, j)``
-block ``sum_t z(t-L+i) z(t-L+j)^T`` is the lag-``i-j`` cross-product
-``P_k = sum_s z(s+k) z(s)^T`` minus a head and a tail of at most ``L+f``
-outer products, so the whole matrix costs ``L+f`` products of the
-``(N, c)`` data with itself instead of forming the ``(N, (L+f) c)``
-block-Hankel matrix.  The result is identical to the explicit Hankel
-product (the tests use that as the oracle).
+``v(t) = [z(t-L); ...; z(t+f-1)]`` over ``t = L .. N-f``
+(:func:`identification._moments.window_covariance`: ``L+f`` products of the
+``(N, c)`` data with itself instead of the ``(N, (L+f) c)`` block-Hankel
+matrix, with the same result).
 
 Whitened SVD
 ------------
@@ -55,170 +52,14 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
+from ._criteria import penalty
 from ._errors import DataError, IdentificationError
+from ._linalg import solve_normal, stable_cholesky
+from ._moments import LaggedMoments, window_covariance
 
-__all__ = ["CvaResult", "LaggedMoments", "cva", "window_covariance", "select_past_lag"]
+__all__ = ["CvaResult", "cva", "select_past_lag"]
 
 Correction = Literal["predictor", "regression"]
-
-# Relative diagonal jitter tried in turn when a Cholesky factor does not exist.
-_JITTERS = (0.0, 1e-13, 1e-11, 1e-9, 1e-7, 1e-5)
-
-
-# --------------------------------------------------------------------- moments
-class LaggedMoments:
-    """Lagged cross-products of a multichannel record, with edge corrections.
-
-    Holds ``P_k = sum_{s=0}^{N-1-k} z(s+k) z(s)^T`` for ``k = 0..max_lag`` and
-    the cumulative head and tail outer products needed to restrict each sum to
-    a sub-range.  Lags are added on demand by :meth:`ensure`.
-
-    Parameters
-    ----------
-    z : (n_samples, c) ndarray
-        The record (time first).
-    max_lag : int
-        Largest lag computed now.
-    """
-
-    def __init__(self, z: np.ndarray, max_lag: int) -> None:
-        self.z = np.ascontiguousarray(z, dtype=float)
-        self.n_samples, self.n_channels = self.z.shape
-        self._prod: list[np.ndarray] = []
-        self._width = 0
-        self._head = np.zeros((0, 1, self.n_channels, self.n_channels))
-        self._tail = np.zeros((0, 1, self.n_channels, self.n_channels))
-        self.ensure(max_lag)
-
-    @property
-    def max_lag(self) -> int:
-        return len(self._prod) - 1
-
-    def ensure(self, max_lag: int) -> None:
-        """Make lags ``0..max_lag`` and edge sums of length ``max_lag + 1`` available."""
-        z, n = self.z, self.n_samples
-        if max_lag >= n:
-            raise DataError(f"need more than {max_lag} samples for lag {max_lag}; got {n}")
-        k0 = len(self._prod)
-        if max_lag >= k0:
-            self._prod.extend(_lag_products(z, k0, max_lag))
-        width = max_lag + 1
-        if width > self._width or self._head.shape[0] < max_lag + 1:
-            c = self.n_channels
-            n_lag = max_lag + 1
-            head = np.zeros((n_lag, width + 1, c, c))
-            tail = np.zeros((n_lag, width + 1, c, c))
-            for k in range(n_lag):
-                r = min(width, n - k)
-                head[k, 1: r + 1] = np.cumsum(np.einsum("si,sj->sij", z[k: k + r], z[:r]), axis=0)
-                # last r terms of the lag-k sum, s = n-1-k, n-2-k, ...
-                s = np.arange(n - 1 - k, n - 1 - k - r, -1)
-                tail[k, 1: r + 1] = np.cumsum(np.einsum("si,sj->sij", z[s + k], z[s]), axis=0)
-            self._head, self._tail, self._width = head, tail, width
-
-    @property
-    def _prod_array(self) -> np.ndarray:
-        return np.asarray(self._prod)
-
-
-def _lag_products(z: np.ndarray, k0: int, k1: int, block: int = 4096) -> list[np.ndarray]:
-    """``P_k = sum_{s=0}^{N-1-k} z(s+k) z(s)^T`` for ``k = k0..k1``.
-
-    One GEMM per block of ``block`` samples against the lagged copies
-    ``[z(s+k0), ..., z(s+k1)]`` of that block (a ``(block, (k1-k0+1) c)``
-    window, never the whole Hankel matrix), over the common range
-    ``s < N - k1``; the short remainders ``N - k1 <= s <= N - 1 - k`` are added
-    per lag.
-    """
-    from numpy.lib.stride_tricks import sliding_window_view
-
-    n, c = z.shape
-    nl = k1 - k0 + 1
-    m = n - k1
-    acc = np.zeros((c, nl * c))
-    for s0 in range(0, m, block):
-        s1 = min(m, s0 + block)
-        win = sliding_window_view(z[s0 + k0: s1 + k1], nl, axis=0)  # (s1-s0, c, nl)
-        acc += z[s0:s1].T @ win.transpose(0, 2, 1).reshape(s1 - s0, nl * c)
-    prods = acc.reshape(c, nl, c).transpose(1, 2, 0)
-    out = []
-    for i, k in enumerate(range(k0, k1 + 1)):
-        pk = prods[i].copy()
-        if k1 > k:
-            pk += z[m + k: n].T @ z[m: n - k]
-        out.append(pk)
-    return out
-
-
-def window_covariance(moments: LaggedMoments, n_past: int, n_future: int) -> tuple[np.ndarray, int]:
-    """Exact second moments of the window ``[z(t-L); ...; z(t+f-1)]``.
-
-    Parameters
-    ----------
-    moments : LaggedMoments
-        Cross-products of the record ``z`` of shape ``(N, c)``.
-    n_past : int
-        ``L``, blocks before ``t``.
-    n_future : int
-        ``f``, blocks from ``t`` on (>= 1).
-
-    Returns
-    -------
-    S : ((L+f) c, (L+f) c) ndarray
-        ``S = (1/N_s) sum_{t=L}^{N-f} v(t) v(t)^T`` with blocks oldest first
-        (block ``i`` is ``z(t-L+i)``).
-    n_windows : int
-        ``N_s = N - L - f + 1``, the number of windows averaged.
-
-    Notes
-    -----
-    Block ``(i, j)``, ``i >= j``, lag ``k = i - j``, is
-    ``P_k - head_k(j) - tail_k(L+f-1-i)`` where ``head_k(r)`` sums the first
-    ``r`` and ``tail_k(r)`` the last ``r`` outer products of ``P_k``.
-    """
-    width = n_past + n_future
-    n_s = moments.n_samples - width + 1
-    if n_s < 1:
-        raise DataError(
-            f"data too short: {moments.n_samples} samples for a window of {width} lags")
-    moments.ensure(width - 1)
-    c = moments.n_channels
-    i, j = np.tril_indices(width)
-    k = i - j
-    prod = moments._prod_array
-    blocks = prod[k] - moments._head[k, j] - moments._tail[k, width - 1 - i]
-    full = np.zeros((width, width, c, c))
-    full[i, j] = blocks
-    full[j, i] = np.swapaxes(blocks, -1, -2)
-    s = full.transpose(0, 2, 1, 3).reshape(width * c, width * c) / n_s
-    return s, n_s
-
-
-# ------------------------------------------------------------------ helpers
-def stable_cholesky(s: np.ndarray, name: str = "covariance") -> np.ndarray:
-    """Lower Cholesky factor of a symmetric PSD matrix, computed on the correlation scale.
-
-    ``s = D C D`` with ``D = diag(sqrt(diag(s)))``; ``C + eps I = Lc Lc^T`` for
-    the smallest ``eps`` in (0, 1e-13, ..., 1e-5) that works; returns ``D Lc``.
-    """
-    d = np.sqrt(np.clip(np.diag(s), 0.0, None))
-    if np.any(d <= 0):
-        raise DataError(f"{name} has a zero-variance component (a constant channel?)")
-    corr = s / np.outer(d, d)
-    eye = np.eye(s.shape[0])
-    for eps in _JITTERS:
-        try:
-            lc = np.linalg.cholesky(corr + eps * eye)
-        except np.linalg.LinAlgError:
-            continue
-        return lc * d[:, None]
-    raise IdentificationError(f"{name} is numerically singular (collinear channels)")
-
-
-def _solve_normal(sxx: np.ndarray, sxy: np.ndarray) -> np.ndarray:
-    """``argmin_B E|y - B x|^2`` from second moments: ``B^T = Sxx^-1 Sxy``."""
-    lx = stable_cholesky(sxx, "regressor covariance")
-    return scipy.linalg.cho_solve((lx, True), sxy).T
 
 
 # ------------------------------------------------------------------- result
@@ -332,7 +173,7 @@ def select_past_lag(moments: LaggedMoments, n_outputs: int, *, max_lag: int,
     gram = s[np.ix_(order, order)]
     r = stable_cholesky(gram, "ARX regressor covariance").T  # upper, gram = r^T r
     m_a = len(idx_a)
-    pen = math.log(n_s) if criterion == "bic" else 2.0
+    pen = penalty(criterion, n_s)
     curve = []
     for lag in range(1, max_lag + 1):
         k = m_a + lag * c
@@ -383,21 +224,10 @@ def cva(y: np.ndarray, w: np.ndarray, *, past_lag: int | None = None,
     -------
     CvaResult
     """
-    y = np.asarray(y, dtype=float)
-    w = np.asarray(w, dtype=float)
-    if y.ndim == 1:
-        y = y[:, None]
-    if y.ndim != 2 or w.ndim != 2 or y.shape[0] != w.shape[0]:
-        raise DataError(f"y must be (N, p) and w (N, m) with the same N; got {y.shape} and {w.shape}")
-    if correction not in ("predictor", "regression"):
-        raise IdentificationError(
-            f"correction must be 'predictor' or 'regression'; got {correction!r}")
+    y, w, fa = _check_cva_data(y, w, correction, feedthrough)
     n, p = y.shape
     m = w.shape[1]
     c = p + m
-    fa = np.zeros(m, bool) if feedthrough is None else np.asarray(feedthrough, bool).reshape(-1)
-    if fa.shape != (m,):
-        raise IdentificationError(f"feedthrough must have length {m}; got {fa.shape[0]}")
     if moments is None:
         moments = LaggedMoments(np.hstack([y, w]), 0)
     arx_curve: tuple[tuple[int, float], ...] = ()
@@ -416,67 +246,142 @@ def cva(y: np.ndarray, w: np.ndarray, *, past_lag: int | None = None,
     if n_s < 10 * (big_l * c):
         raise DataError(
             f"data too short: {n} samples for a past of {big_l} lags x {c} channels")
+    win = _Window(p=p, m=m, past=big_l, future=f)
+    arx = _arx_predictor(s, win, fa)
+    if correction == "predictor":
+        cov = _predictor_corrected(s, win, arx, fa)
+    else:
+        cov = _regression_corrected(s, win)
+    sv, proj = _canonical_variates(cov, n_max)
+    return CvaResult(
+        correction=correction, past_lag=big_l, future_horizon=f,
+        canonical_correlations=np.clip(sv, 0.0, 1.0), projection=proj,
+        state_moments=_state_moments(s, win, proj), arx_coefficients=arx, arx_aic=arx_curve,
+        n_outputs=p, n_inputs=m, feedthrough=tuple(bool(v) for v in fa), n_windows=n_s,
+        max_order=n_max)
 
-    def blk(i: int) -> slice:
-        return slice(i * c, (i + 1) * c)
 
-    past_idx = np.concatenate([np.arange(c) + (big_l - 1 - i) * c for i in range(big_l)])
-    next_idx = np.concatenate([np.arange(c) + (big_l - i) * c for i in range(big_l)])
-    y_of = lambda blk_i: np.arange(p) + blk_i * c  # noqa: E731
-    w_of = lambda blk_i: np.arange(p, c) + blk_i * c  # noqa: E731
-    fa_idx = np.flatnonzero(fa)
+def _check_cva_data(y: np.ndarray, w: np.ndarray, correction: str,
+                    feedthrough: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(y, w, feedthrough)`` as float ``(N, p)``, ``(N, m)`` and bool ``(m,)`` arrays."""
+    y = np.asarray(y, dtype=float)
+    w = np.asarray(w, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2 or w.ndim != 2 or y.shape[0] != w.shape[0]:
+        raise DataError(f"y must be (N, p) and w (N, m) with the same N; got {y.shape} and {w.shape}")
+    if correction not in ("predictor", "regression"):
+        raise IdentificationError(
+            f"correction must be 'predictor' or 'regression'; got {correction!r}")
+    m = w.shape[1]
+    fa = np.zeros(m, bool) if feedthrough is None else np.asarray(feedthrough, bool).reshape(-1)
+    if fa.shape != (m,):
+        raise IdentificationError(f"feedthrough must have length {m}; got {fa.shape[0]}")
+    return y, w, fa
 
-    # High-order ARX predictor y(t) = [theta_1..theta_L] p_t + A w_A(t) + e(t).
-    reg_idx = np.concatenate([past_idx, w_of(big_l)[fa_idx]])
-    arx = _solve_normal(s[np.ix_(reg_idx, reg_idx)], s[np.ix_(reg_idx, y_of(big_l))])
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Window:
+    """Indices into the window ``[z(t-L); ...; z(t+f-1)]``, ``z = [y; w]``, blocks oldest first."""
+
+    p: int
+    m: int
+    past: int
+    future: int
+
+    @property
+    def c(self) -> int:
+        return self.p + self.m
+
+    def block(self, i: int) -> slice:
+        return slice(i * self.c, (i + 1) * self.c)
+
+    def y_of(self, i: int) -> np.ndarray:
+        return np.arange(self.p) + i * self.c
+
+    def w_of(self, i: int) -> np.ndarray:
+        return np.arange(self.p, self.c) + i * self.c
+
+    def past_idx(self) -> np.ndarray:
+        """``p_t = [z(t-1); ...; z(t-L)]``."""
+        c, big_l = self.c, self.past
+        return np.concatenate([np.arange(c) + (big_l - 1 - i) * c for i in range(big_l)])
+
+    def next_idx(self) -> np.ndarray:
+        """``p_{t+1} = [z(t); ...; z(t-L+1)]``."""
+        c, big_l = self.c, self.past
+        return np.concatenate([np.arange(c) + (big_l - i) * c for i in range(big_l)])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _PastFuture:
+    """Second moments of the past ``p_t`` and the corrected future ``f_t``."""
+
+    pp: np.ndarray
+    fp: np.ndarray
+    ff: np.ndarray
+
+
+def _arx_predictor(s: np.ndarray, win: _Window, fa: np.ndarray) -> np.ndarray:
+    """High-order ARX ``y(t) = [theta_1..theta_L] p_t + A w_A(t) + e(t)``: ``(p, L c + m_A)``."""
+    reg_idx = np.concatenate([win.past_idx(), win.w_of(win.past)[np.flatnonzero(fa)]])
+    return solve_normal(s[np.ix_(reg_idx, reg_idx)], s[np.ix_(reg_idx, win.y_of(win.past))])
+
+
+def _predictor_corrected(s: np.ndarray, win: _Window, arx: np.ndarray,
+                         fa: np.ndarray) -> _PastFuture:
+    """``y~(t+k) = y(t+k) - A w_A(t+k) - sum_{j=1..min(k,L)} theta_j z(t+k-j)``."""
+    p, c, big_l, f = win.p, win.c, win.past, win.future
     theta = arx[:, : big_l * c].reshape(p, big_l, c)   # theta[:, j-1] multiplies z(t-j)
     a_ff = arx[:, big_l * c:]
+    fa_idx = np.flatnonzero(fa)
+    t_map = np.zeros((f * p, s.shape[0]))
+    for k in range(f):
+        rows = slice(k * p, (k + 1) * p)
+        t_map[rows, win.y_of(big_l + k)] = np.eye(p)
+        if fa_idx.size:
+            t_map[rows, win.w_of(big_l + k)[fa_idx]] -= a_ff
+        for j in range(1, min(k, big_l) + 1):
+            t_map[rows, win.block(big_l + k - j)] -= theta[:, j - 1]
+    past_idx = win.past_idx()
+    return _PastFuture(pp=s[np.ix_(past_idx, past_idx)], fp=t_map @ s[:, past_idx],
+                       ff=t_map @ s @ t_map.T)
 
-    sw = s.shape[0]
-    if correction == "predictor":
-        # y~(t+k) = y(t+k) - A w_A(t+k) - sum_{j=1..min(k,L)} theta_j z(t+k-j)
-        t_map = np.zeros((f * p, sw))
-        for k in range(f):
-            rows = slice(k * p, (k + 1) * p)
-            t_map[rows, y_of(big_l + k)] = np.eye(p)
-            if fa_idx.size:
-                t_map[rows, w_of(big_l + k)[fa_idx]] -= a_ff
-            for j in range(1, min(k, big_l) + 1):
-                t_map[rows, blk(big_l + k - j)] -= theta[:, j - 1]
-        s_pp = s[np.ix_(past_idx, past_idx)]
-        s_fp = t_map @ s[:, past_idx]
-        s_ff = t_map @ s @ t_map.T
-    else:
-        fy = np.concatenate([y_of(big_l + k) for k in range(f)])
-        fu = np.concatenate([w_of(big_l + k) for k in range(f)])
-        luu = stable_cholesky(s[np.ix_(fu, fu)], "future-input covariance")
 
-        def cond(a_idx: np.ndarray, b_idx: np.ndarray) -> np.ndarray:
-            ga = scipy.linalg.solve_triangular(luu, s[np.ix_(fu, a_idx)], lower=True)
-            gb = scipy.linalg.solve_triangular(luu, s[np.ix_(fu, b_idx)], lower=True)
-            return s[np.ix_(a_idx, b_idx)] - ga.T @ gb
+def _regression_corrected(s: np.ndarray, win: _Window) -> _PastFuture:
+    """Classical CVA: future outputs and the past conditioned on the future inputs."""
+    big_l, f = win.past, win.future
+    past_idx = win.past_idx()
+    fy = np.concatenate([win.y_of(big_l + k) for k in range(f)])
+    fu = np.concatenate([win.w_of(big_l + k) for k in range(f)])
+    luu = stable_cholesky(s[np.ix_(fu, fu)], "future-input covariance")
 
-        s_pp = cond(past_idx, past_idx)
-        s_fp = cond(fy, past_idx)
-        s_ff = cond(fy, fy)
+    def cond(a_idx: np.ndarray, b_idx: np.ndarray) -> np.ndarray:
+        ga = scipy.linalg.solve_triangular(luu, s[np.ix_(fu, a_idx)], lower=True)
+        gb = scipy.linalg.solve_triangular(luu, s[np.ix_(fu, b_idx)], lower=True)
+        return s[np.ix_(a_idx, b_idx)] - ga.T @ gb
 
-    lp = stable_cholesky(s_pp, "past covariance")
-    lf = stable_cholesky(s_ff, "future covariance")
-    mid = scipy.linalg.solve_triangular(lf, s_fp, lower=True)
+    return _PastFuture(pp=cond(past_idx, past_idx), fp=cond(fy, past_idx), ff=cond(fy, fy))
+
+
+def _canonical_variates(cov: _PastFuture, n_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical correlations ``s`` and the projection ``J = V[:, :n]^T Lp^-1`` (whitened SVD)."""
+    lp = stable_cholesky(cov.pp, "past covariance")
+    lf = stable_cholesky(cov.ff, "future covariance")
+    mid = scipy.linalg.solve_triangular(lf, cov.fp, lower=True)
     mid = scipy.linalg.solve_triangular(lp, mid.T, lower=True).T
     _, sv, vt = np.linalg.svd(mid, full_matrices=False)
     proj = scipy.linalg.solve_triangular(lp, vt[:n_max].T, lower=True, trans="T").T
+    return sv, proj
 
-    # Second moments of q(t) = [x(t); x(t+1); w(t); y(t)] from the window.
-    e_map = np.zeros((2 * n_max + c, sw))
-    e_map[:n_max, past_idx] = proj
-    e_map[n_max: 2 * n_max, next_idx] = proj
-    e_map[2 * n_max: 2 * n_max + m, w_of(big_l)] = np.eye(m)
-    e_map[2 * n_max + m:, y_of(big_l)] = np.eye(p)
+
+def _state_moments(s: np.ndarray, win: _Window, proj: np.ndarray) -> np.ndarray:
+    """Second moments of ``q(t) = [x(t); x(t+1); w(t); y(t)]`` from the window."""
+    n_max, p, m, c = proj.shape[0], win.p, win.m, win.c
+    e_map = np.zeros((2 * n_max + c, s.shape[0]))
+    e_map[:n_max, win.past_idx()] = proj
+    e_map[n_max: 2 * n_max, win.next_idx()] = proj
+    e_map[2 * n_max: 2 * n_max + m, win.w_of(win.past)] = np.eye(m)
+    e_map[2 * n_max + m:, win.y_of(win.past)] = np.eye(p)
     q = e_map @ s @ e_map.T
-    q = 0.5 * (q + q.T)
-    return CvaResult(
-        correction=correction, past_lag=big_l, future_horizon=f,
-        canonical_correlations=np.clip(sv, 0.0, 1.0), projection=proj, state_moments=q,
-        arx_coefficients=arx, arx_aic=arx_curve, n_outputs=p, n_inputs=m,
-        feedthrough=tuple(bool(v) for v in fa), n_windows=n_s, max_order=n_max)
+    return 0.5 * (q + q.T)

@@ -29,10 +29,14 @@ from typing import NamedTuple
 import numpy as np
 import scipy.stats
 
+from ._basis import Basis
 from ._errors import DataError, IdentificationError
-from ._narx import _columns, check_narx_data, check_rank, lagged_moments
+from ._linalg import check_rank
+from ._moments import lagged_moments
+from ._narx_design import NarxData, check_narx_data, regressor_columns
 
-__all__ = ["DelayResult", "LagTest", "estimate_delays", "advance_inputs"]
+__all__ = ["DelayResult", "LagTest", "estimate_delays", "advance_inputs", "term_delays",
+           "delay_blocks", "DelaysRemoved", "remove_delays"]
 
 
 class LagTest(NamedTuple):
@@ -187,16 +191,42 @@ def estimate_delays(y: object, w: object, *, na: int, nb: int, alpha: float = 0.
         raise IdentificationError(
             f"max_delay must be between first_lag={c.first_lag} and first_lag + nb - 1 = {top} "
             f"(increase nb to test longer delays); got {max_delay}")
-    cols, cnames, group = _columns(c)
-    z = np.concatenate([c.y, c.w], axis=1)
-    mom = lagged_moments(z, c.max_lag, center=True)
+    fits = _nested_fits(c)
+    delays: list[int] = []
+    tests: list[tuple[LagTest, ...]] = []
+    capped: list[bool] = []
+    n_steps = md - c.first_lag  # tests k = 0 .. n_steps-1
+    for j in range(c.m):
+        steps = _sequential_tests(fits, j, n_steps, first_lag=c.first_lag, alpha=alpha,
+                                  test=test)
+        found = steps[-1].lag if steps and steps[-1].pvalue < alpha else None
+        delays.append(md if found is None else found)
+        capped.append(found is None and n_steps > 0)
+        tests.append(steps)
+    return DelayResult(delays=tuple(delays), names=c.input_names, tests=tuple(tests),
+                       capped=tuple(capped), alpha=float(alpha), test=test,
+                       first_lag=c.first_lag, max_delay=md, na=c.na, nb=c.nb, n_eff=fits.n_eff)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _NestedFits:
+    """Residual cross-products of the models with the first ``k`` lags of one input zeroed."""
+
+    S: np.ndarray       # (m, nb + 1, p, p): S[j, k] = S_k of input j
+    logdet: np.ndarray  # (m, nb + 1): ln det S[j, k]
+    n_eff: int
+    n_coef: int         # coefficients of the full model, intercept included
+
+
+def _nested_fits(c: NarxData) -> _NestedFits:
+    """``S_k = S + sum_{i<k} Z_i' Z_i`` per input from one inverse Gram matrix (module notes)."""
+    cols = regressor_columns(c)
+    mom = lagged_moments(np.concatenate([c.y, c.w], axis=1), c.max_lag, center=True)
     targets = [(a, 0) for a in range(c.p)]
-    G = mom.block(cols, cols, True)
-    g_y = mom.block(cols, targets, True)
+    G = mom.block(cols.pairs, cols.pairs, True)
+    g_y = mom.block(cols.pairs, targets, True)
     Syy = mom.block(targets, targets, True)
-    check_rank(G, cnames, context="delay-test regressors")
-    n_eff = mom.n_eff
-    K = len(cols) + 1  # with the intercept
+    check_rank(G, cols.names, context="delay-test regressors")
     try:
         # numpy's LAPACK, not scipy's: scipy ships a second OpenBLAS whose threads
         # contend with numpy's spinning ones right after the big products (0.25 s vs 2 ms)
@@ -209,12 +239,10 @@ def estimate_delays(y: object, w: object, *, na: int, nb: int, alpha: float = 0.
     B = V @ g_y
     S = Syy - g_y.T @ B
     S = 0.5 * (S + S.T)
-    garr = np.asarray(group)
-    P = np.stack([np.nonzero(garr == j)[0] for j in range(c.m)])  # (m, nb), lag order
+    P = np.stack([np.nonzero(cols.groups == j)[0] for j in range(c.m)])  # (m, nb), lag order
     VPP = V[P[:, :, None], P[:, None, :]]
     L = np.linalg.cholesky(VPP)  # (m, nb, nb)
     Zs = np.linalg.solve(L, B[P])  # (m, nb, p): L^-1 B_P, batched triangular
-    n_steps = md - c.first_lag  # tests k = 0 .. n_steps-1
     outer = np.einsum("mka,mkb->mkab", Zs, Zs)
     Sk = S[None, None] + np.concatenate(
         [np.zeros((c.m, 1, c.p, c.p)), np.cumsum(outer, axis=1)], axis=1)  # (m, nb+1, p, p)
@@ -224,35 +252,31 @@ def estimate_delays(y: object, w: object, *, na: int, nb: int, alpha: float = 0.
         sign, ld = np.linalg.slogdet(Sk)
         if np.any(sign <= 0):
             raise IdentificationError("residual covariance is singular in the delay tests")
-    delays: list[int] = []
-    tests: list[tuple[LagTest, ...]] = []
-    capped: list[bool] = []
-    for j in range(c.m):
-        steps: list[LagTest] = []
-        found = None
-        for k in range(n_steps):
-            lag = c.first_lag + k
-            if test == "lr":
-                stat = float(n_eff * (ld[j, k + 1] - ld[j, k]))
-                stat = max(stat, 0.0)
-                df = c.p
-                pv = float(scipy.stats.chi2.sf(stat, df))
-            else:
-                rss0, rss1 = float(Sk[j, k, 0, 0]), float(Sk[j, k + 1, 0, 0])
-                df2 = n_eff - K + k
-                stat = max((rss1 - rss0) / (rss0 / df2), 0.0)
-                df = 1
-                pv = float(scipy.stats.f.sf(stat, 1, df2))
-            steps.append(LagTest(lag=lag, statistic=stat, df=df, pvalue=pv))
-            if pv < alpha:
-                found = lag
-                break
-        delays.append(md if found is None else found)
-        capped.append(found is None and n_steps > 0)
-        tests.append(tuple(steps))
-    return DelayResult(delays=tuple(delays), names=c.input_names, tests=tuple(tests),
-                       capped=tuple(capped), alpha=float(alpha), test=test,
-                       first_lag=c.first_lag, max_delay=md, na=c.na, nb=c.nb, n_eff=n_eff)
+    return _NestedFits(S=Sk, logdet=ld, n_eff=mom.n_eff, n_coef=len(cols.pairs) + 1)
+
+
+def _sequential_tests(fits: _NestedFits, j: int, n_steps: int, *, first_lag: int,
+                      alpha: float, test: str) -> tuple[LagTest, ...]:
+    """Input ``j``'s tests of lags ``first_lag, first_lag + 1, ...`` up to the first significant."""
+    p = fits.S.shape[-1]
+    steps: list[LagTest] = []
+    for k in range(n_steps):
+        lag = first_lag + k
+        if test == "lr":
+            stat = float(fits.n_eff * (fits.logdet[j, k + 1] - fits.logdet[j, k]))
+            stat = max(stat, 0.0)
+            df = p
+            pv = float(scipy.stats.chi2.sf(stat, df))
+        else:
+            rss0, rss1 = float(fits.S[j, k, 0, 0]), float(fits.S[j, k + 1, 0, 0])
+            df2 = fits.n_eff - fits.n_coef + k
+            stat = max((rss1 - rss0) / (rss0 / df2), 0.0)
+            df = 1
+            pv = float(scipy.stats.f.sf(stat, 1, df2))
+        steps.append(LagTest(lag=lag, statistic=stat, df=df, pvalue=pv))
+        if pv < alpha:
+            break
+    return tuple(steps)
 
 
 def advance_inputs(w: object, delays: Sequence[int], keep: int = 1) -> np.ndarray:
@@ -316,3 +340,77 @@ def advance_inputs(w: object, delays: Sequence[int], keep: int = 1) -> np.ndarra
         out[:, j] = wa[A - aj:n - aj, j]
     return out
 
+
+
+def term_delays(basis: Basis, channel_delays: Sequence[int],
+                input_names: Sequence[str]) -> tuple[int, ...]:
+    """Delay of each term of ``basis``: the smallest delay of the raw channels it uses.
+
+    Parameters
+    ----------
+    basis : Basis
+    channel_delays : sequence of int
+        Delay of each channel of ``input_names``.
+    input_names : sequence of str
+    """
+    index = {c: i for i, c in enumerate(input_names)}
+    return tuple(min(channel_delays[index[c]] for c in t.channels) for t in basis.terms)
+
+
+def delay_blocks(delays: Sequence[int]) -> tuple[int, ...]:
+    """Delay block of each term, ``max(d - 1, 0)``: one sample of delay stays in the state part."""
+    return tuple(max(d - 1, 0) for d in delays)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DelaysRemoved:
+    """Terms with their delays removed (one sample kept) and the outputs on the same rows.
+
+    Attributes
+    ----------
+    w : (n_samples - trim, m) ndarray
+        :func:`advance_inputs` of the terms with ``keep=1``.
+    y : (n_samples - trim, p) ndarray
+        The outputs from row ``trim`` on.
+    term_delays : tuple of int
+        Delay of each term (:func:`term_delays`).
+    blocks : tuple of int
+        Delay block of each term (:func:`delay_blocks`).
+    trim : int
+        ``max(blocks)``: start-up rows without a delayed input, dropped.
+    """
+
+    w: np.ndarray
+    y: np.ndarray
+    term_delays: tuple[int, ...]
+    blocks: tuple[int, ...]
+    trim: int
+
+    @property
+    def n_samples(self) -> int:
+        return self.y.shape[0]
+
+
+def remove_delays(z: np.ndarray, y: np.ndarray, basis: Basis, channel_delays: Sequence[int],
+                  input_names: Sequence[str]) -> DelaysRemoved:
+    """Advance the terms ``z`` of ``basis`` by their delays less one sample and trim ``y`` to match.
+
+    Parameters
+    ----------
+    z : (n_samples, m) ndarray
+        The terms of ``basis`` (columns in basis order).
+    y : (n_samples, p) ndarray
+    basis : Basis
+    channel_delays : sequence of int
+        Delay of each raw channel of ``input_names``.
+    input_names : sequence of str
+
+    Returns
+    -------
+    DelaysRemoved
+    """
+    td = term_delays(basis, channel_delays, input_names)
+    blocks = delay_blocks(td)
+    trim = max(blocks, default=0)
+    return DelaysRemoved(w=advance_inputs(z, td, keep=1), y=y[trim:], term_delays=td,
+                         blocks=blocks, trim=trim)

@@ -1,11 +1,10 @@
-"""Fast simulation of a discrete linear time-invariant state-space system.
+"""Discrete linear time-invariant state-space systems: fast filtering and Markov parameters.
 
 ``x(t+1) = A x(t) + B w(t)``, ``y(t) = C x(t) + D w(t)`` over a long record,
 without a Python loop over samples.  The state recursion is rotated into the
 real modal form of ``A`` (one real coordinate per real pole, two per
-complex-conjugate pair) and every coordinate is filtered by
-:func:`scipy.signal.lfilter` in compiled code, all forcing signals that share
-a pole in one call along the last (contiguous) axis:
+complex-conjugate pair; :class:`_RealModalForm`, the one modal decomposition
+of the packages) and every coordinate is a first- or second-order recursion:
 
 * a real pole ``lambda``: ``xi(t+1) = lambda xi(t) + f(t)``, a first-order
   real filter;
@@ -15,28 +14,25 @@ a pole in one call along the last (contiguous) axis:
   so the real and imaginary parts of ``f`` go through one *real* second-order
   filter and ``z(t) = h(t) - conj(lambda) h(t-1)``.
 
-The per-sample recursion runs in a tiny C kernel (``_lti_kernel.c``, compiled
-with the system C compiler at first use into a per-user cache); without a
-compiler the same real modal form runs through :func:`scipy.signal.lfilter`
-(slower, same numbers to rounding).  If the eigenvector matrix is ill
-conditioned the complex Schur route (unitary,
+The per-sample recursion runs in a tiny C kernel (``_lti_kernel.c``, loaded by
+:func:`~identification.load_kernel`); without it the same real modal form runs
+through :func:`scipy.signal.lfilter` (slower, same numbers to rounding).  If
+the eigenvector matrix is ill conditioned the complex Schur route (unitary,
 always accurate) is used instead.  A non-zero initial state is added as the
 free response ``A^t x0`` (superposition).
 
 Used by the innovations model for Kalman prediction (the predictor is LTI
-once the steady-state gain K is fixed) and for simulation, and by the
-monitoring package, which filters the innovations and their derivatives with
-respect to the fault parameters through one modal decomposition
-(:func:`lti_outputs_many`).
+once the steady-state gain K is fixed) and for simulation, by the order
+selection for each order's one-step innovations, and by the monitoring
+package, which filters the innovations and their derivatives with respect to
+the fault parameters through one modal decomposition
+(:func:`lti_outputs_many`).  :func:`markov_parameters` gives the impulse
+response ``D, C B, C A B, ...`` of the same systems.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import subprocess
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -44,13 +40,18 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-__all__ = ["lti_states", "lti_outputs_many"]
+from ._ckernel import KernelUnavailableError, load_kernel
+from ._errors import IdentificationError
+
+__all__ = ["lti_states", "lti_outputs_many", "markov_parameters"]
 
 # Above this condition number of the eigenvector matrix the diagonal route
 # loses digits; the Schur route is unitary and always accurate.
 _MAX_EIGVEC_COND = 1e6
 # Imaginary parts below this (relative to |lambda|) are taken as a real pole.
 _REAL_TOL = 1e-12
+# A single record's terms at least this wide get their modal forcing from one BLAS product.
+_BLAS_MIN_TERMS = 4
 
 
 def lti_states(a: np.ndarray, drive: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
@@ -157,6 +158,37 @@ def lti_outputs_many(a: np.ndarray, c: np.ndarray, records: Sequence, x0: np.nda
     return form.outputs(tb_recs, c @ form.Tinv, xi0, n_samples)
 
 
+def markov_parameters(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
+                      n_lags: int) -> np.ndarray:
+    """Markov parameters (impulse response) of ``x(t+1) = a x + b w``, ``y = c x + d w``.
+
+    Parameters
+    ----------
+    a : (n, n) array_like
+    b : (n, m) array_like
+    c : (p, n) array_like
+    d : (p, m) array_like
+    n_lags : int
+        Number of lags, 0..n_lags-1 (``>= 0``).
+
+    Returns
+    -------
+    (n_lags, p, m) ndarray
+        ``h[0] = d``, ``h[k] = c a^(k-1) b`` for ``k >= 1``.
+    """
+    if isinstance(n_lags, bool) or int(n_lags) != n_lags or n_lags < 0:
+        raise IdentificationError(f"n_lags must be a non-negative integer; got {n_lags!r}")
+    a, b, c, d = (np.asarray(v, dtype=float) for v in (a, b, c, d))
+    out = np.empty((int(n_lags), c.shape[0], b.shape[1]))
+    if n_lags > 0:
+        out[0] = d
+    ab = b
+    for k in range(1, int(n_lags)):
+        out[k] = c @ ab
+        ab = a @ ab
+    return out
+
+
 class _RealModalForm:
     """Real modal coordinates ``xi = T x`` of a diagonalisable ``a``.
 
@@ -241,15 +273,22 @@ class _RealModalForm:
             for rec in records:
                 nterms.append(len(rec))
                 for tb, v in rec:
-                    if v.dtype != np.float64 or v.strides[0] % 8 or v.strides[1] % 8:
+                    if k == 1 and v.shape[1] >= _BLAS_MIN_TERMS:
+                        # One record with wide inputs (a model's predictor or simulation): its
+                        # (N, n) forcing by one BLAS product beats forming it sample by sample;
+                        # with several records those arrays would cost more than they save.
+                        v = np.asarray(v, dtype=float) @ np.asarray(tb, dtype=float).T
+                        tb = None
+                    elif v.dtype != np.float64 or v.strides[0] % 8 or v.strides[1] % 8:
                         v = np.ascontiguousarray(v, dtype=float)
-                    tb = np.ascontiguousarray(np.asarray(tb, dtype=float).T)  # (m_j, n)
+                    if tb is not None:
+                        tb = np.ascontiguousarray(np.asarray(tb, dtype=float).T)  # (m_j, n)
                     keep.extend((tb, v))
                     mterm.append(v.shape[1])
                     rs.append(v.strides[0] // 8)
                     cs.append(v.strides[1] // 8)
                     vps.append(v.ctypes.data)
-                    tbs.append(tb.ctypes.data)
+                    tbs.append(None if tb is None else tb.ctypes.data)
             nt = len(mterm)
             out = np.empty((k, n_samples, ct.shape[0]))
             x0p = None if xi0 is None else np.ascontiguousarray(xi0, dtype=float)
@@ -332,12 +371,15 @@ class _RealModalForm:
 
 # ---------------------------------------------------------------- C kernel
 _KERNEL_SRC = Path(__file__).with_name("_lti_kernel.c")
-_kernel_lib: ctypes.CDLL | None = None
-_kernel_tried = False
-#: Why the compiled kernel is not in use (None when it is); for diagnostics.
-kernel_unavailable_reason: str | None = None
 _DP = ctypes.POINTER(ctypes.c_double)
 _IP = ctypes.POINTER(ctypes.c_int)
+_LP = ctypes.POINTER(ctypes.c_long)
+_VPP = ctypes.POINTER(ctypes.c_void_p)
+_KERNEL_FUNCTIONS = {
+    "eb_modal_run": (ctypes.c_int, [ctypes.c_int, ctypes.c_long, ctypes.c_int, ctypes.c_int,
+                                    _IP, _IP, _DP, _DP, _IP, _IP, _LP, _LP, _VPP, _VPP,
+                                    _DP, ctypes.c_int, _DP, _DP]),
+}
 
 
 def _dptr(a: np.ndarray):
@@ -348,59 +390,15 @@ def _iptr(a: np.ndarray):
     return a.ctypes.data_as(_IP)
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("ENGINEBENCH_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "enginebench")
-    return Path(base)
-
-
-def compile_shared(src: Path, stem: str) -> ctypes.CDLL:
-    """Compile ``src`` into a shared library in the per-user cache (once) and load it.
-
-    The library name carries a hash of the source, so an edited source is
-    recompiled; the file is written to a temporary name and renamed, so
-    concurrent first uses do not see a half-written library.
-    """
-    text = src.read_bytes()
-    digest = hashlib.sha256(text).hexdigest()[:16]
-    cache = _cache_dir()
-    cache.mkdir(parents=True, exist_ok=True)
-    lib = cache / f"{stem}-{digest}.so"
-    if not lib.exists():
-        cc = os.environ.get("CC", "gcc")
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".so", dir=cache)
-        os.close(fd)
-        try:
-            subprocess.run([cc, "-O3", "-shared", "-fPIC", "-o", tmp, str(src), "-lm"],
-                           check=True, capture_output=True, timeout=120)
-            os.replace(tmp, lib)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-    return ctypes.CDLL(str(lib))
-
-
 def _kernel() -> ctypes.CDLL | None:
-    global _kernel_lib, _kernel_tried, kernel_unavailable_reason
-    if _kernel_tried:
-        return _kernel_lib
-    _kernel_tried = True
-    if os.environ.get("ENGINEBENCH_NO_CKERNEL"):
-        kernel_unavailable_reason = "disabled by ENGINEBENCH_NO_CKERNEL"
-        return None
+    """The compiled recursion, or None: the lfilter route gives the same numbers, slower.
+
+    ``load_kernel(_KERNEL_SRC, _KERNEL_FUNCTIONS)`` raises with the reason.
+    """
     try:
-        lib = compile_shared(_KERNEL_SRC, "lti_kernel")
-        f = lib.eb_modal_run
-        f.restype = ctypes.c_int
-        f.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_int, ctypes.c_int, _IP, _IP,
-                      _DP, _DP, _IP, _IP, ctypes.POINTER(ctypes.c_long),
-                      ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p),
-                      _DP, ctypes.c_int, _DP, _DP]
-        _kernel_lib = lib
-    except (OSError, subprocess.SubprocessError) as exc:
-        kernel_unavailable_reason = f"{type(exc).__name__}: {exc}"
-        _kernel_lib = None
-    return _kernel_lib
+        return load_kernel(_KERNEL_SRC, _KERNEL_FUNCTIONS)
+    except KernelUnavailableError:
+        return None
 
 
 def _one_pole(pole: complex, forcing: np.ndarray, z0: complex) -> np.ndarray:

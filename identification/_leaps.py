@@ -43,11 +43,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._criteria import check_criterion, penalty
 from ._errors import DataError, IdentificationError
+from ._linalg import collinear_columns
 
-__all__ = ["SubsetResult", "leaps_and_bounds", "best_subsets_brute_force"]
-
-_CRITERIA = ("aic", "bic")
+__all__ = ["SubsetResult", "leaps_and_bounds", "best_subsets_brute_force", "leaps_from_moments"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -177,8 +177,7 @@ def _prepare(X: object, y: object, groups: Sequence[Hashable], forced: Sequence[
     if unknown:
         raise IdentificationError(f"forced groups {unknown} are not among the groups {order}")
     free = [g for g in order if g not in forced_l]
-    if criterion is not None and criterion not in _CRITERIA:
-        raise IdentificationError(f"criterion must be one of {_CRITERIA} or None; got {criterion!r}")
+    check_criterion(criterion, allow_none=True)
     if isinstance(nbest, bool) or not isinstance(nbest, (int, np.integer)) or nbest < 1:
         raise IdentificationError(f"nbest must be a positive integer; got {nbest!r}")
     ms = len(free) if max_size is None else int(max_size)
@@ -210,7 +209,7 @@ class _Search:
         self.qs = np.array([len(ci) for ci in cols], dtype=int)
         self.base_coef = base_coef
         self.max_size = max_size
-        self.pen = None if criterion is None else (2.0 if criterion == "aic" else math.log(n))
+        self.pen = None if criterion is None else penalty(criterion, n)
         self.nbest = nbest
         self.table = table
         self.best: list[list[tuple[float, tuple[int, ...]]]] = [[] for _ in range(max_size + 1)]
@@ -355,6 +354,21 @@ class _Search:
         lam = float(np.linalg.eigvalsh(0.5 * (N + N.T))[-1])
         return max(lam * (1.0 + 1e-9) + 1e-12, 1.0)
 
+    def _record_children(self, B: list[int], free: list[int], fs: np.ndarray,
+                         cols_B: int) -> None:
+        """Record the children ``B \\ {x}`` (loss ``fs``) that can enter a best list."""
+        self.n_eval += len(free)
+        if len(B) - 1 > self.max_size:
+            return
+        good = fs < self.thr[len(B) - 1]
+        if self.pen is not None:
+            cr = self.n * (fs - self.p * math.log(self.n)) + self.pen * self.p * (
+                self.base_coef + cols_B - self.qs[free])
+            good |= cr < self.crit_best[0]
+        for r in np.nonzero(good)[0]:
+            g = free[r]
+            self.record(tuple(x for x in B if x != g), float(fs[r]), count=False)
+
     def expand(self, B: list[int], free: list[int], V: np.ndarray, Bt: np.ndarray,
                S: np.ndarray) -> None:
         """Branch ``B \\ free ⊆ U ⊆ B``; ``V = inv(A_BB)``, ``Bt = V c_B``.
@@ -382,17 +396,7 @@ class _Search:
         nF = len(free)
         qf = self.qs[free]
         cols_B = int(self.qs[B].sum())
-        # record the children B \ {x} that can enter a best list
-        self.n_eval += nF
-        if nB - 1 <= self.max_size:
-            good = fs < self.thr[nB - 1]
-            if self.pen is not None:
-                cr = self.n * (fs - self.p * math.log(self.n)) + self.pen * self.p * (
-                    self.base_coef + cols_B - qf)
-                good |= cr < self.crit_best[0]
-            for r in np.nonzero(good)[0]:
-                g = free[r]
-                self.record(tuple(x for x in B if x != g), float(fs[r]), count=False)
+        self._record_children(B, free, fs, cols_B)
         nfixed0 = nB - nF
         hi = min(nB - 2, self.max_size)
         if hi < nfixed0 or nF < 2:
@@ -461,11 +465,11 @@ class _Search:
         self.thr_final = self.thr.copy()
 
 
-def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_obs: int,
-                        groups: Sequence[Hashable], forced: Sequence[Hashable] = (),
-                        max_size: int | None = None, criterion: str | None = "aic",
-                        nbest: int = 1, extra_coef: int = 0, table: bool = True,
-                        max_evaluations: int | None = None) -> SubsetResult:
+def leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_obs: int,
+                       groups: Sequence[Hashable], forced: Sequence[Hashable] = (),
+                       max_size: int | None = None, criterion: str | None = "aic",
+                       nbest: int = 1, extra_coef: int = 0, table: bool = True,
+                       max_evaluations: int | None = None) -> SubsetResult:
     """Leaps and bounds from cross-products (intercept, if any, already projected out).
 
     ``extra_coef`` is the number of coefficients per output outside ``XtX``
@@ -504,8 +508,6 @@ def _leaps_from_moments(XtX: np.ndarray, Xty: np.ndarray, yty: np.ndarray, *, n_
         raise IdentificationError(f"groups {bad} are explained exactly by the forced columns")
     A = A / np.outer(d, d)
     c = c / d[:, None]
-    from ._narx import collinear_columns
-
     found = collinear_columns(A)
     if found is not None:
         col_group = [free[i] for i, ci in enumerate(cols_free) for _ in ci]
@@ -621,10 +623,10 @@ def leaps_and_bounds(X: object, y: object, groups: Sequence[Hashable], *,
     Xa, ya, labels, forced_l, free, ms = _prepare(X, y, groups, forced, max_size,
                                                   criterion, nbest)
     XtX, Xty, yty = _moments(Xa, ya, intercept)
-    return _leaps_from_moments(XtX, Xty, yty, n_obs=Xa.shape[0], groups=labels,
-                               forced=forced_l, max_size=ms, criterion=criterion,
-                               nbest=nbest, extra_coef=int(bool(intercept)), table=table,
-                               max_evaluations=max_evaluations)
+    return leaps_from_moments(XtX, Xty, yty, n_obs=Xa.shape[0], groups=labels,
+                              forced=forced_l, max_size=ms, criterion=criterion,
+                              nbest=nbest, extra_coef=int(bool(intercept)), table=table,
+                              max_evaluations=max_evaluations)
 
 
 def best_subsets_brute_force(X: object, y: object, groups: Sequence[Hashable], *,

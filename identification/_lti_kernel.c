@@ -4,21 +4,24 @@
  * out_r(t) = C xi(t), with the forcing formed on the fly from the record's
  * input terms, f_r(t) = sum_i TB_ri v_ri(t) (TB_ri given transposed, (m_ri, n) row-major,
  * v_ri: element (t, j) at v + t * rstride + j * cstride), so no (k, N, n)
- * forcing array and no BLAS call is needed.
+ * forcing array and no BLAS call is needed.  A term whose TB_ri is NULL holds
+ * the forcing itself (m_ri = n: v_ri(t) is added as it is), for a caller that
+ * formed a wide term's forcing by one BLAS product.
  * Lambda is block diagonal: a 1x1 block (real pole re) or a 2x2 block on
  * (Re z, Im z) multiplying z by re + i im.
  * Layouts (C order): xi0 (k, n) or NULL, ct (p, n), out (k, N, p).
+ * Returns 0, or -1 when the work buffer cannot be allocated.
  */
 #include <stdlib.h>
 
 #define EB_CHUNK 256
 
 /* Time is processed in chunks of EB_CHUNK samples: the forcing of the chunk
- * is formed first for every record (no recursion, vectorisable), then each
- * modal block runs its recursion over the chunk for all records at once (the
- * records' recursions are independent chains, so interleaving them hides the
- * multiply-add latency that bounds a single first-order recursion), then the
- * outputs of the chunk are formed. */
+ * is formed first for every record (no recursion, vectorisable), then the
+ * recursions advance sample by sample, every block of every record in one
+ * step (they are independent chains, so their multiply-adds overlap instead
+ * of each waiting on its own latency), then the outputs of the chunk are
+ * formed. */
 int eb_modal_run(int n, long N, int k, int nblocks, const int *brow, const int *bpair,
                  const double *bre, const double *bim, const int *nterms, const int *mterm,
                  const long *rstride, const long *cstride, const double *const *vptr,
@@ -26,14 +29,20 @@ int eb_modal_run(int n, long N, int k, int nblocks, const int *brow, const int *
                  double *out)
 {
     const long cn = (long)EB_CHUNK * n;
-    double *buf = (double *)malloc(sizeof(double) * (size_t)(2 * cn * k + 2 * (long)n * k + 1));
-    if (buf == NULL) return -1;
+    double *buf = (double *)malloc(sizeof(double) * (size_t)(2 * cn * k + (long)n * k + 3 * nblocks + 1));
+    int *ibuf = (int *)malloc(sizeof(int) * (size_t)(k + 1 + 2 * nblocks));
+    if (buf == NULL || ibuf == NULL) { free(buf); free(ibuf); return -1; }
     double *restrict fb = buf;               /* (k, CHUNK, n) */
     double *restrict xs = buf + cn * k;      /* (k, CHUNK, n) */
     double *restrict xi = buf + 2 * cn * k;  /* (k, n) */
-    double *restrict xj = xi + (long)n * k;  /* (2k) scratch per block */
-    int *first = (int *)malloc(sizeof(int) * (size_t)(k + 1));
-    if (first == NULL) { free(buf); return -1; }
+    double *rre = xi + (long)n * k, *cre = rre + nblocks, *cim = cre + nblocks;
+    int *first = ibuf, *rrow = ibuf + k + 1, *crow = rrow + nblocks;
+    /* Real and complex blocks apart, so the per-sample loops carry no branch. */
+    int nr = 0, nc = 0;
+    for (int b = 0; b < nblocks; ++b) {
+        if (bpair[b]) { crow[nc] = brow[b]; cre[nc] = bre[b]; cim[nc] = bim[b]; ++nc; }
+        else { rrow[nr] = brow[b]; rre[nr] = bre[b]; ++nr; }
+    }
     first[0] = 0;
     for (int r = 0; r < k; ++r) first[r + 1] = first[r] + nterms[r];
     for (long q = 0; q < (long)n * k; ++q) xi[q] = xi0 ? xi0[q] : 0.0;
@@ -47,6 +56,14 @@ int eb_modal_run(int n, long N, int k, int nblocks, const int *brow, const int *
                 const long cs = cstride[h], rs = rstride[h];
                 const double *restrict tb = tbptr[h];
                 const double *restrict v0 = vptr[h] + t0 * rs;
+                if (tb == NULL) {
+                    for (int tt = 0; tt < len; ++tt) {
+                        const double *restrict v = v0 + tt * rs;
+                        double *restrict ft = fr + (long)tt * n;
+                        for (int i = 0; i < n; ++i) ft[i] += v[i * cs];
+                    }
+                    continue;
+                }
                 for (int tt = 0; tt < len; ++tt) {
                     const double *restrict v = v0 + tt * rs;
                     double *restrict ft = fr + (long)tt * n;
@@ -58,39 +75,21 @@ int eb_modal_run(int n, long N, int k, int nblocks, const int *brow, const int *
                 }
             }
         }
-        for (int b = 0; b < nblocks; ++b) {
-            const int row = brow[b];
-            const double lr = bre[b];
-            if (!bpair[b]) {
-                for (int r = 0; r < k; ++r) xj[r] = xi[(long)r * n + row];
-                for (int tt = 0; tt < len; ++tt) {
-                    const long o = (long)tt * n + row;
-                    for (int r = 0; r < k; ++r) {
-                        const double x = xj[r];
-                        xs[cn * r + o] = x;
-                        xj[r] = lr * x + fb[cn * r + o];
-                    }
+        for (int tt = 0; tt < len; ++tt) {
+            for (int r = 0; r < k; ++r) {
+                double *restrict x = xi + (long)r * n;
+                const double *restrict f = fb + cn * r + (long)tt * n;
+                double *restrict xo = xs + cn * r + (long)tt * n;
+                for (int i = 0; i < n; ++i) xo[i] = x[i];
+                for (int q = 0; q < nr; ++q) {
+                    const int row = rrow[q];
+                    x[row] = rre[q] * x[row] + f[row];
                 }
-                for (int r = 0; r < k; ++r) xi[(long)r * n + row] = xj[r];
-            } else {
-                const double li = bim[b];
-                for (int r = 0; r < k; ++r) {
-                    xj[2 * r] = xi[(long)r * n + row];
-                    xj[2 * r + 1] = xi[(long)r * n + row + 1];
-                }
-                for (int tt = 0; tt < len; ++tt) {
-                    const long o = (long)tt * n + row;
-                    for (int r = 0; r < k; ++r) {
-                        const double re = xj[2 * r], im = xj[2 * r + 1];
-                        xs[cn * r + o] = re;
-                        xs[cn * r + o + 1] = im;
-                        xj[2 * r] = lr * re - li * im + fb[cn * r + o];
-                        xj[2 * r + 1] = li * re + lr * im + fb[cn * r + o + 1];
-                    }
-                }
-                for (int r = 0; r < k; ++r) {
-                    xi[(long)r * n + row] = xj[2 * r];
-                    xi[(long)r * n + row + 1] = xj[2 * r + 1];
+                for (int q = 0; q < nc; ++q) {
+                    const int row = crow[q];
+                    const double re = x[row], im = x[row + 1];
+                    x[row] = cre[q] * re - cim[q] * im + f[row];
+                    x[row + 1] = cim[q] * re + cre[q] * im + f[row + 1];
                 }
             }
         }
@@ -108,7 +107,7 @@ int eb_modal_run(int n, long N, int k, int nblocks, const int *brow, const int *
             }
         }
     }
-    free(first);
+    free(ibuf);
     free(buf);
     return 0;
 }

@@ -24,16 +24,16 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ._basis import Basis
+from ._basis import Basis, MonomialTerm
 from ._errors import DataError, IdentificationError, ModelFileError
-from ._filter import lti_states
+from ._filter import lti_states, markov_parameters
 
 __all__ = ["InnovationsModel", "MODEL_FORMAT", "MODEL_VERSION"]
 
@@ -204,40 +204,94 @@ class InnovationsModel:
         """Standardise basis-term values: ``(terms - term_offset) / term_scale``."""
         return (terms - self.term_offset) / self.term_scale
 
-    def delay(self, z: np.ndarray) -> np.ndarray:
+    def delay(self, z: np.ndarray, terms: Sequence[int] | None = None) -> np.ndarray:
         """Apply the input delay blocks: ``w_j(t) = z_j(t - d_j)``, zero before the start.
 
         Parameters
         ----------
-        z : (n_samples, m, ...) ndarray
-            Standardised terms (or their derivatives; trailing axes allowed,
-            the term axis is axis 1 for 2-D input and the last axis otherwise).
+        z : (n_samples, ..., k) array_like
+            Standardised terms, or their derivatives (any axes between time and
+            terms); the last axis holds the terms.
+        terms : sequence of int, optional
+            The indices of the terms on the last axis of ``z`` (``k`` of them);
+            all ``m`` terms in order by default.
+
+        Returns
+        -------
+        (n_samples, ..., k) ndarray
         """
         z = np.asarray(z, dtype=float)
+        idx = range(self.n_inputs) if terms is None else terms
+        if z.ndim < 2 or z.shape[-1] != len(idx):
+            raise DataError(f"z must have shape (n_samples, ..., {len(idx)}) (one column per "
+                            f"term); got {z.shape}")
         w = np.zeros_like(z)
         n = z.shape[0]
-        for j, d in enumerate(self.input_delays):
-            if d >= n:
-                continue
-            if z.ndim == 2:
-                w[d:, j] = z[: n - d, j]
-            else:
-                w[d:, ..., j] = z[: n - d, ..., j]
+        for k, j in enumerate(idx):
+            d = self.input_delays[j]
+            if d < n:
+                w[d:, ..., k] = z[: n - d, ..., k]
         return w
 
-    def model_inputs(self, u: np.ndarray) -> np.ndarray:
+    def model_inputs(self, u: np.ndarray, *, checked: bool = False) -> np.ndarray:
         """The model inputs ``w(t)`` from raw channels ``u`` (basis, scaling, delays).
 
         Parameters
         ----------
         u : (n_samples, n_channels) array_like
+        checked : bool
+            ``u`` is already a float array that passed :meth:`check_data`.
 
         Returns
         -------
         (n_samples, m) ndarray
+            ``w_j(t) = (term_j(t - d_j) - term_offset_j) / term_scale_j``, zero for
+            ``t < d_j``; the transpose of a channel-first buffer (each term's
+            samples contiguous).
+
+        Notes
+        -----
+        Built term by term into the channel-first buffer (contiguous reads and
+        writes, the delay folded into where each term is written).  Monomial
+        terms are formed here by repeated multiplication (the values of
+        :meth:`Basis.evaluate` to rounding); other terms through the basis.
         """
-        _, u = self.check_data(None, u)
-        return self.delay(self.scale_terms(self.basis.evaluate(u)))
+        if not checked:
+            _, u = self.check_data(None, u)
+        n = u.shape[0]
+        wt = np.empty((self.n_inputs, n))
+        terms = self.basis.terms
+        if all(isinstance(t, MonomialTerm) for t in terms):
+            ut = np.ascontiguousarray(u.T)
+            col = {c: i for i, c in enumerate(self.input_channels)}
+            for j, (t, dl) in enumerate(zip(terms, self.input_delays)):
+                dl = min(dl, n)
+                wt[j, :dl] = 0.0
+                dst = wt[j, dl:]
+                factors = [ut[col[c], :n - dl] for c, pw in t.powers for _ in range(pw)]
+                if not factors:  # the constant term
+                    dst[:] = 1.0 - self.term_offset[j]
+                elif len(factors) == 1:
+                    if self.term_offset[j] != 0.0:
+                        np.subtract(factors[0], self.term_offset[j], out=dst)
+                    else:
+                        dst[:] = factors[0]
+                else:
+                    np.multiply(factors[0], factors[1], out=dst)
+                    for f in factors[2:]:
+                        dst *= f
+                    if self.term_offset[j] != 0.0:
+                        dst -= self.term_offset[j]
+                if self.term_scale[j] != 1.0:
+                    dst *= 1.0 / self.term_scale[j]
+            return wt.T
+        values = self.basis.evaluate(u)
+        for j, dl in enumerate(self.input_delays):
+            dl = min(dl, n)
+            wt[j, :dl] = 0.0
+            np.subtract(values[:n - dl, j], self.term_offset[j], out=wt[j, dl:])
+            wt[j, dl:] /= self.term_scale[j]
+        return wt.T
 
     # ------------------------------------------------------------- filtering
     def predictor_states(self, y: np.ndarray, w: np.ndarray,
@@ -387,21 +441,8 @@ class InnovationsModel:
             ``h[k]`` = response at lag k: ``A`` at k = d, ``H Phi^(k-d-1) G``
             after, divided by ``term_scale`` so it maps raw term units to output.
         """
-        base = np.empty((n_lags, self.n_outputs, self.n_inputs))
-        if n_lags > 0:
-            base[0] = self.A
-        pg = self.G.copy()
-        for k in range(1, n_lags):
-            base[k] = self.H @ pg
-            pg = self.Phi @ pg
-        base = base / self.term_scale
-        if not include_delays:
-            return base
-        out = np.zeros_like(base)
-        for j, d in enumerate(self.input_delays):
-            if d < n_lags:
-                out[d:, :, j] = base[: n_lags - d, :, j]
-        return out
+        base = markov_parameters(self.Phi, self.G, self.H, self.A, n_lags) / self.term_scale
+        return self.delay(base) if include_delays else base
 
     def to_statespace(self, *, include_noise: bool = True):
         """A python-control ``StateSpace`` view (discrete time, ``dt = sample_time``).

@@ -25,19 +25,18 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
-from ._cva import CvaResult, _solve_normal
+from ._criteria import check_criterion, penalty
+from ._cva import CvaResult
 from ._errors import IdentificationError
-from ._filter import lti_states
+from ._filter import lti_outputs_many, markov_parameters
+from ._linalg import solve_normal
 
 __all__ = ["StateSpaceEstimate", "OrderSelection", "estimate_system", "select_order",
            "one_step_innovations", "n_parameters"]
 
 # Predictor spectral radius above which K is recomputed from the Riccati equation.
 _MAX_PREDICTOR_RADIUS = 1.0 - 1e-6
-# Above this eigenvector condition number the parallel-form filter hands over to lti_states.
-_MAX_EIGVEC_COND = 1e6
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -73,14 +72,11 @@ class StateSpaceEstimate:
         return self.Phi.shape[0]
 
     def markov(self, n_lags: int) -> np.ndarray:
-        """``h[0] = A``, ``h[k] = H Phi^(k-1) G``; shape ``(n_lags, p, m)``."""
-        out = np.empty((n_lags, self.H.shape[0], self.G.shape[1]))
-        out[0] = self.A
-        pg = self.G
-        for k in range(1, n_lags):
-            out[k] = self.H @ pg
-            pg = self.Phi @ pg
-        return out
+        """``h[0] = A``, ``h[k] = H Phi^(k-1) G``; shape ``(n_lags, p, m)``.
+
+        See :func:`~identification.markov_parameters`.
+        """
+        return markov_parameters(self.Phi, self.G, self.H, self.A, n_lags)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -192,19 +188,19 @@ def estimate_system(res: CvaResult, order: int) -> StateSpaceEstimate:
     fa = np.flatnonzero(np.asarray(res.feedthrough, bool))
     # Output equation y(t) = H x(t) + A w_A(t) + nu(t).
     reg_y = np.concatenate([ix, iw[fa]])
-    b_y = _solve_normal(q[np.ix_(reg_y, reg_y)], q[np.ix_(reg_y, iy)])
+    b_y = solve_normal(q[np.ix_(reg_y, reg_y)], q[np.ix_(reg_y, iy)])
     h = b_y[:, :n]
     a = np.zeros((p, m))
     a[:, fa] = b_y[:, n:]
     if res.correction == "predictor":
         reg_x = np.concatenate([ix, iw, iy])
-        b_x = _solve_normal(q[np.ix_(reg_x, reg_x)], q[np.ix_(reg_x, ix1)])
+        b_x = solve_normal(q[np.ix_(reg_x, reg_x)], q[np.ix_(reg_x, ix1)])
         phib, gb, k = b_x[:, :n], b_x[:, n: n + m], b_x[:, n + m:]
         phi = phib + k @ h
         g = gb + k @ a
     else:
         reg_x = np.concatenate([ix, iw])
-        b_x = _solve_normal(q[np.ix_(reg_x, reg_x)], q[np.ix_(reg_x, ix1)])
+        b_x = solve_normal(q[np.ix_(reg_x, reg_x)], q[np.ix_(reg_x, ix1)])
         phi, g = b_x[:, :n], b_x[:, n:]
         k = None
     # Residuals [eps; nu] = E q with eps = x1 - Phi x - G w, nu = y - H x - A w.
@@ -244,18 +240,11 @@ def one_step_innovations(est: StateSpaceEstimate, y: np.ndarray, w: np.ndarray) 
 
     Notes
     -----
-    The predictor ``x(t+1) = Phib x(t) + [Gb K] [w(t); y(t)]`` is run in
-    parallel modal form: with ``Phib = V diag(lambda) V^-1``,
-    ``C = H V`` and ``Bt = V^-1 [Gb K]``, the output of a real mode is
-    ``q^-1 / (1 - lambda q^-1)`` applied to ``u @ (C_i Bt_i)``, and that of a
-    complex pair is the real second-order section
-    ``q^-1 (2 g_r(t) - 2 (Re(lambda) g_r(t-1) + Im(lambda) g_i(t-1))) / (1 - 2 Re(lambda) q^-1 + |lambda|^2 q^-2)``
-    with ``g = u @ (C_i Bt_i)`` (the numerator is folded into the rows of
-    the one matrix product).  Only the ``p`` outputs are formed, so one
-    order costs one ``(N, m+p) x (m+p, ~n p)`` product and ``~n p / 2``
-    compiled recursions, instead of the ``(N, n) x (n, n)`` rotations of a
-    full state pass.  With an ill-conditioned eigenvector matrix the full
-    state pass of :func:`lti_states` is used instead.
+    The predictor ``x(t+1) = Phib x(t) + [Gb K] [w(t); y(t)]`` with
+    ``Phib = Phi - K H``, ``Gb = G - K A`` is linear and time-invariant; it
+    runs through :func:`~identification.lti_outputs_many` (the real modal form
+    in compiled code, the Schur route for an ill-conditioned eigenbasis), and
+    only the ``p`` outputs ``H x`` are formed.
     """
     y = np.asarray(y, dtype=float)
     w = np.asarray(w, dtype=float)
@@ -264,41 +253,13 @@ def one_step_innovations(est: StateSpaceEstimate, y: np.ndarray, w: np.ndarray) 
 
 def _innovations(est: StateSpaceEstimate, y: np.ndarray, w: np.ndarray,
                  u_t: np.ndarray) -> np.ndarray:
-    """:func:`one_step_innovations` with ``u_t = [w, y]^T`` (channels first, contiguous)."""
-    phib = est.Phi - est.K @ est.H
+    """:func:`one_step_innovations` with ``u_t = [w, y]^T`` (channels first) formed once.
+
+    :func:`select_order` scores every order on the same data, so it stacks the inputs once.
+    """
     bbar = np.hstack([est.G - est.K @ est.A, est.K])
-    direct = y - w @ est.A.T if np.any(est.A) else y.copy()
-    lam, vec = np.linalg.eig(phib)
-    if np.linalg.cond(vec) > _MAX_EIGVEC_COND:
-        x = lti_states(phib, (bbar @ u_t).T)
-        return direct - x @ est.H.T
-    bt = np.linalg.solve(vec, bbar.astype(complex))
-    cmat = est.H @ vec
-    p = y.shape[1]
-    cols: list[np.ndarray] = []
-    plan: list[tuple[int, complex, int]] = []  # (output, lambda, first row of g)
-    for i, li in enumerate(lam):
-        if li.imag < 0:
-            continue
-        for o in range(p):
-            beta = cmat[o, i] * bt[i]
-            plan.append((o, li, len(cols)))
-            if li.imag == 0:
-                cols.append(beta.real)
-            else:
-                # numerator 2 Re(beta) - 2 Re(conj(lambda) beta) q^-1, folded into the rows of g
-                cols.append(2.0 * beta.real)
-                cols.append(-2.0 * (li.real * beta.real + li.imag * beta.imag))
-    g = np.array(cols) @ u_t  # (n_cols, N), rows contiguous
-    hx = np.zeros((y.shape[1], y.shape[0]))
-    for o, li, row in plan:
-        if li.imag == 0:
-            hx[o] += scipy.signal.lfilter([0.0, 1.0], [1.0, -li.real], g[row])
-        else:
-            s = g[row]
-            s[1:] += g[row + 1, :-1]
-            hx[o] += scipy.signal.lfilter([0.0, 1.0], [1.0, -2.0 * li.real, abs(li) ** 2], s)
-    return direct - hx.T
+    direct = y - w @ est.A.T if np.any(est.A) else y
+    return direct - lti_outputs_many(est.Phi - est.K @ est.H, est.H, [(bbar, u_t.T)])[0]
 
 
 # ---------------------------------------------------------------- order
@@ -338,8 +299,7 @@ def select_order(res: CvaResult, y: np.ndarray, w: np.ndarray, *, criterion: str
     ``R``, with ``M(n) = n (2p + m) + p m_A + p (p + 1) / 2``
     (:func:`n_parameters`).  Larimore (§III); Akaike (1973).
     """
-    if criterion not in ("aic", "bic"):
-        raise IdentificationError(f"criterion must be 'aic' or 'bic'; got {criterion!r}")
+    check_criterion(criterion)
     y = np.asarray(y, dtype=float)
     if y.ndim == 1:
         y = y[:, None]
@@ -353,7 +313,7 @@ def select_order(res: CvaResult, y: np.ndarray, w: np.ndarray, *, criterion: str
         raise IdentificationError(f"burn_in {burn} leaves {n_e} samples to score")
     p, m = y.shape[1], w.shape[1]
     m_a = int(np.sum(res.feedthrough))
-    pen = math.log(n_e) if criterion == "bic" else 2.0
+    pen = penalty(criterion, n_e)
     const = n_e * p * (1.0 + math.log(2.0 * math.pi))
     u_t = np.ascontiguousarray(np.hstack([w, y]).T)
     orders, values, counts, logdets, ests = [], [], [], [], []

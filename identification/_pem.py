@@ -47,11 +47,15 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
+from ._criteria import check_criterion, criterion_value
+from ._delays import LagTest
 from ._errors import IdentificationError
+from ._moments import LaggedMoments, window_sums
 from ._order import StateSpaceEstimate
 
-__all__ = ["CommonDenominatorFit", "FedBackDelay", "PemOrderSweep", "fed_back_delay", "fit_common_denominator",
-           "initial_denominator", "numerator_lags", "realize", "sweep_orders"]
+__all__ = ["CommonDenominatorFit", "FedBackDelay", "PemOrderSweep", "fed_back_delay",
+           "fit_common_denominator", "initial_denominator", "numerator_lags", "realize",
+           "sweep_orders"]
 
 # Rows of the first pass of a long record's fit (multi-resolution start).
 _WARM_ROWS = 25_000
@@ -154,12 +158,12 @@ class _Design:
 
     Row ``t`` of the regression (``t >= burn_in``) holds ``f_i(t - l)`` for
     every numerator lag; its Gram matrix and cross-products with ``y`` and
-    with the Jacobian columns come from :class:`~identification._cva.LaggedMoments`
+    with the Jacobian columns come from :class:`~identification._moments.LaggedMoments`
     of a record of channels (edge-exact, no regressor matrix formed).  The
-    window spans lags ``0..W`` (``W`` = the order); a lag ``l > W`` of signal ``i`` is lag ``l mod (W+1)`` of a
-    channel holding ``f_i`` delayed by ``(W+1) floor(l / (W+1))`` -- so the
-    long numerator of a fed-back input adds a few channels instead of
-    widening every channel's window.
+    window spans lags ``0..W`` (``W`` = the order); a lag ``l > W`` of signal
+    ``i`` is lag ``l mod (W+1)`` of a channel holding ``f_i`` delayed by
+    ``(W+1) floor(l / (W+1))`` -- so the long numerator of a fed-back input
+    adds a few channels instead of widening every channel's window.
     """
 
     def __init__(self, n_signals: int, lags: Sequence[Sequence[int]], burn_in: int,
@@ -185,8 +189,6 @@ class _Design:
 
         ``f_t`` is ``(n_signals, N)`` and ``extra_t`` ``(n_extra, N)``: channels first.
         """
-        from ._cva import LaggedMoments, window_covariance
-
         step = self.width + 1
         n = f_t.shape[1]
         t0 = self.burn - self.width
@@ -198,8 +200,7 @@ class _Design:
             rec[k, :lo] = 0.0
             rec[k, lo:] = f_t[i, t0 + lo - sh: n - sh]
         rec[len(self.channels):] = extra_t[:, t0:]
-        cov, n_s = window_covariance(LaggedMoments(rec.T, self.width), self.width, 1)
-        return cov * n_s
+        return window_sums(LaggedMoments(rec.T, self.width), self.width, 1)
 
     def index(self, channel: int | np.ndarray, lag: int | np.ndarray, n_extra: int) -> np.ndarray:
         """Row of record ``channel`` at window ``lag`` (block ``W - lag``) with ``n_extra`` extras."""
@@ -258,91 +259,159 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
     """
     y = np.asarray(y, dtype=float).reshape(-1)
     w = np.asarray(w, dtype=float)
-    if w.ndim != 2 or w.shape[0] != y.size:
-        raise IdentificationError(f"w must be (N, m) with N = {y.size}; got {w.shape}")
-    lags = [tuple(int(x) for x in lg) for lg in lags]
-    if len(lags) != w.shape[1] + 1:
-        raise IdentificationError(f"lags must give {w.shape[1] + 1} lag lists (inputs and y); "
-                                  f"got {len(lags)}")
-    if any(x < 1 for x in lags[-1]) or any(x < 0 for lg in lags for x in lg):
-        raise IdentificationError("numerator lags must be >= 0 (>= 1 for the output)")
+    lags = _check_lags(lags, w.shape, y.size)
     den = np.asarray(denominator, dtype=float).copy()
     if den.ndim != 1 or den[0] != 1.0 or not _stable(den):
         raise IdentificationError("the initial denominator must be [1, a_1..a_n] with roots "
                                   "inside the unit circle")
-    n = den.size - 1
-    v_t = np.ascontiguousarray(np.hstack([w, y[:, None]]).T)
-    design = _Design(v_t.shape[0], lags, burn_in, n)
-    n_e = y.size - design.burn
-    if n_e <= 2 * (n + design.n_cols):
-        raise IdentificationError(f"too few samples ({n_e}) for {n + design.n_cols} parameters")
+    pred = _Predictor(y, w, lags, burn_in, den.size - 1)
+    n, k = pred.order, pred.design.n_cols
+    n_sub = max(_WARM_ROWS, 4 * (n + k) * 10)
+    if multiresolution and max_iter > 0 and pred.n_e > 3 * n_sub:
+        # multi-resolution start: converge on the first n_sub scored rows (cost ~ rows), then
+        # polish on all rows from there (the optimum moves by O(1/sqrt(n_sub)): a few steps)
+        burn = pred.design.burn
+        den = fit_common_denominator(y[: burn + n_sub], w[: burn + n_sub], den, lags,
+                                     burn_in=burn, max_iter=max_iter, tol=max(tol, 1e-7),
+                                     covariance=False).denominator
+    fit = _levenberg_marquardt(pred, pred.evaluate(den), max_iter=max_iter, tol=tol)
+    ev = fit.evaluation
+    sigma2 = ev.cost / pred.n_e
+    b = ev.b
+    nums, pos = [], 0
+    for lg in lags:
+        nums.append(b[pos: pos + len(lg)].copy())
+        pos += len(lg)
+    return CommonDenominatorFit(
+        denominator=ev.denominator, lags=tuple(lags), numerators=tuple(nums),
+        covariance=pred.covariance(ev, sigma2) if covariance else np.zeros((0, 0)),
+        residual_variance=sigma2, n_effective=pred.n_e, n_iterations=fit.n_iterations,
+        converged=fit.converged, rank_deficient=ev.deficient)
 
-    n_ch = len(design.channels)
-    moments = design.moments
-    ix1 = design.index(design.col_channel, design.col_lag, 1)
-    iy = design.index(n_ch, 0, 1)
-    ix2 = design.index(design.col_channel, design.col_lag, 2)
-    ih = design.index(n_ch, np.arange(1, n + 1), 2)
-    ir = design.index(n_ch + 1, 0, 2)
 
-    def evaluate(dn: np.ndarray) -> dict:
-        f = scipy.signal.lfilter([1.0], dn, v_t, axis=1)
-        mom = moments(f, y[None, :])
-        gram = mom[np.ix_(ix1, ix1)]
-        xty = mom[ix1, iy]
+def _check_lags(lags: Sequence[Sequence[int]], w_shape: tuple[int, ...],
+                n: int) -> list[tuple[int, ...]]:
+    """The numerator lags of ``[w, y]`` as tuples, checked against ``w`` of shape ``(N, m)``."""
+    if len(w_shape) != 2 or w_shape[0] != n:
+        raise IdentificationError(f"w must be (N, m) with N = {n}; got {w_shape}")
+    out = [tuple(int(x) for x in lg) for lg in lags]
+    if len(out) != w_shape[1] + 1:
+        raise IdentificationError(f"lags must give {w_shape[1] + 1} lag lists (inputs and y); "
+                                  f"got {len(out)}")
+    if any(x < 1 for x in out[-1]) or any(x < 0 for lg in out for x in lg):
+        raise IdentificationError("numerator lags must be >= 0 (>= 1 for the output)")
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Evaluation:
+    """The predictor at one denominator, with its numerators solved for (variable projection)."""
+
+    denominator: np.ndarray
+    b: np.ndarray          # numerator coefficients, in the design's column order
+    filtered: np.ndarray   # (n_signals, N): the signals filtered by 1 / D
+    gram: np.ndarray       # (k, k): Gram matrix of the lagged filtered signals
+    cost: float            # sum of squared prediction errors over the scored rows
+    deficient: bool        # the Gram matrix was (numerically) singular
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Jacobian:
+    """Moments of the denominator Jacobian ``h_k = q^-k (yhat / D)`` at an evaluation."""
+
+    jj: np.ndarray   # (n, n): sum h h'
+    xj: np.ndarray   # (k, n): sum x h'
+    jr: np.ndarray   # (n,): sum h r
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Descent:
+    evaluation: _Evaluation
+    n_iterations: int
+    converged: bool
+
+
+class _Predictor:
+    """Cost, projected Jacobian and covariance of the common-denominator predictor of ``y``."""
+
+    def __init__(self, y: np.ndarray, w: np.ndarray, lags: Sequence[tuple[int, ...]],
+                 burn_in: int, order: int) -> None:
+        self.y, self.order = y, order
+        self.v_t = np.ascontiguousarray(np.hstack([w, y[:, None]]).T)
+        d = self.design = _Design(self.v_t.shape[0], lags, burn_in, order)
+        self.n_e = y.size - d.burn
+        if self.n_e <= 2 * (order + d.n_cols):
+            raise IdentificationError(
+                f"too few samples ({self.n_e}) for {order + d.n_cols} parameters")
+        n_ch = len(d.channels)
+        self._ix1 = d.index(d.col_channel, d.col_lag, 1)
+        self._iy = d.index(n_ch, 0, 1)
+        self._ix2 = d.index(d.col_channel, d.col_lag, 2)
+        self._ih = d.index(n_ch, np.arange(1, order + 1), 2)
+        self._ir = d.index(n_ch + 1, 0, 2)
+
+    def evaluate(self, den: np.ndarray) -> _Evaluation:
+        f = scipy.signal.lfilter([1.0], den, self.v_t, axis=1)
+        mom = self.design.moments(f, self.y[None, :])
+        gram = mom[np.ix_(self._ix1, self._ix1)]
+        xty = mom[self._ix1, self._iy]
         b, deficient = _solve_gram(gram, xty)
-        cost = float(mom[iy, iy] - 2.0 * b @ xty + b @ gram @ b)
-        return {"den": dn, "b": b, "f": f, "gram": gram, "cost": cost, "deficient": deficient}
+        cost = float(mom[self._iy, self._iy] - 2.0 * b @ xty + b @ gram @ b)
+        return _Evaluation(denominator=den, b=b, filtered=f, gram=gram, cost=cost,
+                           deficient=bool(deficient))
 
-    def jacobian(ev: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        dn, b = ev["den"], ev["b"]
-        yhat = np.zeros(y.size)
-        for i, lg in enumerate(design.lags):
+    def jacobian(self, ev: _Evaluation) -> _Jacobian:
+        d = self.design
+        yhat = np.zeros(self.y.size)
+        for i, lg in enumerate(d.lags):
             if not lg:
                 continue
             num = np.zeros(max(lg) + 1)
-            num[list(lg)] = b[design.sig == i]
-            yhat += scipy.signal.lfilter(num, [1.0], ev["f"][i])
-        h = scipy.signal.lfilter([1.0], dn, yhat)
-        r = y - yhat
-        mom = moments(ev["f"], np.vstack([h, r]))
-        jj = mom[np.ix_(ih, ih)]
-        xj = mom[np.ix_(ix2, ih)]
-        jr = mom[ih, ir]
-        return jj, xj, jr
+            num[list(lg)] = ev.b[d.sig == i]
+            yhat += scipy.signal.lfilter(num, [1.0], ev.filtered[i])
+        h = scipy.signal.lfilter([1.0], ev.denominator, yhat)
+        mom = d.moments(ev.filtered, np.vstack([h, self.y - yhat]))
+        return _Jacobian(jj=mom[np.ix_(self._ih, self._ih)], xj=mom[np.ix_(self._ix2, self._ih)],
+                         jr=mom[self._ih, self._ir])
 
-    n_sub = max(_WARM_ROWS, 4 * (n + design.n_cols) * 10)
-    if multiresolution and max_iter > 0 and n_e > 3 * n_sub:
-        # multi-resolution start: converge on the first n_sub scored rows (cost ~ rows), then
-        # polish on all rows from there (the optimum moves by O(1/sqrt(n_sub)): a few steps)
-        sub = fit_common_denominator(y[: design.burn + n_sub], w[: design.burn + n_sub], den,
-                                     lags, burn_in=design.burn, max_iter=max_iter,
-                                     tol=max(tol, 1e-7), covariance=False)
-        den = sub.denominator
-    ev = evaluate(den)
+    def covariance(self, ev: _Evaluation, sigma2: float) -> np.ndarray:
+        """``sigma^2 (J^T J)^+`` of ``[a, b]`` from the full residual Jacobian."""
+        jac = self.jacobian(ev)
+        n, k = self.order, self.design.n_cols
+        full = np.zeros((n + k, n + k))
+        full[:n, :n] = jac.jj
+        full[:n, n:] = -jac.xj.T
+        full[n:, :n] = -jac.xj
+        full[n:, n:] = ev.gram
+        return sigma2 * np.linalg.pinv(0.5 * (full + full.T), rcond=1e-12, hermitian=True)
+
+
+def _levenberg_marquardt(pred: _Predictor, ev: _Evaluation, *, max_iter: int,
+                         tol: float) -> _Descent:
+    """Damped Gauss-Newton on the denominator (Kaufman's projected Jacobian), stable steps only."""
     mu = 1e-3
     converged = False
     it = 0
     rel = math.inf
     for it in range(1, max_iter + 1):
-        jj, xj, jr = jacobian(ev)
-        proj, _ = _solve_gram(ev["gram"], xj)
-        jtj = jj - xj.T @ proj
+        jac = pred.jacobian(ev)
+        proj, _ = _solve_gram(ev.gram, jac.xj)
+        jtj = jac.jj - jac.xj.T @ proj
         jtj = 0.5 * (jtj + jtj.T)
         diag = np.maximum(np.diag(jtj), 1e-12 * max(np.max(np.diag(jtj)), 1e-300))
         accepted = False
         while mu < 1e12:
             try:
-                step = np.linalg.solve(jtj + mu * np.diag(diag), -jr)
+                step = np.linalg.solve(jtj + mu * np.diag(diag), -jac.jr)
             except np.linalg.LinAlgError:
                 mu *= 10.0
                 continue
-            trial = ev["den"].copy()
+            trial = ev.denominator.copy()
             trial[1:] += step
             if _stable(trial):
-                ev_new = evaluate(trial)
-                if ev_new["cost"] < ev["cost"]:
-                    rel = (ev["cost"] - ev_new["cost"]) / ev["cost"]
+                ev_new = pred.evaluate(trial)
+                if ev_new.cost < ev.cost:
+                    rel = (ev.cost - ev_new.cost) / ev.cost
                     ev = ev_new
                     mu = max(mu / 5.0, 1e-9)
                     accepted = True
@@ -351,27 +420,7 @@ def fit_common_denominator(y: np.ndarray, w: np.ndarray, denominator: np.ndarray
         if not accepted or rel < tol:
             converged = True
             break
-    sigma2 = ev["cost"] / n_e
-    if covariance:
-        jj, xj, _ = jacobian(ev)
-        k = design.n_cols
-        full = np.zeros((n + k, n + k))
-        full[:n, :n] = jj
-        full[:n, n:] = -xj.T
-        full[n:, :n] = -xj
-        full[n:, n:] = ev["gram"]
-        cov = sigma2 * np.linalg.pinv(0.5 * (full + full.T), rcond=1e-12, hermitian=True)
-    else:
-        cov = np.zeros((0, 0))
-    b = ev["b"]
-    nums, pos = [], 0
-    for lg in lags:
-        nums.append(b[pos: pos + len(lg)].copy())
-        pos += len(lg)
-    return CommonDenominatorFit(
-        denominator=ev["den"], lags=tuple(lags), numerators=tuple(nums), covariance=cov,
-        residual_variance=sigma2, n_effective=n_e, n_iterations=it, converged=converged,
-        rank_deficient=bool(ev["deficient"]))
+    return _Descent(evaluation=ev, n_iterations=it, converged=converged)
 
 
 def realize(fit: CommonDenominatorFit) -> StateSpaceEstimate:
@@ -455,6 +504,12 @@ class PemOrderSweep:
         return list(zip(self.orders, self.values))
 
 
+def _gaussian_llf(fit: CommonDenominatorFit) -> float:
+    """``-N_e / 2 (ln 2 pi + ln sigma^2 + 1)``: eq. (4) at the ML innovation variance."""
+    n_e = fit.n_effective
+    return -0.5 * n_e * (math.log(2 * math.pi) + math.log(fit.residual_variance) + 1.0)
+
+
 def numerator_lags(order: int, n_inputs: int, *, feedthrough: Sequence[bool] | None = None,
                    aliased: Sequence[int] = (), long: Sequence[int] = (),
                    extra_lags: int = 0) -> list[tuple[int, ...]]:
@@ -532,8 +587,7 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
     variance; ``M_n = n (m + 2)`` with all numerators of length ``n`` -- the
     count :func:`identification._order.n_parameters` gives for ``p = 1``.
     """
-    if criterion not in ("aic", "bic"):
-        raise IdentificationError(f"criterion must be 'aic' or 'bic'; got {criterion!r}")
+    check_criterion(criterion)
     y = np.asarray(y, dtype=float).reshape(-1)
     m = w.shape[1]
     max_n = int(max_order)
@@ -554,25 +608,10 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
                           else np.asarray(ini, dtype=float))
         if prev is not None:
             starts.append(np.append(prev.denominator, 0.0))
-        # choose the start and converge on the first rows, then polish on all rows (a few
-        # steps: the optimum moves by O(1/sqrt(rows)))
-        rows = min(y.size, burn + max(_WARM_ROWS, 40 * (n + sum(len(lg) for lg in lags))))
-        if len(starts) > 1:
-            cost0 = [fit_common_denominator(y[:rows], w[:rows], s, lags, burn_in=burn,
-                                            max_iter=0, covariance=False).residual_variance
-                     for s in starts]
-            starts = [starts[int(np.argmin(cost0))]]
-        den0 = starts[0]
-        if rows < y.size:
-            den0 = fit_common_denominator(y[:rows], w[:rows], den0, lags, burn_in=burn,
-                                          max_iter=max_iter, tol=tol, covariance=False,
-                                          multiresolution=False).denominator
-        fit = fit_common_denominator(y, w, den0, lags, burn_in=burn, max_iter=polish_iter,
-                                     tol=tol, covariance=False, multiresolution=False)
-        n_e = fit.n_effective
-        pen = math.log(n_e) if criterion == "bic" else 2.0
-        val = n_e * math.log(fit.residual_variance) + n_e * (1.0 + math.log(2 * math.pi)) \
-            + pen * (fit.n_parameters + 1)
+        fit = _fit_order(y, w, starts, lags, order=n, burn=burn, max_iter=max_iter,
+                         polish_iter=polish_iter, tol=tol)
+        val = criterion_value(criterion, _gaussian_llf(fit), fit.n_parameters + 1,
+                              fit.n_effective)
         orders.append(n)
         values.append(float(val))
         fits.append(fit)
@@ -583,6 +622,29 @@ def sweep_orders(y: np.ndarray, w: np.ndarray,
             break
     return PemOrderSweep(criterion=criterion, orders=tuple(orders), values=tuple(values),
                          fits=tuple(fits), order=orders[best_i])
+
+
+def _fit_order(y: np.ndarray, w: np.ndarray, starts: Sequence[np.ndarray],
+               lags: Sequence[tuple[int, ...]], *, order: int, burn: int, max_iter: int,
+               polish_iter: int, tol: float) -> CommonDenominatorFit:
+    """One order of :func:`sweep_orders`: the better start, converged on the first rows, polished.
+
+    The start of lower initial cost on the first rows is converged there, then polished on all
+    rows (a few steps: the optimum moves by O(1/sqrt(rows))).
+    """
+    rows = min(y.size, burn + max(_WARM_ROWS, 40 * (order + sum(len(lg) for lg in lags))))
+    if len(starts) > 1:
+        cost0 = [fit_common_denominator(y[:rows], w[:rows], s, lags, burn_in=burn,
+                                        max_iter=0, covariance=False).residual_variance
+                 for s in starts]
+        starts = [starts[int(np.argmin(cost0))]]
+    den0 = starts[0]
+    if rows < y.size:
+        den0 = fit_common_denominator(y[:rows], w[:rows], den0, lags, burn_in=burn,
+                                      max_iter=max_iter, tol=tol, covariance=False,
+                                      multiresolution=False).denominator
+    return fit_common_denominator(y, w, den0, lags, burn_in=burn, max_iter=polish_iter,
+                                  tol=tol, covariance=False, multiresolution=False)
 
 
 # ------------------------------------------------------------------ delays
@@ -623,8 +685,6 @@ def fed_back_delay(fit: CommonDenominatorFit, signals: Sequence[int], *,
     are tested jointly; the delay is the first lag significant at ``alpha``
     (give a Bonferroni-corrected level for the sequence).
     """
-    from ._delays import LagTest
-
     lag_set = sorted({lag for s in signals for lag in fit.lags[s]})
     tests = []
     delay = None

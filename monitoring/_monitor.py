@@ -39,7 +39,7 @@ from ._alarms import (
 )
 from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault
-from ._score import FaultModel, _information_obs, _score_obs
+from ._score import FaultModel
 from ._stats import (
     SINGULAR_TOL,
     first_crossing,
@@ -528,8 +528,8 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
             raise MonitoringError(
                 f"time contains NaN or inf (first at index {bad[0]}); alarm times would be NaN")
     ev = fm.evaluate(y, u, second=information == "observed", checked=True)
-    s = _score_obs(ev)
-    info_t = _information_obs(ev, information)
+    s = ev.score_obs()
+    info_t = ev.information_obs(information)
     d = fm.n_params
     U = np.cumsum(s, axis=0)
     info = np.cumsum(info_t, axis=0)

@@ -5,7 +5,10 @@ The model's steady-state Kalman predictor gives the innovations
 derivatives ``d nu / d theta_a`` and ``d2 nu / d theta_a d theta_b`` are the
 *same* LTI predictor applied to the derivative inputs (the chain rule through
 basis, scaling and delays), so all of them run through one modal
-decomposition in compiled code (:func:`identification._filter.lti_outputs_many`).
+decomposition in compiled code (:func:`identification.lti_outputs_many`).
+The model's own :meth:`~identification.InnovationsModel.model_inputs` and
+:meth:`~identification.InnovationsModel.delay` give the inputs and delay the
+derivatives.
 
 Start-up: by default the predictor starts from ``x(0|-1) = 0`` and the first
 ``burn_in`` samples are discarded (the paper, §VI: "The first 29 points
@@ -27,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from identification import Basis, IdentificationError, InnovationsModel, MonomialTerm
-from identification._filter import lti_outputs_many
+from identification import (Basis, IdentificationError, InnovationsModel, MonomialTerm,
+                            lti_outputs_many)
 
 from ._errors import MonitoringError
 from ._faults import Fault, check_faults
@@ -65,6 +68,36 @@ class Evaluation:
     logdet: np.ndarray
     used: np.ndarray
     nu: np.ndarray
+
+    def score_obs(self) -> np.ndarray:
+        """Per-sample scores ``s_t = -de_t' e_t``, shape (n_samples, d); zero in the burn-in."""
+        if self.e.shape[1] == 1:
+            s = self.de[:, :, 0] * -self.e
+        else:
+            s = -np.einsum("tap,tp->ta", self.de, self.e)
+        s[:_n_unused(self.used)] = 0.0
+        return s
+
+    def information_obs(self, kind: str = "expected") -> np.ndarray:
+        """Per-sample information, shape (n_samples, d, d); zero in the burn-in.
+
+        ``kind='expected'``: ``I_t = de_t' de_t``; ``kind='observed'``:
+        ``J_t = de_t' de_t + sum_k e_tk d2e_tk`` (needs ``d2e``, an evaluation with
+        ``second=True``).
+        """
+        _check_kind(kind)
+        if kind == "observed" and self.d2e is None:
+            raise MonitoringError("the observed information needs the second derivatives; "
+                                  "evaluate with second=True")
+        if self.e.shape[1] == 1:
+            g = self.de[:, :, 0]
+            info = g[:, :, None] * g[:, None, :]
+        else:
+            info = np.einsum("tap,tbp->tab", self.de, self.de)
+        if kind == "observed":
+            info = info + np.einsum("tabp,tp->tab", self.d2e, self.e)
+        info[:_n_unused(self.used)] = 0.0
+        return info
 
 
 class FaultModel:
@@ -228,7 +261,7 @@ class FaultModel:
                 np.all(np.isfinite(ym)) and np.all(np.isfinite(um))):
             raise MonitoringError("the fault transformation produced NaN or inf")
         yc = ym - m.output_offset
-        w = self._inputs(um)
+        w = m.model_inputs(um, checked=True)
         # Derivatives of the (sub-basis) terms, scaled and delayed.
         jt = self._terms
         if jt:
@@ -237,8 +270,8 @@ class FaultModel:
             else:
                 dT, d2T = self._monomial_derivatives(um, du), None
             scale = m.term_scale[jt]
-            dT = self._delay(dT / scale, jt)
-            d2T = self._delay(d2T / scale, jt) if second else None
+            dT = m.delay(dT / scale, jt)
+            d2T = m.delay(d2T / scale, jt) if second else None
         else:
             dT = np.zeros((n_s, d, 0))
             d2T = np.zeros((n_s, d, d, 0)) if second else None
@@ -281,47 +314,6 @@ class FaultModel:
         used[self.burn_in:] = True
         return Evaluation(e=e, de=de, d2e=d2e, logdet=logdet_arr, used=used, nu=nu)
 
-    def _inputs(self, um: np.ndarray) -> np.ndarray:
-        """Scaled and delayed model inputs ``w`` (n, m), as ``InnovationsModel.model_inputs``.
-
-        Built term by term into a channel-first buffer (contiguous reads and
-        writes) and returned as its (n, m) transpose view.  Monomial terms
-        are formed here by repeated multiplication (the same values as
-        :meth:`Basis.evaluate`); other terms through the basis.
-        """
-        m = self.model
-        n = um.shape[0]
-        wt = np.empty((m.n_inputs, n))
-        if self._monomial:
-            ut = np.ascontiguousarray(um.T)
-            col = {c: i for i, c in enumerate(m.input_channels)}
-            for j, (t, dl) in enumerate(zip(m.basis.terms, m.input_delays)):
-                dl = min(dl, n)
-                wt[j, :dl] = 0.0
-                dst = wt[j, dl:]
-                factors = [ut[col[c], :n - dl] for c, pw in t.powers for _ in range(pw)]
-                if len(factors) == 1:
-                    if m.term_offset[j] != 0.0:
-                        np.subtract(factors[0], m.term_offset[j], out=dst)
-                    else:
-                        dst[:] = factors[0]
-                else:
-                    np.multiply(factors[0], factors[1], out=dst)
-                    for f in factors[2:]:
-                        dst *= f
-                    if m.term_offset[j] != 0.0:
-                        dst -= m.term_offset[j]
-                if m.term_scale[j] != 1.0:
-                    dst *= 1.0 / m.term_scale[j]
-            return wt.T
-        terms = m.basis.evaluate(um)
-        for j, dl in enumerate(m.input_delays):
-            dl = min(dl, n)
-            wt[j, :dl] = 0.0
-            np.subtract(terms[:n - dl, j], m.term_offset[j], out=wt[j, dl:])
-            wt[j, dl:] /= m.term_scale[j]
-        return wt.T
-
     def _monomial_derivatives(self, um: np.ndarray, du: np.ndarray) -> np.ndarray:
         """First theta-derivatives of the sub-basis monomials, (n, d, n_sub_terms).
 
@@ -345,16 +337,6 @@ class FaultModel:
                         if c2 != c:
                             g = g * um[:, col[c2]] ** pw2
                     out[:, a, k] += g * dua
-        return out
-
-    def _delay(self, z: np.ndarray, cols: list[int]) -> np.ndarray:
-        """Delay the last axis' terms (global indices ``cols``) by their input delays."""
-        out = np.zeros_like(z)
-        n = z.shape[0]
-        for k, j in enumerate(cols):
-            dl = self.model.input_delays[j]
-            if dl < n:
-                out[dl:, ..., k] = z[: n - dl, ..., k]
         return out
 
     def _filter(self, records, direct, n_s: int, p: int):
@@ -421,8 +403,7 @@ class FaultModel:
     def score_obs(self, y: np.ndarray, u: np.ndarray,
                   theta: np.ndarray | None = None) -> np.ndarray:
         """Per-sample scores ``s_t = -de_t' e_t``, shape (n_samples, d); zero in the burn-in."""
-        ev = self.evaluate(y, u, theta)
-        return _score_obs(ev)
+        return self.evaluate(y, u, theta).score_obs()
 
     def score(self, y: np.ndarray, u: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
         """Efficient score ``U(theta) = grad log p(Y; theta)`` (eq. 6), shape (d,)."""
@@ -435,10 +416,8 @@ class FaultModel:
         ``kind='expected'``: ``I_t = de_t' de_t``; ``kind='observed'``:
         ``J_t = -d2 l_t / dtheta dtheta' = de_t' de_t + sum_k e_tk d2e_tk``.
         """
-        if kind not in ("expected", "observed"):
-            raise MonitoringError(f"kind must be 'expected' or 'observed'; got {kind!r}")
-        ev = self.evaluate(y, u, theta, second=kind == "observed")
-        return _information_obs(ev, kind)
+        _check_kind(kind)
+        return self.evaluate(y, u, theta, second=kind == "observed").information_obs(kind)
 
     def information(self, y: np.ndarray, u: np.ndarray, theta: np.ndarray | None = None, *,
                     kind: str = "expected") -> np.ndarray:
@@ -466,26 +445,9 @@ def _derivative_record(dw: np.ndarray, dy: tuple[int, np.ndarray] | None, Bw_j: 
     return rec, dirc
 
 
-def _score_obs(ev: Evaluation) -> np.ndarray:
-    if ev.e.shape[1] == 1:
-        s = ev.de[:, :, 0] * -ev.e
-    else:
-        s = -np.einsum("tap,tp->ta", ev.de, ev.e)
-    s[:_n_unused(ev.used)] = 0.0
-    return s
-
-
-def _information_obs(ev: Evaluation, kind: str) -> np.ndarray:
-    if ev.e.shape[1] == 1:
-        g = ev.de[:, :, 0]
-        info = g[:, :, None] * g[:, None, :]
-    else:
-        info = np.einsum("tap,tbp->tab", ev.de, ev.de)
-    if kind == "observed":
-        assert ev.d2e is not None
-        info = info + np.einsum("tabp,tp->tab", ev.d2e, ev.e)
-    info[:_n_unused(ev.used)] = 0.0
-    return info
+def _check_kind(kind: str) -> None:
+    if kind not in ("expected", "observed"):
+        raise MonitoringError(f"kind must be 'expected' or 'observed'; got {kind!r}")
 
 
 def _n_unused(used: np.ndarray) -> int:

@@ -6,10 +6,11 @@ predictor and the derivative filters, and keeps the cumulative score and
 information, so that after each sample ``W_U(t) = U(t)' I(t)^-1 U(t)`` is the
 number the batch :func:`monitoring.monitor` gives at t (to rounding).
 
-The per-sample update runs in a small C kernel (``_stream_kernel.c``,
-compiled with gcc at first use, loaded with ctypes); a pure-Python engine with
-the same recursions is the oracle in the tests and the fallback for what the
-kernel does not cover (user transforms, function basis terms).
+The per-sample update runs in a small C kernel (``_stream_kernel.c``, loaded
+by :func:`identification.load_kernel`); a pure-Python engine with the same
+recursions is the oracle in the tests and the fallback for what the kernel
+does not cover (user transforms, function basis terms) or where it is
+unavailable (``engine='auto'``).
 """
 
 from __future__ import annotations
@@ -22,8 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from identification import InnovationsModel, MonomialTerm
-from identification._filter import compile_shared
+from identification import InnovationsModel, KernelUnavailableError, MonomialTerm, load_kernel
 
 from ._errors import MonitoringError, SingularInformationWarning
 from ._faults import Fault, check_faults
@@ -33,27 +33,9 @@ from ._stats import quad_inv
 __all__ = ["StreamingMonitor"]
 
 _SRC = Path(__file__).with_name("_stream_kernel.c")
-_lib: ctypes.CDLL | None = None
-_lib_error: str | None = None
+_VP = ctypes.c_void_p
+_FUNCTIONS = {"eb_stream_run": (ctypes.c_int, [_VP, _VP, _VP, ctypes.c_long, _VP, _VP, _VP])}
 _KIND_CODE = {"output_bias": 0, "input_gain": 1, "input_bias": 2}
-
-
-def _kernel() -> ctypes.CDLL:
-    global _lib, _lib_error
-    if _lib is None and _lib_error is None:
-        try:
-            lib = compile_shared(_SRC, "stream_kernel")
-            lib.eb_stream_run.restype = ctypes.c_int
-            lib.eb_stream_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                                          ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
-                                          ctypes.c_void_p]
-            _lib = lib
-        except Exception as exc:  # compiler missing or failing
-            _lib_error = f"{type(exc).__name__}: {exc}"
-    if _lib is None:
-        raise MonitoringError(f"the streaming C kernel is unavailable ({_lib_error}); "
-                              "use engine='python'")
-    return _lib
 
 
 class StreamingMonitor:
@@ -70,7 +52,10 @@ class StreamingMonitor:
         Also keep the sliding-window statistic over the last ``window`` samples.
     engine : {'auto', 'c', 'python'}
         ``auto``: the C kernel when it covers the model and faults (monomial
-        basis; output/input bias and input gain faults), else Python.
+        basis; output/input bias and input gain faults) and can be loaded,
+        else Python (the same numbers, slower).  ``c`` raises
+        :class:`MonitoringError` where the kernel does not cover them or is
+        unavailable (the message gives the reason).
 
     Attributes
     ----------
@@ -129,11 +114,14 @@ class StreamingMonitor:
         self.engine = "c" if (engine == "c" or (engine == "auto" and covered)) else "python"
         if self.engine == "c":
             try:
-                self._setup_c()
-            except MonitoringError:
+                lib = load_kernel(_SRC, _FUNCTIONS)
+            except KernelUnavailableError as exc:
                 if engine == "c":
-                    raise
-                self.engine = "python"  # no compiler: same numbers, slower
+                    raise MonitoringError(f"the streaming C kernel is unavailable ({exc}); "
+                                          "use engine='python'") from None
+                self.engine = "python"  # same numbers, slower
+            else:
+                self._setup_c(lib)
         if self.engine == "python":
             self._py = _PythonEngine(model, self.faults, self.burn_in, self.window)
         self._last = np.full(2 + model.n_outputs + self.n_params + self.n_params ** 2, np.nan)
@@ -147,8 +135,7 @@ class StreamingMonitor:
         return len(self.faults)
 
     # ------------------------------------------------------------ C engine
-    def _setup_c(self) -> None:
-        lib = _kernel()
+    def _setup_c(self, lib: ctypes.CDLL) -> None:
         m = self.model
         n, p, nt, nc, d = m.n_states, m.n_outputs, m.n_inputs, len(m.input_channels), self.n_params
         ring = m.max_delay + 1

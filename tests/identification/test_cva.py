@@ -14,7 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from identification import DataError, IdentificationError
-from identification._cva import LaggedMoments, cva, select_past_lag, stable_cholesky, window_covariance
+from identification._cva import cva, select_past_lag
+from identification._linalg import stable_cholesky
+from identification._moments import LaggedMoments, window_covariance
 from identification._order import estimate_system
 from identification._testsystems import simulate_truth
 

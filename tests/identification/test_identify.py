@@ -66,8 +66,8 @@ def test_closed_loop_truth_recovery():
 
 def test_result_figures_summary_and_json(open_loop):
     _, res = open_loop
-    assert [n for n, _ in res.aic] == list(range(1, len(res.aic) + 1))
-    assert min(res.aic, key=lambda t: t[1])[0] == res.order
+    assert [n for n, _ in res.criterion_curve] == list(range(1, len(res.criterion_curve) + 1))
+    assert min(res.criterion_curve, key=lambda t: t[1])[0] == res.order
     assert res.selected_terms == tuple(NAMES)
     assert res.innovation_covariance.shape == (1, 1)
     np.testing.assert_array_equal(res.model.R, res.innovation_covariance)
@@ -78,7 +78,7 @@ def test_result_figures_summary_and_json(open_loop):
     assert "state order 7 (AIC)" in text and "u7sq" in text
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.order = 3  # type: ignore[misc]
-    assert res.model.info["criterion_curve"][0][1] == pytest.approx(res.aic[0][1])
+    assert res.model.info["criterion_curve"][0][1] == pytest.approx(res.criterion_curve[0][1])
 
 
 def test_mapping_input_equals_arrays(open_loop):
@@ -89,7 +89,7 @@ def test_mapping_input_equals_arrays(open_loop):
     b = identify(tc.y[:n], tc.u[:n], output_names=["y"], input_names=NAMES, delays=TRUE_DELAYS,
                  max_order=9)
     np.testing.assert_array_equal(a.model.Phi, b.model.Phi)
-    assert a.aic == b.aic
+    assert a.criterion_curve == b.criterion_curve
 
 
 def test_two_outputs():
@@ -405,7 +405,7 @@ def test_feedback_without_reference_on_a_delayed_input_is_recovered(delayed_feed
     fresh = simulate_truth(30000, rng=1000, feedback_gain=0.07, reference=False, model=tm)
     assert abs(_fresh_variance_ratio(res.model, fresh) - 1) < 0.02
     # the reported curve is the prediction-error one, its minimum the chosen order
-    orders, values = zip(*res.aic)
+    orders, values = zip(*res.criterion_curve)
     assert orders[0] == 1 and orders[int(np.argmin(values))] == 7
     text = res.summary()
     assert "Prediction-error refinement (fed-back input); CVA alone chose order" in text

@@ -21,7 +21,7 @@ from identification import (
     fit_narx,
     narx_design,
 )
-from identification._narx import lagged_moments
+from identification._moments import lagged_moments
 from identification._testsystems import NARX_TRUE_TERMS, simulate_narx_selection
 
 
@@ -206,8 +206,8 @@ def test_collinear_inputs_warn_with_names():
 def test_docstring_examples_run():
     import doctest
 
-    from identification import _delays, _leaps, _narx
+    from identification import _basis, _delays, _leaps, _narx, _narx_design
 
-    for mod in (_narx, _leaps, _delays):
+    for mod in (_narx, _narx_design, _basis, _leaps, _delays):
         res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
         assert res.attempted > 0 and res.failed == 0, mod.__name__

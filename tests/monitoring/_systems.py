@@ -117,7 +117,6 @@ def score_runs(model: InnovationsModel, faults, runs: int, rng: np.random.Genera
     paper's fpw / 0.7); then the per-sample scores and expected information of ``faults``.
     """
     from monitoring import FaultModel
-    from monitoring._score import _information_obs, _score_obs
     from monitoring._stats import quad_inv
 
     fm = FaultModel(model, faults, burn_in=burn_in)
@@ -133,8 +132,8 @@ def score_runs(model: InnovationsModel, faults, runs: int, rng: np.random.Genera
         if clog != 1.0:
             u[:, ib] /= clog
         ev = fm.evaluate(y, u)
-        U = np.cumsum(_score_obs(ev), axis=0)
-        info = np.cumsum(_information_obs(ev, "expected"), axis=0)
+        U = np.cumsum(ev.score_obs(), axis=0)
+        info = np.cumsum(ev.information_obs("expected"), axis=0)
         W[r] = U[-1] @ np.linalg.solve(info[-1], U[-1])
         Us[r] = U[-1]
         infos[r] = info[-1]

@@ -2,8 +2,10 @@
 
 Oracle: ``x[t+1] = a @ x[t] + drive[t]`` in a Python loop.  Covered: real and
 complex poles, a non-zero initial state, an ill-conditioned eigenbasis (the
-Schur route), the lfilter fallback without the C kernel, and several records
-through one decomposition (``lti_outputs_many``).
+Schur route), the lfilter fallback without the C kernel, several records
+through one decomposition (``lti_outputs_many``), Markov parameters, and the
+one loading pattern of the C kernels (``load_kernel``: a typed error with the
+reason; the filter and the streaming monitor fall back, ``engine='c'`` raises).
 """
 
 from __future__ import annotations
@@ -11,9 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import identification._ckernel as ckernel
 import identification._filter as filt
-from identification import lti_states
-from identification._filter import lti_outputs_many
+import monitoring._streaming as streaming
+from _systems import linear_model
+from identification import (KernelUnavailableError, load_kernel, lti_outputs_many, lti_states,
+                            markov_parameters)
+from monitoring import MonitoringError, StreamingMonitor, input_gain, output_bias
 
 
 def _loop(a, drive, x0):
@@ -72,7 +78,8 @@ def test_lfilter_fallback_agrees(monkeypatch):
 
 def test_kernel_is_in_use():
     # gcc is present on the bench machines; a silent fallback would hide a 3x slowdown.
-    assert filt._kernel() is not None, filt.kernel_unavailable_reason
+    load_kernel(filt._KERNEL_SRC, filt._KERNEL_FUNCTIONS)  # raises with the reason
+    assert filt._kernel() is not None
 
 
 def test_outputs_many_matches_separate_runs():
@@ -98,3 +105,54 @@ def test_edge_sizes():
     assert lti_states(a, np.zeros((0, 1))).shape == (0, 1)
     np.testing.assert_array_equal(lti_states(a, np.ones((1, 1)), np.array([2.0])), [[2.0]])
     assert lti_states(np.zeros((0, 0)), np.zeros((4, 0))).shape == (4, 0)
+
+
+def test_markov_parameters_match_impulse_response():
+    rng = np.random.default_rng(3)
+    n, m, p = 4, 2, 3
+    a, b = _stable(rng, n), rng.standard_normal((n, m))
+    c, d = rng.standard_normal((p, n)), rng.standard_normal((p, m))
+    h = markov_parameters(a, b, c, d, 6)
+    # Oracle: the loop's response to a unit impulse on input j at t = 0, y = c x + d w.
+    for j in range(m):
+        w = np.zeros((6, m))
+        w[0, j] = 1.0
+        x = _loop(a, w @ b.T, np.zeros(n))
+        np.testing.assert_allclose(h[:, :, j], x @ c.T + w @ d.T, rtol=0, atol=1e-14)
+    assert markov_parameters(a, b, c, d, 0).shape == (0, p, m)
+    with pytest.raises(ValueError, match="n_lags"):
+        markov_parameters(a, b, c, d, -1)
+
+
+@pytest.fixture()
+def no_compiler(monkeypatch, tmp_path):
+    """A process without a working C compiler: empty cache, CC missing, nothing remembered."""
+    monkeypatch.setenv("ENGINEBENCH_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setattr(ckernel, "_loaded", {})
+
+
+def test_unavailable_kernel_raises_with_reason_and_filter_falls_back(no_compiler):
+    rng = np.random.default_rng(8)
+    a = _stable(rng, 5)
+    drive = rng.standard_normal((300, 5))
+    with pytest.raises(KernelUnavailableError, match="no-such-cc"):
+        load_kernel(filt._KERNEL_SRC, filt._KERNEL_FUNCTIONS)
+    assert filt._kernel() is None
+    ref = _loop(a, drive, np.zeros(5))
+    np.testing.assert_allclose(lti_states(a, drive), ref, rtol=0, atol=1e-11 * np.abs(ref).max())
+
+
+def test_unavailable_kernel_streaming_auto_falls_back_c_raises(no_compiler):
+    model = linear_model(quadratic=True)
+    faults = [output_bias("y"), input_gain("b")]
+    assert StreamingMonitor(model, faults).engine == "python"
+    with pytest.raises(MonitoringError, match="unavailable.*no-such-cc.*engine='python'"):
+        StreamingMonitor(model, faults, engine="c")
+
+
+def test_kernel_disabled_by_environment(monkeypatch):
+    monkeypatch.setenv("ENGINEBENCH_NO_CKERNEL", "1")
+    monkeypatch.setattr(ckernel, "_loaded", {})
+    with pytest.raises(KernelUnavailableError, match="ENGINEBENCH_NO_CKERNEL"):
+        load_kernel(streaming._SRC, streaming._FUNCTIONS)

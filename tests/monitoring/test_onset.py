@@ -13,7 +13,6 @@ import scipy.stats
 
 from _systems import inputs, linear_model
 from monitoring import FaultModel, glr_statistic, input_gain, monitor, output_bias, quad_inv
-from monitoring._score import _information_obs, _score_obs
 
 
 def test_glr_matches_brute_force():
@@ -78,7 +77,7 @@ def test_bonferroni_threshold_bounds_the_false_alarm_probability():
         u = inputs(150, rng)
         y = model.simulate(u, rng=rng, noise=True)
         ev = fm.evaluate(y, u)
-        s, info = _score_obs(ev), _information_obs(ev, "expected")
+        s, info = ev.score_obs(), ev.information_obs("expected")
         stat, _ = glr_statistic(s, info, L, m)
         glr_hits += stat[-1] > gthr
         U, I = s[-L:].sum(0), info[-L:].sum(0)

@@ -126,4 +126,10 @@ def test_streaming_equals_batch_on_random_models(seed, n, delays, d):
         return  # a random model whose information is singular: not a streaming question
     sm = StreamingMonitor(model, faults, burn_in=5)
     out = sm.update_many(y, u)
-    assert _rel(out["W_U"], res.W_U) < 1e-9
+    # the two sum the same terms in another order: their difference is rounding amplified by the
+    # condition number of I(t), which is huge for the first few samples of a 3-parameter test
+    # (seed 1484: cond 2.6e9 at t = 7, difference 3.9e-8, the same before and after the
+    # one-place-per-concept refactor); compare where I(t) is well conditioned
+    well = np.linalg.cond(res.information) < 1e6
+    assert np.array_equal(np.isfinite(out["W_U"]), np.isfinite(res.W_U))
+    assert _rel(out["W_U"][well], res.W_U[well]) < 1e-9

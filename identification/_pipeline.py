@@ -1,0 +1,369 @@
+"""The steps of the identification pipeline (§II-III), in the paper's order, with typed results.
+
+1. :func:`expand_basis` -- the candidate input terms (eqs. 2-3), standardised
+   (:class:`Terms`); :func:`detect_fed_back_inputs` -- inputs that are
+   functions of the outputs without excitation (:class:`~._feedback.FeedbackCheck`);
+2. :func:`choose_delays` -- the delay of each raw channel, by sequential
+   likelihood-ratio tests on the NARX or as given (:class:`ChannelDelays`);
+   :func:`advance_terms` -- the delays removed, one sample kept
+   (:class:`~._delays.DelaysRemoved`);
+3. :func:`select_terms` -- for ``basis="auto"``, the terms kept by leaps and
+   bounds on the NARX (:class:`TermSelection`);
+4. :func:`canonical_variates` -- CVA between the past and the corrected
+   future (:class:`~._cva.CvaResult`); the order by the criterion on the
+   models' own innovations is :func:`~._order.select_order`;
+5. :func:`refine_estimate` -- for one output, the prediction-error refinement
+   (:class:`~._refine.RefinedEstimate`, or None);
+6. :func:`choose_estimate` and :func:`build_model` -- the innovations model
+   with delay blocks that put the removed delays back.
+
+:func:`identification.identify` runs them; each can be run on its own.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._basis import Basis, make_basis
+from ._cva import CvaResult, cva
+from ._data import ChannelData
+from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays, remove_delays,
+                      term_delays)
+from ._errors import DataError, IdentifiabilityWarning, IdentificationError, IdentificationWarning
+from ._feedback import FeedbackCheck, detect_feedback, warn_fed_back
+from ._linalg import dependent_terms
+from ._model import InnovationsModel
+from ._narx import NarxResult, fit_narx
+from ._order import OrderSelection, StateSpaceEstimate
+from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
+from ._results import PemRefinement
+from ._settings import IdentifySettings
+
+__all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
+           "advance_terms", "TermSelection", "select_terms", "canonical_variates",
+           "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
+           "build_model"]
+
+# Fewest samples left after removing the delays.
+_MIN_SAMPLES = 200
+
+
+# ------------------------------------------------------------------ 1. basis
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Terms:
+    """The candidate input terms, standardised, and the centred outputs; immutable.
+
+    Attributes
+    ----------
+    kind : str
+        The basis kind asked for (``"given"`` for a :class:`Basis`).
+    basis : Basis
+        The candidates less those that are linear combinations of earlier ones.
+    z : (n_samples, m) ndarray
+        ``(term - offset) / scale``.
+    offset, scale : (m,) ndarray
+    y : (n_samples, p) ndarray
+        Outputs less ``y_offset``.
+    y_offset : (p,) ndarray
+    """
+
+    kind: str
+    basis: Basis
+    z: np.ndarray
+    offset: np.ndarray
+    scale: np.ndarray
+    y: np.ndarray
+    y_offset: np.ndarray
+
+
+def expand_basis(data: ChannelData, basis: str | Basis) -> Terms:
+    """Evaluate the candidate basis (eqs. 2-3), standardise, drop linearly dependent terms.
+
+    Raises
+    ------
+    DataError
+        A constant term or output.
+    """
+    cand = make_basis(basis, data.input_names)
+    terms = cand.evaluate(data.u)
+    offset = terms.mean(axis=0)
+    scale = terms.std(axis=0)
+    const = [cand.names[j] for j in range(cand.n_terms)
+             if not scale[j] > 1e-12 * max(1.0, abs(offset[j]))]
+    if const:
+        raise DataError(f"input term(s) {const} are constant over the data")
+    z = (terms - offset) / scale
+    dependent = dependent_terms(z)
+    if dependent:
+        warnings.warn(
+            f"input term(s) {[cand.names[j] for j in dependent]} are linear combinations of "
+            "earlier terms over these data (e.g. a channel with few distinct values) and are "
+            "left out", IdentifiabilityWarning, stacklevel=3)
+        kept = [j for j in range(cand.n_terms) if j not in set(dependent)]
+        cand, z, offset, scale = cand.select(kept), z[:, kept], offset[kept], scale[kept]
+    y_off = data.y.mean(axis=0)
+    ys = np.std(data.y, axis=0)
+    if np.any(ys <= 0):
+        raise DataError(f"output(s) {[data.output_names[i] for i in np.flatnonzero(ys <= 0)]} "
+                        "are constant")
+    return Terms(kind=basis if isinstance(basis, str) else "given", basis=cand, z=z,
+                 offset=offset, scale=scale, y=data.y - y_off, y_offset=y_off)
+
+
+def detect_fed_back_inputs(data: ChannelData, terms: Terms,
+                           settings: IdentifySettings) -> FeedbackCheck:
+    """Inputs fed back without excitation; warns when the refinement will not treat them."""
+    fb = detect_feedback(terms.y, data.u, settings.narx_lags)
+    if fb.channels and not settings.refines_fed_back:
+        why = ("prediction-error refinement needs one output" if len(data.output_names) > 1
+               else "refine='none'")
+        warn_fed_back(fb, fb.channels, data.input_names, why, stacklevel=3)
+    return fb
+
+
+# ----------------------------------------------------------------- 2. delays
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ChannelDelays:
+    """Delay of each raw input channel (the lag of its first effect, §II); immutable.
+
+    Attributes
+    ----------
+    delays : tuple of int
+        In the order of the input names.
+    test : DelayResult or None
+        The sequential tests behind them (None when given).
+    """
+
+    delays: tuple[int, ...]
+    test: DelayResult | None
+
+    @property
+    def tested(self) -> bool:
+        return self.test is not None
+
+
+def choose_delays(delays: str | Sequence[int] | Mapping[str, int], data: ChannelData,
+                  terms: Terms, feedback: FeedbackCheck,
+                  settings: IdentifySettings) -> ChannelDelays:
+    """The channel delays: ``"auto"`` by tests, ``"none"`` all 1, or given (sequence, mapping)."""
+    names = data.input_names
+    nch = len(names)
+    if isinstance(delays, str):
+        if delays == "auto":
+            return _tested_delays(data, terms, feedback, settings)
+        if delays != "none":
+            raise IdentificationError(
+                f"delays must be 'auto', 'none' or a sequence of int; got {delays!r}")
+        chan = [1] * nch
+    elif isinstance(delays, Mapping):
+        missing = [c for c in names if c not in delays]
+        if missing:
+            raise IdentificationError(f"delays: no delay given for input(s) {missing}")
+        chan = [int(delays[c]) for c in names]
+    else:
+        chan = [int(d) for d in delays]
+        if len(chan) != nch:
+            raise IdentificationError(
+                f"delays must give {nch} values (one per input {list(names)}); "
+                f"got {len(chan)}")
+    if any(d < 0 for d in chan):
+        raise IdentificationError(f"delays must be >= 0; got {chan}")
+    return ChannelDelays(delays=tuple(chan), test=None)
+
+
+def _tested_delays(data: ChannelData, terms: Terms, feedback: FeedbackCheck,
+                   settings: IdentifySettings) -> ChannelDelays:
+    """Sequential LR tests on a NARX of the standardised channels, Bonferroni over the lags."""
+    md = settings.delay_limit
+    if md < 1:
+        raise IdentificationError(f"max_delay must be >= 1; got {settings.max_delay}")
+    n_tests = max(md - 1, 1)
+    u_std = (data.u - data.u.mean(axis=0)) / data.u.std(axis=0)
+    # a channel that is a linear combination of earlier ones (warned about as a dropped
+    # term) has no testable lags of its own: test the others, give it delay 1
+    tested = [j for j in range(len(data.input_names)) if j not in set(dependent_terms(u_std))]
+    # an input fed back without excitation has lags aliased with the AR lags (the test
+    # regression is singular): its delay comes from the prediction-error fit (delay 1 until
+    # then, and for good without the refinement)
+    tested = [j for j in tested if j not in set(feedback.channels)]
+    nl = settings.narx_lags
+    test = estimate_delays(terms.y, u_std[:, tested], na=nl,
+                           nb=md + nl // 2, alpha=settings.alpha / n_tests, max_delay=md,
+                           first_lag=1, names=[data.input_names[j] for j in tested],
+                           output_names=data.output_names)
+    chan = [1] * len(data.input_names)
+    for j, d in zip(tested, test.delays):
+        chan[j] = int(d)
+    return ChannelDelays(delays=tuple(chan), test=test)
+
+
+def advance_terms(terms: Terms, delays: ChannelDelays, data: ChannelData) -> DelaysRemoved:
+    """Remove the delays from the candidate terms (one sample kept) and drop the start-up rows."""
+    adv = remove_delays(terms.z, terms.y, terms.basis, delays.delays, data.input_names)
+    if adv.n_samples < _MIN_SAMPLES:
+        raise DataError(f"too few samples: {adv.n_samples} after removing delays of up to "
+                        f"{adv.trim}")
+    return adv
+
+
+# -------------------------------------------------------------- 3. selection
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TermSelection:
+    """The model's input terms; immutable.
+
+    Attributes
+    ----------
+    basis : Basis
+        The terms kept.
+    keep : tuple of int
+        Their indices among the candidates (:attr:`Terms.basis`).
+    w : (n_samples - trim, k) ndarray
+        Their columns with the delays removed.
+    feedthrough : (k,) bool ndarray
+        Terms given delay 0 (their column of ``A`` is estimated).
+    narx : NarxResult or None
+        The NARX fit of the selection (``basis="auto"``).
+    """
+
+    basis: Basis
+    keep: tuple[int, ...]
+    w: np.ndarray
+    feedthrough: np.ndarray
+    narx: NarxResult | None
+
+
+def select_terms(terms: Terms, advanced: DelaysRemoved, data: ChannelData,
+                 settings: IdentifySettings) -> TermSelection:
+    """All candidates, or (``basis="auto"``) the groups leaps and bounds keeps on the NARX."""
+    cand = terms.basis
+    subset = None
+    keep = list(range(cand.n_terms))
+    if terms.kind == "auto":
+        crit, budget = settings.criterion, settings.selection_budget
+        subset = fit_narx(advanced.y, advanced.w, na=settings.narx_lags, nb=settings.narx_lags,
+                          criterion=crit, names=cand.names, output_names=data.output_names,
+                          max_evaluations=budget)
+        if not subset.selection.search_complete:
+            warnings.warn(
+                f"term selection stopped after {subset.selection.n_evaluated} subset "
+                f"regressions (selection_budget={budget}) over "
+                f"{len(subset.selection.group_labels)} candidate groups: the {crit.upper()} "
+                f"choice is the best subset met, not proven optimal; raise the budget or use "
+                f"a smaller candidate basis", IdentificationWarning, stacklevel=3)
+        keep = sorted(int(j) for j in subset.selected)
+        if not keep:
+            raise IdentificationError(
+                f"term selection by {crit.upper()} kept no input term; use a fixed basis")
+    # a term the user gave delay 0 acts on y(t) directly: estimate its column of A
+    return TermSelection(
+        basis=cand.select(keep), keep=tuple(keep), w=np.ascontiguousarray(advanced.w[:, keep]),
+        feedthrough=np.array([advanced.term_delays[j] == 0 for j in keep], dtype=bool),
+        narx=subset)
+
+
+# -------------------------------------------------------------------- 4. CVA
+def canonical_variates(advanced: DelaysRemoved, selection: TermSelection,
+                       settings: IdentifySettings) -> CvaResult:
+    """CVA between the past and the corrected future of the delay-free data (§III)."""
+    return cva(advanced.y, selection.w, past_lag=settings.past_lag, max_order=settings.max_order,
+               max_past_lag=settings.max_past_lag, correction=settings.correction,
+               lag_criterion=settings.criterion, feedthrough=selection.feedthrough)
+
+
+# ------------------------------------------------------------- 5. refinement
+def refine_estimate(terms: Terms, selection: TermSelection, delays: ChannelDelays,
+                    feedback: FeedbackCheck, res: CvaResult, orders: OrderSelection,
+                    data: ChannelData, settings: IdentifySettings) -> RefinedEstimate | None:
+    """The prediction-error refinement (one output), if asked or needed; None if not resolved.
+
+    Call only where :func:`wants_refinement` holds.
+    """
+    fed = feedback.channels if feedback.channels and settings.refines_fed_back else ()
+    problem = RefinementProblem(
+        y=terms.y, z=terms.z[:, list(selection.keep)], basis=selection.basis,
+        input_names=data.input_names, channel_delays=delays.delays, feedback=feedback,
+        fed_back=fed, test_delays=delays.tested, feedthrough=selection.feedthrough,
+        cva_orders=orders, past_lag=res.past_lag)
+    return refine_by_prediction_error(problem, settings)
+
+
+def wants_refinement(feedback: FeedbackCheck, settings: IdentifySettings) -> bool:
+    """``refine="pem"``, or ``"auto"`` with an input fed back without excitation (one output)."""
+    return settings.refine == "pem" or (bool(feedback.channels) and settings.refines_fed_back)
+
+
+# ------------------------------------------------------------------ 6. model
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ChosenEstimate:
+    """The estimate the model is built from: CVA's at its order, or the refined one; immutable.
+
+    Attributes
+    ----------
+    estimate : StateSpaceEstimate
+    order : int
+    criterion_curve : list of (int, float)
+        The curve ``order`` minimises.
+    channel_delays : tuple of int
+    n_samples : int
+    refinement : PemRefinement or None
+    """
+
+    estimate: StateSpaceEstimate
+    order: int
+    criterion_curve: list[tuple[int, float]]
+    channel_delays: tuple[int, ...]
+    n_samples: int
+    refinement: PemRefinement | None
+
+    @property
+    def order_at_limit(self) -> bool:
+        """The minimum is at the last order scored.
+
+        (A prediction-error sweep runs past its minimum unless it ran out of orders.)
+        """
+        curve = self.criterion_curve
+        return len(curve) > 1 and self.order == curve[-1][0]
+
+
+def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
+                    delays: ChannelDelays, advanced: DelaysRemoved) -> ChosenEstimate:
+    """The refined estimate when there is one, else CVA's at the order the criterion chose."""
+    if refined is None:
+        return ChosenEstimate(estimate=orders.chosen, order=orders.order,
+                              criterion_curve=orders.curve(), channel_delays=delays.delays,
+                              n_samples=advanced.n_samples, refinement=None)
+    sweep = refined.refinement.sweep
+    return ChosenEstimate(estimate=refined.estimate, order=sweep.order,
+                          criterion_curve=sweep.curve(), channel_delays=refined.channel_delays,
+                          n_samples=refined.n_samples, refinement=refined.refinement)
+
+
+def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, res: CvaResult,
+                data: ChannelData, settings: IdentifySettings) -> InnovationsModel:
+    """The innovations model: the estimate, the kept terms' scaling and their delay blocks."""
+    est, keep = chosen.estimate, list(selection.keep)
+    blocks = delay_blocks(term_delays(terms.basis, chosen.channel_delays, data.input_names))
+    info = {
+        "criterion": settings.criterion,
+        "criterion_curve": chosen.criterion_curve,
+        "past_lag": res.past_lag,
+        "future_horizon": res.future_horizon,
+        "delays": dict(zip(data.input_names, chosen.channel_delays)),
+        "selected_terms": list(selection.basis.names),
+        "basis_kind": terms.kind,
+        "correction": settings.correction,
+        "canonical_correlations": res.canonical_correlations[: res.max_order].tolist(),
+        "n_samples": chosen.n_samples,
+        "riccati_gain": bool(est.riccati),
+        "refined": chosen.refinement is not None,
+    }
+    return InnovationsModel(
+        Phi=est.Phi, G=est.G, H=est.H, A=est.A, K=est.K, R=est.R,
+        output_names=data.output_names, basis=selection.basis,
+        input_delays=tuple(blocks[j] for j in keep), term_offset=terms.offset[keep],
+        term_scale=terms.scale[keep], output_offset=terms.y_offset,
+        sample_time=float(settings.sample_time), info=info)

@@ -3,7 +3,8 @@
 Runs :func:`identification.identify` (basis, delay tests, CVA, state order by AIC; §II-III of the
 paper) on a recorded dataset and writes the innovations model as versioned JSON, atomically.
 Prints a readable summary and the one-step-ahead fit on the identification data, or with
-``--json`` the figures ``order``, ``delays``, ``aic`` (list of ``[order, value]``),
+``--json`` the figures ``order``, ``delays``, ``criterion_curve`` (list of ``[order, value]``
+of the ``criterion``, AIC or BIC; also under the older key ``aic``),
 ``selected_terms``, ``past_lag``, ``innovation_covariance``, ``fit_percent`` (per output) and
 ``constant_inputs``.
 

@@ -1,8 +1,10 @@
 """JSON forms of the identification results (the ``--json`` figures of ``bench identify``).
 
 Plain dicts of lists, numbers and strings, written by ``json.dumps`` with
-``allow_nan=False``.  The criterion curve goes out under the key ``"aic"``
-whatever ``"criterion"`` says (the key the CLI's JSON has always had).
+``allow_nan=False``.  The criterion curve goes out as ``"criterion_curve"`` with
+``"criterion"`` naming it (AIC or BIC), and also under the older key ``"aic"`` (the
+same list, whatever the criterion: kept so that existing readers of the CLI's JSON
+go on working).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ def identification_to_json(res: IdentificationResult) -> dict[str, Any]:
     out: dict[str, Any] = {
         "order": res.order,
         "delays": dict(res.delays),
+        "criterion_curve": [[n, v] for n, v in res.criterion_curve],
         "aic": [[n, v] for n, v in res.criterion_curve],
         "criterion": res.criterion,
         "selected_terms": list(res.selected_terms),

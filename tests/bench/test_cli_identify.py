@@ -48,6 +48,7 @@ def test_identify_json_figures_and_model_file(capsys, dataset_path, tmp_path):
     assert fig["order"] == 7
     assert fig["delays"] == {n: 1 for n in NAMES}
     assert [a[0] for a in fig["aic"]] == list(range(1, 13))
+    assert fig["criterion_curve"] == fig["aic"] and fig["criterion"] in ("aic", "bic")
     assert min(fig["aic"], key=lambda a: a[1])[0] == 7
     assert fig["selected_terms"] == NAMES
     assert fig["innovation_covariance"][0][0] == pytest.approx(0.25, rel=0.03)

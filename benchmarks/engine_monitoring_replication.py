@@ -17,7 +17,7 @@ mean path ``(h - d) / delta_s``), plus the outliers flagged (Fig. 6).
 It ends with the whole-record slopes next to the paper's (4 vs 4 for the bias, 0.25 vs 0.117 for
 the clog).
 
-Data: ``enginebench simulate scenarios/nominal.yaml -o /tmp/nominal.csv``; model:
+Data: ``enginebench simulate scenarios/paper/nominal.yaml -o /tmp/nominal.csv``; model:
 ``enginebench identify /tmp/nominal.csv -o /tmp/mon_engine_model.json`` (made here if missing).
 
 Run: python benchmarks/engine_monitoring_replication.py [DATA] [--model MODEL.json]

@@ -157,15 +157,23 @@ def test_unknown_section_rejected_unless_registered() -> None:
     assert (info.value.line, info.value.field) == (4, "monitoring.window")
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.yaml")),
-                         ids=lambda p: p.name)
+# scenarios/paper/ and scenarios/bench/: files with `extends:` and test sections, read as the suite
+# reads them (every run of a file; a sweep's runs are named `stem[...]`)
+COMMITTED = sorted((ROOT / "scenarios").rglob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", COMMITTED, ids=lambda p: str(p.relative_to(ROOT / "scenarios")))
 def test_committed_scenarios_load(path: Path) -> None:
-    sc = load_scenario(path)
-    assert sc.name == path.stem
+    from bench.suite.load import load_runs
+
+    runs = load_runs(path)
+    assert all(r.name.partition("[")[0] == path.stem for r in runs)
 
 
 def test_committed_scenario_set_is_complete() -> None:
-    loaded = {p.stem: load_scenario(p) for p in (ROOT / "scenarios").glob("*.yaml")}
+    from bench.suite.load import load_runs
+
+    loaded = {r.name: r.scenario for p in COMMITTED for r in load_runs(p)}
     kinds = {(tuple(sorted(f.kind for f in s.faults)), s.injection) for s in loaded.values()}
     for need in [((), "in_loop"), (("afr_sensor_bias",), "in_loop"),
                  (("injector_clog",), "in_loop"),

@@ -1,7 +1,8 @@
 """``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N] [--json]``: write one dataset.
 
-Also the CLI's default job: with no arguments, simulate the embedded default scenario into
-``enginebench-out/default.csv``.
+The file is read as a whole scenario file (``extends:``, test sections; a ``sweep:`` must give
+one run): the dataset is what ``enginebench run`` would simulate for it.  Without ``-o`` it goes
+to ``enginebench-out/<name>.csv``.
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ import sys
 from pathlib import Path
 
 from .dataset import FORMATS, check_output_path
-from .errors import FmuBuildError, OutputError
-from .scenario import Scenario, default_scenario, load_scenario
+from .errors import FmuBuildError, OutputError, ScenarioError
+from .scenario import Scenario
 
-__all__ = ["NAME", "add_parser", "run", "default_job", "DEFAULT_OUTPUT_DIR", "LARGE_CSV_BYTES",
+__all__ = ["NAME", "add_parser", "run", "DEFAULT_OUTPUT_DIR", "LARGE_CSV_BYTES",
            "estimated_csv_bytes"]
 
 NAME = "simulate"
@@ -104,13 +105,15 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
 
 def run(args: argparse.Namespace) -> int:
     """Run ``simulate`` with parsed ``args``."""
-    scenario = load_scenario(args.scenario)
+    from .suite.load import load_runs
+
+    runs = load_runs(args.scenario)  # a whole scenario file: extends, sweep and test sections
+    if len(runs) != 1:
+        raise ScenarioError(f"has a sweep of {len(runs)} runs ({runs[0].name}, ...); simulate "
+                            "writes one dataset: run them with 'enginebench run'",
+                            path=str(args.scenario), field="sweep")
+    scenario = runs[0].scenario
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     return _simulate(scenario, Path(args.output) if args.output else None, args.progress,
                      as_json=args.json)
-
-
-def default_job() -> int:
-    """The CLI with no arguments: the embedded default scenario to ``enginebench-out/``."""
-    return _simulate(default_scenario(), None, True)  # bar, or a line every 10 s

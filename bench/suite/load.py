@@ -269,7 +269,8 @@ def _expand(sweep: tuple[yaml.Node, yaml.Node], p: Path) -> list[tuple[tuple[str
 def _scalar_text(node: yaml.Node) -> str:
     if isinstance(node, yaml.ScalarNode):
         return node.value
-    return yaml.serialize(node, default_flow_style=True).strip().replace("\n", " ")
+    # a mapping or list value: its YAML, on one line (the emitter's options, not the dumper's)
+    return " ".join(yaml.serialize(node, width=10_000).split())
 
 
 def _assign(tree: yaml.MappingNode, tokens: tuple[str | int, ...], value: yaml.Node,

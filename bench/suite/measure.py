@@ -23,13 +23,16 @@ from ..dataset import Dataset
 from ..faults import MONITORED_AS, monitor_fault
 from .load import Run
 
-__all__ = ["Monitored", "monitor_faults", "monitor_fault_names", "check_fault_channels",
+__all__ = ["MEASUREMENT_FORMAT", "Monitored", "monitor_faults", "monitor_fault_names", "check_fault_channels",
            "run_monitor", "measure", "DEFAULT_FAULT_NAMES", "POWER"]
 
 #: Names of the monitor parameters made from the bench's fault table.
 DEFAULT_FAULT_NAMES = {"afr_sensor_bias": "bias", "injector_clog": "clog"}
 #: The detection probability of the theoretical least N (eq. 20).
 POWER = 0.9
+#: Part of every cached measurement's key: raise it when what :func:`measure` computes changes,
+#: so that caches made by an earlier version are not read as this one's.
+MEASUREMENT_FORMAT = 2
 
 
 def monitor_faults(run: Run) -> tuple[Any, ...]:
@@ -168,10 +171,15 @@ def measure(run: Run, mon: Monitored) -> dict[str, Any]:
     res, base = mon.result, mon.nofault
     names = list(res.fault_names)
     faults = run.scenario.faults
-    onset = min((f.onset for f in faults), default=None)
+    fault_onset = min((f.onset for f in faults), default=None)
     h = run.scenario.sample_time
-    assessments = {a.statistic: a.to_json_dict() for a in res.assess(onset)}
-    cumulative = res.assess(onset)[0]
+    # the statistic starts at the first scored sample: a fault present before it (from t = 0, as
+    # in the paper) is judged from there, as the theory's least N counts
+    scored_from = float(res.time[res.burn_in])
+    onset = None if fault_onset is None else max(fault_onset, scored_from)
+    found = res.assess(onset)
+    assessments = {a.statistic: a.to_json_dict() for a in found}
+    cumulative = found[0]
     # theory: dtheta of each monitor parameter from the bench's fault table
     dtheta = np.zeros(len(names))
     for f in faults:
@@ -217,6 +225,8 @@ def measure(run: Run, mon: Monitored) -> dict[str, Any]:
         "fault_descriptions": list(res.fault_descriptions),
         "onset_time": onset,
         "onset_index": k0,
+        "fault_onset_time": fault_onset,
+        "scored_from_time": scored_from,
         "sample_time": h,
         "n_samples": int(res.time.shape[0]),
         "burn_in": res.burn_in,

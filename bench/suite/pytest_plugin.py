@@ -6,13 +6,13 @@ turns it off; a checkout that is not installed loads it with ``-p bench.suite.py
 (not both: pytest refuses a plugin registered under two names)::
 
     pytest scenarios/                       # every scenario file under scenarios/
-    pytest scenarios/clog_midrun.yaml       # one file
+    pytest scenarios/bench/clog_midrun.yaml # one file
     pytest --scenarios scenarios/ -m ci     # the scenarios tagged ci
     pytest tests/ --scenarios scenarios/    # the unit tests and the scenarios
 
 What is collected
     A ``*.yaml`` / ``*.yml`` file becomes a scenario only when asked for: named on the command
-    line (``pytest scenarios/clog_midrun.yaml``), under a directory named on the command line
+    line (``pytest scenarios/bench/clog_midrun.yaml``), under a directory named on the command line
     (``pytest scenarios/``), or under a path given with ``--scenarios PATH`` (repeatable).
     ``--scenarios`` adds its paths to those named; with none named it replaces the default
     ``testpaths`` (``pytest --scenarios scenarios/`` runs the scenarios only).  The unit-test

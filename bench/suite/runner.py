@@ -37,7 +37,7 @@ from ..errors import BenchError, FmuBuildError, OutputError, ScenarioError
 from .cache import Cache, atomic_write, digest
 from .checks import Check, baseline_scenario, check_applicable, evaluate
 from .load import Run, load_runs
-from .measure import check_fault_channels, measure, run_monitor
+from .measure import MEASUREMENT_FORMAT, check_fault_channels, measure, run_monitor
 
 __all__ = ["RunResult", "SuiteResult", "Worker", "run_suite", "select", "DEFAULT_CACHE"]
 
@@ -244,7 +244,8 @@ class Worker:
                              what="the baseline model")
         data, dkey, dhit = self._dataset(run.scenario)
         mkey = digest({"what": "measurement", "data": dkey, **keys, "monitor": run.monitor,
-                       "faults": run.scenario.faults, "version": __version__})
+                       "faults": run.scenario.faults, "version": __version__,
+                       "format": MEASUREMENT_FORMAT})
         mon_box: list[Any] = []
 
         def compute() -> dict:

@@ -462,3 +462,38 @@ def test_the_default_suite_loads() -> None:
     assert run.expect is not None and run.expect.alarm is True
     assert run.monitor.threshold.h0_max_factor == 2.0
     assert run.scenario.samples == 117230
+
+
+def test_simulate_reads_a_whole_scenario_file(tmp_path, capsys):
+    """`simulate` takes the same files as `run`: extends and test sections; one run only."""
+    base = tmp_path / "base.yaml"
+    base.write_text("name: base\nseed: 4\nduration: 3\n"
+                    "profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}\n"
+                    "expect: {alarm: false}\ntags: [ci]\n", encoding="utf-8")
+    child = tmp_path / "child.yaml"
+    child.write_text("extends: base.yaml\nname: child\nseed: 5\n", encoding="utf-8")
+    out = tmp_path / "c.csv"
+    assert main(["simulate", str(child), "-o", str(out)]) == 0
+    from bench.dataset import read_dataset
+
+    ds = read_dataset(out)
+    assert ds.metadata["seed"] == 5 and ds.metadata["scenario_name"] == "child"
+    swept = tmp_path / "swept.yaml"
+    swept.write_text("extends: base.yaml\nname: swept\nsweep:\n  seed: [1, 2]\n", encoding="utf-8")
+    capsys.readouterr()
+    assert main(["simulate", str(swept), "-o", str(tmp_path / "s.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has a sweep of 2 runs" in err and "enginebench run" in err
+    assert not (tmp_path / "s.csv").exists()
+
+
+def test_sweep_over_mapping_values_names_the_runs(tmp_path):
+    from bench.suite.load import load_runs
+
+    p = tmp_path / "m.yaml"
+    p.write_text("name: m\nseed: 4\nduration: 3\n"
+                 "profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}\n"
+                 "sweep:\n  ecu: [{trim_limit: 0.5}, {trim_limit: 0.3}]\n", encoding="utf-8")
+    runs = load_runs(p)
+    assert [r.name for r in runs] == ["m[ecu={trim_limit: 0.5}]", "m[ecu={trim_limit: 0.3}]"]
+    assert [r.scenario.ecu.trim_limit for r in runs] == [0.5, 0.3]

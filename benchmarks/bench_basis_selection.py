@@ -27,6 +27,8 @@ import numpy as np
 from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# the shared test systems (tests/support/systems.py) are test code, not in the installed packages
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
 
 from identification import (  # noqa: E402
     best_subsets_brute_force,
@@ -34,7 +36,7 @@ from identification import (  # noqa: E402
     leaps_and_bounds,
     narx_design,
 )
-from identification._testsystems import NARX_TRUE_TERMS, simulate_narx_selection  # noqa: E402
+from systems import NARX_TRUE_TERMS, simulate_narx_selection  # noqa: E402
 
 TRUE = set(NARX_TRUE_TERMS)
 

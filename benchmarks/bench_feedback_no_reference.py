@@ -1,6 +1,6 @@
 """Per-seed figures of identification under output feedback without reference excitation.
 
-The truth case of identification/_testsystems.py with the delays of
+The truth case of tests/support/systems.py with the delays of
 ``FEEDBACK_DELAYS`` (u1 acts after 13 samples) and ``u1(t) = -0.07 y(t)``
 exactly (no reference; the actuator limit is never reached): for seeds 0..9
 at N = 117,230, ``identify`` with its defaults (``refine="auto"``: the
@@ -29,9 +29,11 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# the shared test systems (tests/support/systems.py) are test code, not in the installed packages
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
 
 from identification import identify  # noqa: E402
-from identification._testsystems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
+from systems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 N_FULL = 117230
@@ -45,13 +47,15 @@ def h2_error(model, truth, n_lags: int = 300) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=int, default=10, help="seeds 0..K-1 (K >= 1)")
     args = ap.parse_args()
     tm = truth_system(delays=FEEDBACK_DELAYS)
     true_delays = dict(zip(NAMES, [b + 1 for b in FEEDBACK_DELAYS]))
     fresh = simulate_truth(N_FULL, rng=1000, feedback_gain=GAIN, reference=False, model=tm)
     print(f"u1 = -{GAIN} y, no reference, u1 acting after 13 samples; N = {N_FULL}; "
           f"Wald level 0.01 / 19 = {0.01 / 19:.2g}")
+    if args.seeds < 1:
+        ap.error(f"--seeds: expected at least 1; got {args.seeds}")
     for seed in range(args.seeds):
         tc = simulate_truth(N_FULL, rng=seed, feedback_gain=GAIN, reference=False, model=tm)
         t0 = time.perf_counter()

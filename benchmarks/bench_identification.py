@@ -1,6 +1,6 @@
 """Benchmark of the CVA identification (identification/_cva.py, _order.py, _identify.py).
 
-Prints, on the 117,230-sample truth case of identification/_testsystems.py
+Prints, on the 117,230-sample truth case of tests/support/systems.py
 (order 7, one output, 14 input channels, delays 0..12):
 
 1. speed and memory: CVA with its AIC curve over orders 1..30, the whole
@@ -41,11 +41,13 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# the shared test systems (tests/support/systems.py) are test code, not in the installed packages
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
 
-from identification import identify  # noqa: E402
-from identification._cva import cva  # noqa: E402
-from identification._order import select_order  # noqa: E402
-from identification._testsystems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
+from identification import cva, estimate_system, identify, select_order  # noqa: E402
+# private: no public name for the one-step innovations of a StateSpaceEstimate
+from identification._order import one_step_innovations  # noqa: E402
+from systems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 N_FULL = 117230
@@ -90,16 +92,12 @@ def speed(repeats: int) -> None:
 
     t_cva, (res, sel) = best_of(cva_and_curve, repeats)
     # the same AIC with the state-regression residual in place of the model's own innovations
-    from identification._order import estimate_system
-
     n_e = sel.n_effective
     resid_aic = [n_e * np.log(np.linalg.det(estimate_system(res, k).R)) + 2 * sel.n_parameters[k - 1]
                  for k in sel.orders]
     k_resid = sel.orders[int(np.argmin(resid_aic))]
     fresh = simulate_truth(50000, rng=998)
     fy, fw = advanced(fresh)
-    from identification._order import one_step_innovations
-
     v_own = one_step_innovations(sel.chosen, fy, fw)[500:].var()
     v_res = one_step_innovations(sel.estimates[k_resid - 1], fy, fw)[500:].var()
     print(f"AIC on the models' own innovations picks order {sel.order} (fresh one-step variance "

@@ -56,10 +56,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.dataset import Dataset, read_dataset  # noqa: E402
-from identification import Basis, IdentificationResult, identify, make_basis  # noqa: E402
-from identification._basis import FunctionTerm  # noqa: E402
-from identification._delays import estimate_delays  # noqa: E402
-from identification._order import StateSpaceEstimate  # noqa: E402
+from identification import (  # noqa: E402
+    Basis,
+    FunctionTerm,
+    IdentificationResult,
+    StateSpaceEstimate,
+    estimate_delays,
+    identify,
+    make_basis,
+)
 
 INPUTS = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 EXTRA = ("transport_delay", "t_dead", "fpw_eff", "lambda_cyl", "mdot_fuel_cyl", "mdot_cyl")

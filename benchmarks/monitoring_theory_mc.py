@@ -1,7 +1,7 @@
 """Monte Carlo figures of the score statistic on a linear Gaussian system (§V, IX; eqs. 11-12, 19-20).
 
 The true model is known (a 3-state, 1-output InnovationsModel with inputs a, b and their
-squares; tests/monitoring/_systems.py), the data are simulated from it, and every figure is
+squares; tests/support/systems.py), the data are simulated from it, and every figure is
 printed next to its theoretical value:
 
 * H0: W_U(N) ~ chi-square(d), d = 1 (bias), 1 (gain through b and b^2), 2 (both): KS p, mean;
@@ -29,17 +29,20 @@ import scipy.stats  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "monitoring"))
+# the shared test systems (tests/support/systems.py) are test code, not in the installed packages
+sys.path.insert(0, str(ROOT / "tests" / "support"))
 
-from _systems import BURN_IN, inputs, linear_model, score_runs  # noqa: E402
 from monitoring import (  # noqa: E402
     detection_sample_size,
     input_gain,
     monitor,
     noncentrality,
     output_bias,
+    quad_inv,
 )
-from monitoring._stats import projected_statistics, quad_inv  # noqa: E402
+# private: no public name for the nuisance-projected (effective-score) statistics
+from monitoring._stats import projected_statistics  # noqa: E402
+from systems import BURN_IN, inputs, linear_model, score_runs  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

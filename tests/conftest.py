@@ -13,14 +13,28 @@ Slow tests: the default ``pytest`` is the fast suite; tests marked ``slow``
 the ten-seed truth recoveries, the large Monte Carlo runs) are deselected
 unless ``--runslow`` is given (``pytest --runslow`` runs everything) or a
 ``-m`` expression selects by marker (``pytest -m slow`` runs only them).
+
+Shared test systems: ``tests/support/systems.py`` (the truth systems of the
+identification oracles, the linear Gaussian models and Monte Carlo of the
+monitoring oracles) is imported as ``systems`` from every test directory; with
+``--import-mode=importlib`` nothing puts it on ``sys.path``, so this file does,
+once.  Its folder, not ``tests/`` itself: ``tests/identification`` and the like
+on ``sys.path`` would shadow the real packages as namespace packages.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import pytest
 from threadpoolctl import threadpool_limits
 
 _BLAS_LIMIT = threadpool_limits(limits=1)
+
+_SUPPORT = str(Path(__file__).resolve().parent / "support")
+if _SUPPORT not in sys.path:
+    sys.path.insert(0, _SUPPORT)
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

@@ -1,6 +1,6 @@
 """CLI tests of ``enginebench identify`` and ``enginebench predict`` (bench/cmd_identify.py, cmd_predict.py).
 
-Data: the known truth system of identification/_testsystems.py with all delay
+Data: the known truth system of tests/support/systems.py with all delay
 blocks zero (so ``--delays none`` is exact), written as a bench dataset.
 """
 
@@ -16,7 +16,7 @@ from bench.cli import main
 from identification import fit_percent
 from bench.dataset import Dataset, read_dataset
 from identification import InnovationsModel
-from identification._testsystems import simulate_delayed_feedback, simulate_truth, truth_system
+from systems import simulate_delayed_feedback, simulate_truth, truth_system
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]
 

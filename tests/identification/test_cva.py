@@ -1,7 +1,7 @@
 """Tests of CVA between the past and the corrected future (identification/_cva.py).
 
 Oracles: the explicit block-Hankel product for the lagged-moment covariances;
-the known truth system (identification/_testsystems.py) for the states'
+the known truth system (tests/support/systems.py) for the states'
 predictive content; invariance of canonical correlations, eigenvalues and
 Markov parameters under rescaling of the channels (Hypothesis).
 """
@@ -18,7 +18,7 @@ from identification._cva import cva, select_past_lag
 from identification._linalg import stable_cholesky
 from identification._moments import LaggedMoments, window_covariance
 from identification._order import estimate_system
-from identification._testsystems import simulate_truth
+from systems import simulate_truth
 
 
 def _hankel(z: np.ndarray, n_past: int, n_future: int) -> np.ndarray:
@@ -189,7 +189,7 @@ def test_state_basis_of_the_data_generator_does_not_matter(seed):
     """The same system in another state basis gives the same eigenvalues and Markov parameters."""
     import dataclasses
 
-    from identification._testsystems import truth_system
+    from systems import truth_system
 
     base = truth_system(delays=(0,) * 14)
     t = np.eye(7) + 0.4 * np.random.default_rng(seed).standard_normal((7, 7))

@@ -1,6 +1,6 @@
 """Tests of the identification pipeline (identification/_identify.py).
 
-Oracle: the known truth systems of identification/_testsystems.py (order 7,
+Oracle: the known truth systems of tests/support/systems.py (order 7,
 14 input channels, delays 0..12, open and closed loop): order, delays,
 one-step prediction-error variance on fresh data against the true
 predictor's, impulse-response (H2) error.
@@ -16,7 +16,7 @@ import pytest
 
 from identification import (Basis, DataError, IdentificationError, IdentificationWarning,
                             InnovationsModel, identify, make_basis)
-from identification._testsystems import (FEEDBACK_DELAYS, simulate_delayed_feedback,
+from systems import (FEEDBACK_DELAYS, simulate_delayed_feedback,
                                          simulate_truth, truth_system)
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]

@@ -22,7 +22,7 @@ from identification import (
     narx_design,
 )
 from identification._moments import lagged_moments
-from identification._testsystems import NARX_TRUE_TERMS, simulate_narx_selection
+from systems import NARX_TRUE_TERMS, simulate_narx_selection
 
 
 def test_design_by_hand():

@@ -16,7 +16,7 @@ from identification import Basis, IdentificationError, InnovationsModel
 from identification._cva import cva
 from identification._order import (StateSpaceEstimate, _dare_gain, estimate_system, n_parameters,
                                    one_step_innovations, select_order)
-from identification._testsystems import simulate_truth
+from systems import simulate_truth
 
 
 def _random_estimate(rng, n, p, m, poles, feedthrough=False):

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model
 from identification import InnovationsModel
 from monitoring import (
     PAPER_BURN_IN,
@@ -28,6 +27,7 @@ from monitoring import (
     output_bias,
     startup_samples,
 )
+from systems import inputs, linear_model
 
 
 def _episodes_by_loop(stat, thr):

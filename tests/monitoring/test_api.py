@@ -26,7 +26,7 @@ def test_every_parameter_is_documented(obj):
 
 
 def test_unknown_keywords_raise():
-    from _systems import inputs, linear_model
+    from systems import inputs, linear_model
 
     model = linear_model()
     rng = np.random.default_rng(0)

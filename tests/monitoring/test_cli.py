@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from _systems import inputs, linear_model
 from bench.cli import main
 from bench.dataset import Dataset, read_dataset
 from monitoring import input_gain, monitor, output_bias
+from systems import inputs, linear_model
 
 
 @pytest.fixture()

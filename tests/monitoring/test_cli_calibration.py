@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model
 from bench.cli import main
 from bench.dataset import Dataset, read_dataset
 from monitoring import alarm_episodes, input_gain, monitor, output_bias, startup_samples
 from identification import InnovationsModel
+from systems import inputs, linear_model
 
 FAULTS = ["--fault", "bias:output_bias:afr", "--fault", "clog:input_gain:fpw"]
 SCENARIO = """\

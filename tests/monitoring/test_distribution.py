@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import BURN_IN, inputs, linear_model, score_runs
 from monitoring import (
     detection_sample_size,
     input_gain,
@@ -24,6 +23,7 @@ from monitoring import (
     noncentrality,
     output_bias,
 )
+from systems import BURN_IN, inputs, linear_model, score_runs
 
 N_SAMPLES = 160
 

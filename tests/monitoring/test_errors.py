@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _systems import inputs, linear_model
 from monitoring import (
     FaultModel,
     MonitoringError,
@@ -18,6 +17,7 @@ from monitoring import (
     output_bias,
     parse_fault,
 )
+from systems import inputs, linear_model
 
 
 @pytest.fixture()

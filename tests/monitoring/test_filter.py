@@ -16,10 +16,10 @@ import pytest
 import identification._ckernel as ckernel
 import identification._filter as filt
 import monitoring._streaming as streaming
-from _systems import linear_model
 from identification import (KernelUnavailableError, load_kernel, lti_outputs_many, lti_states,
                             markov_parameters)
 from monitoring import MonitoringError, StreamingMonitor, input_gain, output_bias
+from systems import linear_model
 
 
 def _loop(a, drive, x0):

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model, score_runs
 from monitoring import input_gain, monitor, output_bias
 from monitoring._stats import projected_statistics, quad_inv
+from systems import inputs, linear_model, score_runs
 
 
 def _fault_data(model, rng, n, bias=0.0, gamma=1.0):

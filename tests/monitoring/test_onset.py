@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.stats
 
-from _systems import inputs, linear_model
 from monitoring import FaultModel, glr_statistic, input_gain, monitor, output_bias, quad_inv
+from systems import inputs, linear_model
 
 
 def test_glr_matches_brute_force():

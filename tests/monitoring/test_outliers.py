@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from _systems import inputs, linear_model
 from monitoring import huber_kappa, input_gain, monitor, output_bias
+from systems import inputs, linear_model
 
 FAULTS = [output_bias("y", name="bias"), input_gain("b", name="clog")]
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _systems import inputs, linear_model, loglike_by_loop, recorded_to_model
 from identification import Basis, FunctionTerm, InnovationsModel
 from monitoring import FaultModel, input_bias, input_gain, output_bias, transform
+from systems import inputs, linear_model, loglike_by_loop, recorded_to_model
 
 
 def _data(model, n=300, seed=0):

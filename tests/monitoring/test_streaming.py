@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from _systems import inputs, linear_model
 from identification import Basis, InnovationsModel
 from monitoring import (
     MonitoringError,
@@ -21,6 +20,7 @@ from monitoring import (
     output_bias,
     transform,
 )
+from systems import inputs, linear_model
 
 FAULTS = [output_bias("y"), input_gain("b"), input_bias("a")]
 

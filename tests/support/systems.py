@@ -1,10 +1,42 @@
-"""Known linear innovations systems with delayed inputs, open or closed loop.
+"""Known systems shared by the tests and the benchmarks (not part of the installed packages).
 
-The truth cases of the CVA tests and benchmarks (§III): an order-7 system
-with one output and 14 input channels (7 white multi-level signals and their
-squares, entered as channels of their own), input delays 0..12 samples, and
-optionally a proportional controller closing the loop from the output to one
-input (as the engine's closed-loop fuel control does).
+Two families, each the truth against which an oracle test compares an estimate:
+
+* **Truth systems of the identification oracles** (§III; CVA, order, delay and
+  basis-selection tests, ``benchmarks/bench_identification.py``,
+  ``bench_feedback_no_reference.py``, ``bench_basis_selection.py``):
+
+  - :func:`truth_system` / :func:`simulate_truth` -- an order-7 innovations system
+    with one output and 14 input channels (7 white multi-level signals and their
+    squares, entered as channels of their own), input delays 0..12 samples
+    (:data:`DEFAULT_DELAYS`, or :data:`FEEDBACK_DELAYS` with the fed-back input
+    acting after 13 samples), optionally a proportional controller closing the
+    loop from the output to one input (as the engine's closed-loop fuel control
+    does);
+  - :func:`simulate_narx_selection` -- a NARX system whose true nonlinear terms
+    (:data:`NARX_TRUE_TERMS`) are known among the cubic + cross candidates;
+  - :func:`simulate_delayed_feedback` -- a first-order loop closed without
+    excitation through a 6-sample delay (the open-loop model stays identifiable).
+
+* **Small linear Gaussian systems of the monitoring oracles** (§V-IX; score,
+  distribution, isolation and alarm tests, ``benchmarks/monitoring_theory_mc.py``):
+
+  - :func:`linear_model` -- a 3-state, 1-output :class:`~identification.InnovationsModel`
+    with raw inputs ``a``, ``b`` (and their squares), built directly, so the true
+    model is known; :func:`inputs` draws its raw inputs;
+  - :func:`score_runs` -- the seeded Monte Carlo of the score statistic
+    (:class:`ScoreRuns`), after the paper's burn-in :data:`BURN_IN`;
+  - hand-written oracles independent of the monitoring package:
+    :func:`recorded_to_model` (Table II) and :func:`loglike_by_loop` (eq. 4).
+
+Every draw goes through an ``rng`` or ``seed`` argument and is frozen: tests compare
+against these seeded data, so a change here changes their reference values.
+
+Importable as ``systems``: ``tests/conftest.py`` puts this folder on ``sys.path``
+(the benchmarks do the same).  It has a folder of its own because ``tests/`` on
+``sys.path`` would make ``tests/identification``, ``tests/monitoring``, ``tests/bench``
+and ``tests/fmus`` shadow the real packages (as namespace packages) wherever the
+repository root is not on ``sys.path`` first.
 """
 
 from __future__ import annotations
@@ -12,13 +44,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.signal
 
-from ._basis import Basis
-from ._model import InnovationsModel
+from identification import Basis, InnovationsModel, lti_states
 
-__all__ = ["TruthCase", "truth_system", "simulate_truth", "NARX_CHANNELS", "NARX_TRUE_TERMS",
-           "simulate_narx_selection", "DEFAULT_DELAYS", "FEEDBACK_DELAYS",
-           "simulate_delayed_feedback"]
+__all__ = [
+    # identification truth systems
+    "DEFAULT_DELAYS", "FEEDBACK_DELAYS", "TruthCase", "truth_system", "simulate_truth",
+    "NARX_CHANNELS", "NARX_TRUE_TERMS", "simulate_narx_selection", "simulate_delayed_feedback",
+    # monitoring systems, Monte Carlo and oracles
+    "BURN_IN", "linear_model", "inputs", "recorded_to_model", "loglike_by_loop", "ScoreRuns",
+    "score_runs",
+]
+
+
+# =============================================== truth systems of the identification oracles
 
 #: Delay blocks of the 14 channels (``u1..u7, u1^2..u7^2``).
 DEFAULT_DELAYS = (0, 3, 7, 12, 1, 5, 9, 2, 4, 10, 6, 0, 11, 8)
@@ -176,8 +216,6 @@ def simulate_truth(n_samples: int, *, rng: None | int | np.random.Generator = No
 
 def _noise_response(mdl: InnovationsModel, e: np.ndarray) -> np.ndarray:
     """``y`` of ``x(t+1) = Phi x + K e``, ``y = H x + e``."""
-    from ._filter import lti_states
-
     x = lti_states(mdl.Phi, e @ mdl.K.T)
     return x @ mdl.H.T + e
 
@@ -212,8 +250,6 @@ def simulate_narx_selection(seed: int, n: int = 4000, n_channels: int = 4
     names : tuple of str
         Their names.
     """
-    from scipy.signal import lfilter
-
     rng = np.random.default_rng(seed)
     b = Basis.polynomial(NARX_CHANNELS[:n_channels], degree=3, cross=True)
     u = rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0], size=(n, n_channels)) + 1.0
@@ -222,7 +258,7 @@ def simulate_narx_selection(seed: int, n: int = 4000, n_channels: int = 4
     x = np.zeros(n)
     x[1:] += 0.8 * w[:-1, k("TPS")] + 0.5 * w[:-1, k("TPS*rpm")] - 0.3 * w[:-1, k("fpw^2")]
     x[2:] += 0.4 * w[:-2, k("fpw^2")]
-    y = lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
+    y = scipy.signal.lfilter([1.0], [1.0, -0.6, 0.2], x + 0.3 * rng.standard_normal(n))
     return y, w, b.names
 
 
@@ -241,8 +277,6 @@ def simulate_delayed_feedback(n_samples: int, *, rng: None | int | np.random.Gen
     -------
     dict with ``"y"``, ``"w"``, ``"u"`` : (n_samples,) ndarray
     """
-    import scipy.signal
-
     gen = np.random.default_rng(rng)
     n = int(n_samples)
     w = gen.standard_normal(n)
@@ -250,3 +284,132 @@ def simulate_delayed_feedback(n_samples: int, *, rng: None | int | np.random.Gen
     den = [1.0, -0.7, 0.0, 0.0, 0.0, 0.0, 0.25]
     y = scipy.signal.lfilter([0.0, 1.0], den, w) + scipy.signal.lfilter([1.0], den, e)
     return {"y": y, "w": w, "u": -0.5 * y}
+
+
+# ================================= linear Gaussian systems of the monitoring oracles
+
+#: The paper's start-up (§VI): the first 29 samples initialise the predictor.
+BURN_IN = 29
+
+
+def linear_model(*, quadratic: bool = False, delays: tuple[int, ...] | None = None,
+                 seed: int = 3) -> InnovationsModel:
+    """A 3-state, 1-output model with raw inputs ``a``, ``b`` (and their squares)."""
+    rng = np.random.default_rng(seed)
+    n = 3
+    basis = Basis.polynomial(["a", "b"], degree=2 if quadratic else 1)
+    m = basis.n_terms
+    Phi = np.array([[0.6, 0.3, 0.0], [-0.3, 0.6, 0.1], [0.0, 0.0, 0.4]])
+    G = rng.standard_normal((n, m)) * 0.5
+    H = np.array([[1.0, 0.5, -0.4]])
+    A = np.zeros((1, m))
+    A[0, 0] = 0.3
+    K = np.array([[0.3], [0.1], [-0.2]])
+    R = np.array([[0.25]])
+    return InnovationsModel(
+        Phi=Phi, G=G, H=H, A=A, K=K, R=R, output_names=("y",), basis=basis,
+        input_delays=delays if delays is not None else tuple([0, 1] * (m // 2)),
+        term_offset=np.zeros(m), term_scale=np.ones(m), output_offset=np.array([0.5]),
+        sample_time=0.1)
+
+
+def inputs(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Raw inputs: a smooth-ish random signal around 1 (so gains are visible)."""
+    e = rng.standard_normal((n, 2))
+    return 1.0 + 0.5 * scipy.signal.lfilter([1.0], [1.0, -0.7], e, axis=0)
+
+
+def recorded_to_model(model: InnovationsModel, faults, theta, y: np.ndarray,
+                      u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Table II written out by hand (not through ``Fault.apply``): recorded data -> model data.
+
+    Output bias ``y_c - b``, input bias ``u_c - c``, input gain ``gamma * u_c``.
+    """
+    y, u = np.array(y, dtype=float), np.array(u, dtype=float)
+    for f, th in zip(faults, np.atleast_1d(theta)):
+        if f.kind == "output_bias":
+            y[:, model.output_names.index(f.channel)] -= th
+        elif f.kind == "input_bias":
+            u[:, model.input_channels.index(f.channel)] -= th
+        elif f.kind == "input_gain":
+            u[:, model.input_channels.index(f.channel)] *= th
+        else:
+            raise ValueError(f"no hand-written map for {f.kind}")
+    return y, u
+
+
+def loglike_by_loop(model: InnovationsModel, y: np.ndarray, u: np.ndarray,
+                    burn_in: int) -> float:
+    """Eq. 4 from a plain steady-state Kalman predictor loop, ``x(0|-1) = 0``.
+
+    ``nu_t = y_t - y_off - H x_t - A w_t``, ``x_{t+1} = Phi x_t + G w_t + K nu_t``, summed
+    over ``t >= burn_in``: an oracle independent of the monitoring package and of the
+    compiled filter (``w`` through :meth:`InnovationsModel.model_inputs`).
+    """
+    w = model.model_inputs(u)
+    Rinv = np.linalg.inv(model.R)
+    p = model.n_outputs
+    const = p * np.log(2 * np.pi) + np.linalg.slogdet(model.R)[1]
+    x = np.zeros(model.n_states)
+    ll = 0.0
+    for t in range(y.shape[0]):
+        nu = y[t] - model.output_offset - model.H @ x - model.A @ w[t]
+        if t >= burn_in:
+            ll -= 0.5 * (const + nu @ Rinv @ nu)
+        x = model.Phi @ x + model.G @ w[t] + model.K @ nu
+    return float(ll)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ScoreRuns:
+    """Final statistics of seeded Monte Carlo records (see :func:`score_runs`).
+
+    Attributes
+    ----------
+    W : (runs,) ndarray
+        ``W_U(N) = U' I^-1 U`` of each record.
+    U : (runs, d) ndarray
+        Final cumulative score.
+    information : (runs, d, d) ndarray
+        Final cumulative expected information ``I(N)``.
+    paths : (runs, n - burn_in - 2) ndarray
+        ``W_U(t)`` for ``t = burn_in + 2 .. n - 1``.
+    """
+
+    W: np.ndarray
+    U: np.ndarray
+    information: np.ndarray
+    paths: np.ndarray
+
+
+def score_runs(model: InnovationsModel, faults, runs: int, rng: np.random.Generator, n: int, *,
+               bias: float = 0.0, clog: float = 1.0, burn_in: int = BURN_IN) -> ScoreRuns:
+    """``runs`` records of ``n`` samples simulated from ``model`` (fresh inputs each), scored.
+
+    Each record: inputs :func:`inputs`, outputs ``model.simulate(u, noise=True) + bias``,
+    recorded channel ``b`` divided by ``clog`` (an injector clog gamma* = clog, as the
+    paper's fpw / 0.7); then the per-sample scores and expected information of ``faults``.
+    """
+    # imported here, so that the identification tests do not depend on the monitoring package
+    from monitoring import FaultModel, quad_inv
+
+    fm = FaultModel(model, faults, burn_in=burn_in)
+    d = fm.n_params
+    W = np.empty(runs)
+    Us = np.empty((runs, d))
+    infos = np.empty((runs, d, d))
+    paths = np.empty((runs, n - burn_in - 2))
+    ib = model.input_channels.index("b")
+    for r in range(runs):
+        u = inputs(n, rng)
+        y = model.simulate(u, rng=rng, noise=True) + bias
+        if clog != 1.0:
+            u[:, ib] /= clog
+        ev = fm.evaluate(y, u)
+        U = np.cumsum(ev.score_obs(), axis=0)
+        info = np.cumsum(ev.information_obs("expected"), axis=0)
+        W[r] = U[-1] @ np.linalg.solve(info[-1], U[-1])
+        Us[r] = U[-1]
+        infos[r] = info[-1]
+        paths[r] = quad_inv(U[burn_in + 2:], info[burn_in + 2:])
+    return ScoreRuns(W=W, U=Us, information=infos, paths=paths)

@@ -1,5 +1,5 @@
 """``enginebench run PATH... [-k PATTERN] [--tags ci] [--jobs N] [--out DIR] [--junit FILE]
-[--json FILE] [--no-cache]``: scenario files as virtual tests.
+[--json FILE] [--no-cache] [--progress]``: scenario files as virtual tests.
 
 Per scenario (per sweep point): simulate, identify the baseline (or reuse it from the cache),
 monitor, check the ``expect:`` section; one line each as it finishes (in the order given), the
@@ -49,6 +49,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--junit", type=Path, metavar="FILE", help="also write JUnit XML")
     p.add_argument("--json", dest="json_path", type=Path, metavar="FILE",
                    help="also write the whole summary as JSON")
+    p.add_argument("--progress", action="store_true",
+                   help="progress of each simulation on stderr (a bar on a terminal, a line every "
+                   "10 s otherwise)")
     p.add_argument("--no-cache", action="store_true",
                    help="compute everything afresh (a temporary cache, removed afterwards)")
     p.set_defaults(run=run)
@@ -70,7 +73,7 @@ def _load(paths: list[str], pattern: str | None, tags: list[str] | None) -> list
 
 
 def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | None,
-             json_path: Path | None) -> int:
+             json_path: Path | None, progress: bool = False) -> int:
     from .suite.checks import check_applicable
     from .suite.junit import write_junit
     from .suite.runner import run_suite
@@ -88,7 +91,8 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
             print(f"      {c.message}", flush=True)
 
     try:
-        suite = run_suite(runs, out_dir=out, cache_dir=tmp_cache, jobs=jobs, on_result=show)
+        suite = run_suite(runs, out_dir=out, cache_dir=tmp_cache, jobs=jobs, on_result=show,
+                          progress=progress)
     finally:
         if tmp_cache is not None:
             shutil.rmtree(tmp_cache, ignore_errors=True)
@@ -113,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     runs = _load(args.paths, args.pattern, tags)
     jobs = args.jobs or (os.cpu_count() or 1)
     return _execute(runs, args.out, jobs, no_cache=args.no_cache, junit=args.junit,
-                    json_path=args.json_path)
+                    json_path=args.json_path, progress=args.progress)
 
 
 def default_suite() -> int:

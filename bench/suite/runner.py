@@ -168,7 +168,8 @@ class Worker:
         The cache (shared by every worker; entries are written atomically).
     """
 
-    def __init__(self, out_dir: Path, cache_dir: Path) -> None:
+    def __init__(self, out_dir: Path, cache_dir: Path, *, progress: bool = False) -> None:
+        self.progress = progress
         self.out_dir = Path(out_dir)
         self.cache_dir = Path(cache_dir)
         self._bench: Any = None
@@ -199,7 +200,8 @@ class Worker:
     def _dataset(self, scenario: Any) -> tuple[Dataset, str, bool]:
         bench, cache = self._open()
         key = cache.dataset_key(scenario)
-        ds, hit = cache.dataset(key, lambda: bench.run(scenario, command="enginebench run"))
+        ds, hit = cache.dataset(key, lambda: bench.run(scenario, command="enginebench run",
+                                                       progress=self.progress))
         return ds, key, hit
 
     def _model(self, run: Run, data: Dataset, data_key: str) -> tuple[Any, str, bool]:
@@ -343,7 +345,7 @@ def _write_json(path: Path, value: Any) -> None:
 _WORKER: Worker | None = None  # one per pool process, made by _init_worker
 
 
-def _init_worker(out_dir: str, cache_dir: str) -> None:
+def _init_worker(out_dir: str, cache_dir: str, progress: bool) -> None:
     global _WORKER
     from multiprocessing.util import Finalize
 
@@ -352,7 +354,7 @@ def _init_worker(out_dir: str, cache_dir: str) -> None:
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[name] = "1"
     threadpool_limits(limits=1)
-    _WORKER = Worker(Path(out_dir), Path(cache_dir))
+    _WORKER = Worker(Path(out_dir), Path(cache_dir), progress=progress)
     # a pool process ends through os._exit, which skips atexit: without this its FMU
     # instances are never terminated nor freed and their extracted files stay in the
     # temporary directory
@@ -398,7 +400,8 @@ def _index_in_file(run: Run) -> int:
 
 
 def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path | None = None,
-              jobs: int = 1, on_result: Callable[[RunResult], None] | None = None
+              jobs: int = 1, on_result: Callable[[RunResult], None] | None = None,
+              progress: bool = False
               ) -> SuiteResult:
     """Run ``runs`` and return their results in the same order.
 
@@ -449,7 +452,7 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
             shown += 1
 
     if jobs == 1 or len(runs) <= 1:
-        worker = Worker(out, cache)
+        worker = Worker(out, cache, progress=progress)
         try:
             for i, r in enumerate(runs):
                 results[i] = worker.execute(r)
@@ -458,7 +461,7 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
             worker.close()
     else:
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(runs)), initializer=_init_worker,
-                                   initargs=(str(out), str(cache)))
+                                   initargs=(str(out), str(cache), progress))
         try:
             futures = [pool.submit(_execute_in_worker, str(r.source), _index_in_file(r))
                        for r in runs]

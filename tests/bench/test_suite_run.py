@@ -522,3 +522,22 @@ def test_monitor_fault_on_a_channel_the_model_lacks(suite: Suite, narrow_model: 
     assert not (tmp_path / "j.xml").exists()
     assert check_cache_entries(out / "cache") == 1  # the NoFault data, complete
     assert leftovers(out) == []
+
+
+def test_progress_reaches_every_simulation(tmp_path, monkeypatch):
+    """--progress asks the bench for its progress display (bar or plain lines) on each run."""
+    from bench.cosim import Bench
+
+    seen: list = []
+    original = Bench.run
+
+    def spy(self, scenario, **kw):
+        seen.append(kw.get("progress"))
+        return original(self, scenario, **kw)
+
+    monkeypatch.setattr(Bench, "run", spy)
+    scen = tmp_path / "clog.yaml"
+    scen.write_text(CLOG, encoding="utf-8")
+    assert main(["run", str(scen), "--jobs", "1", "--no-cache", "--progress",
+                 "--out", str(tmp_path / "out")]) == 0
+    assert seen == [True, True]  # the scenario and its NoFault twin

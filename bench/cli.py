@@ -21,9 +21,9 @@ from types import ModuleType
 from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_run, cmd_simulate, cmd_theory
 from ._cmdutil import positive_int
 from .errors import BenchError, FmuBuildError
+from .threads import DEFAULT_THREADS, THREADS_ENV, thread_count, thread_limit
 
-__all__ = ["COMMANDS", "build_parser", "main", "UsageError",
-           "DEFAULT_THREADS", "THREADS_ENV"]
+__all__ = ["COMMANDS", "build_parser", "main", "UsageError"]
 
 PROG = "enginebench"
 
@@ -32,15 +32,6 @@ COMMANDS: tuple[ModuleType, ...] = (cmd_run, cmd_simulate, cmd_identify, cmd_pre
                                      cmd_theory)
 
 
-#: BLAS threads of a command unless ``--threads`` or ``$ENGINEBENCH_THREADS`` says otherwise.
-#: One (benchmarks/bench_cli_threads.out.txt, 2 CPUs): two threads gain nothing on an idle
-#: machine (identify 2.7 s either way) and lose 1.6-3.4x when other jobs hold the CPUs (4.0 vs
-#: 2.5 s; 14.5 vs 4.2 s), so with OpenBLAS's default, one per CPU, the time depended on luck.
-DEFAULT_THREADS = 1
-THREADS_ENV = "ENGINEBENCH_THREADS"
-# Read by each BLAS / OpenMP runtime when it loads: a command that imports one late (scipy's
-# own OpenBLAS loads inside identify) gets the limit too, which threadpoolctl cannot give it.
-_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
 _THREADS_HELP = (f"BLAS threads of the command (default ${THREADS_ENV}, else {DEFAULT_THREADS}: "
                  "more were no faster, and slower beside other jobs)")
 
@@ -71,39 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _threads(option: int | None) -> int:
-    """``--threads`` if given, else ``$ENGINEBENCH_THREADS``, else :data:`DEFAULT_THREADS`."""
-    if option is not None:
-        return option
-    text = os.environ.get(THREADS_ENV, "").strip()
-    if not text:
-        return DEFAULT_THREADS
-    try:
-        return positive_int(text)
-    except argparse.ArgumentTypeError as exc:
-        raise UsageError(f"{THREADS_ENV}: {exc}") from None
-
-
 def _run_with_threads(run: Callable[[], int], option: int | None) -> int:
-    """``run()`` with every BLAS / OpenMP pool limited to :func:`_threads` threads.
-
-    threadpoolctl limits the pools already loaded (numpy's) and restores them afterwards; the
-    ``*_NUM_THREADS`` variables, set for the command and restored, size the ones it loads.
-    """
-    from threadpoolctl import threadpool_limits
-
-    n = _threads(option)
-    saved = {name: os.environ.get(name) for name in _THREAD_VARS}
-    os.environ.update({name: str(n) for name in _THREAD_VARS})
-    try:
-        with threadpool_limits(limits=n):
-            return int(run())
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
+    """``run()`` under :func:`bench.threads.thread_limit` of ``--threads`` (or its default)."""
+    with thread_limit(thread_count(option)):
+        return int(run())
 
 
 def main(argv: Sequence[str] | None = None) -> int:

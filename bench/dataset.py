@@ -30,7 +30,7 @@ import numpy as np
 
 from .errors import OutputError
 
-__all__ = ["Dataset", "read_dataset", "check_output_path", "FORMATS", "METADATA_KEY"]
+__all__ = ["Dataset", "read_dataset", "check_output_path", "atomic_write", "FORMATS", "METADATA_KEY"]
 
 FORMATS: tuple[str, ...] = (".csv", ".parquet")
 METADATA_KEY = "enginebench-metadata"
@@ -134,7 +134,7 @@ class Dataset:
         """
         p = check_output_path(path)
         writer = _write_csv if p.suffix.lower() == ".csv" else _write_parquet
-        _atomic(p, lambda tmp: writer(self, tmp))
+        atomic_write(p, lambda tmp: writer(self, tmp))
         return p
 
 
@@ -186,11 +186,38 @@ def check_writable(p: Path, error: type[Exception]) -> Path:
     return p
 
 
-def _atomic(path: Path, write: Callable[[str], None]) -> None:
+def atomic_write(path: str | Path, write: Callable[[str], None], *, what: str = "",
+                 make_parent: bool = False) -> Path:
+    """Write ``path`` through ``write(tmp)`` on a temporary file in its directory, then rename.
+
+    Readers (another run sharing a cache) see the old file or the new one, never half of one; a
+    failed write leaves nothing behind.  The file gets the mode ``open`` would give it (the
+    existing file's, else 0666 minus the umask), not ``mkstemp``'s 0600.
+
+    Parameters
+    ----------
+    path : str or Path
+    write : callable
+        ``write(tmp_path)`` writes the whole content to ``tmp_path``.
+    what : str
+        Named in the error message (``cannot write the cache``).
+    make_parent : bool
+        Create the directory first.
+
+    Raises
+    ------
+    OutputError
+        The directory cannot be created or written, or the write fails (naming the path).
+    """
+    path = Path(path)
+    label = f"cannot write {what}" if what else "cannot write"
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        if make_parent:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
+                                   suffix=f".tmp{path.suffix}")
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        raise OutputError(f"{path}: {label}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
         write(tmp)
@@ -202,8 +229,9 @@ def _atomic(path: Path, write: Callable[[str], None]) -> None:
         except OSError:
             pass
         if isinstance(exc, OSError) and not isinstance(exc, OutputError):
-            raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+            raise OutputError(f"{path}: {label}: {exc.strerror or exc}") from None
         raise
+    return path
 
 
 def _file_mode(path: Path) -> int:

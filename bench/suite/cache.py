@@ -16,8 +16,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -26,11 +24,10 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..dataset import Dataset
-from ..errors import OutputError
+from ..dataset import Dataset, atomic_write
 from ..scenario import Scenario
 
-__all__ = ["Cache", "simulation_fields", "digest", "atomic_write"]
+__all__ = ["Cache", "simulation_fields", "digest"]
 
 
 def digest(payload: Any) -> str:
@@ -110,7 +107,7 @@ class Cache:
                 np.savez(fh, data=ds.data, channels=np.array(ds.channels),
                          metadata=np.array(json.dumps(dict(ds.metadata), sort_keys=True)))
 
-        atomic_write(p, write, what="the cache")
+        atomic_write(p, write, what="the cache", make_parent=True)
         return ds, False
 
     def model(self, key: str, make: Callable[[], Any]) -> tuple[Any, bool]:
@@ -124,7 +121,7 @@ class Cache:
             except IdentificationError:
                 pass
         model = make()
-        atomic_write(p, lambda tmp: model.save(tmp), what="the cache")
+        atomic_write(p, lambda tmp: model.save(tmp), what="the cache", make_parent=True)
         return model, False
 
     def result(self, key: str, make: Callable[[], dict]) -> tuple[dict, bool]:
@@ -138,48 +135,5 @@ class Cache:
         value = make()
         text = json.dumps(value, sort_keys=True, allow_nan=False)
         atomic_write(p, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"),
-                     what="the cache")
+                     what="the cache", make_parent=True)
         return value, False
-
-
-def atomic_write(path: str | Path, write: Callable[[str], None], *, what: str = "") -> Path:
-    """Write ``path`` through ``write(tmp)`` on a temporary file in its directory, then rename.
-
-    Readers (another run sharing the cache) see the old file or the new one, never half of
-    one; a failed write leaves nothing behind.  The file gets the mode ``open`` would give it
-    (0666 minus the umask), not ``mkstemp``'s 0600, so a cache or an output directory shared
-    by a team stays readable.
-
-    Raises
-    ------
-    OutputError
-        The directory cannot be created or written (naming it and ``what``).
-    """
-    path = Path(path)
-    label = f"cannot write {what}" if what else "cannot write"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
-                                   suffix=f".tmp{path.suffix}")
-    except OSError as exc:
-        raise OutputError(f"{path.parent}: {label}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, _new_file_mode())
-        os.replace(tmp, path)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
-            raise OutputError(f"{path}: {label}: {exc.strerror or exc}") from None
-        raise
-    return path
-
-
-def _new_file_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask

@@ -7,7 +7,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from .cache import atomic_write
+from ..dataset import atomic_write
 from .runner import SuiteResult
 
 __all__ = ["junit_xml", "write_junit"]

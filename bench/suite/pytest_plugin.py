@@ -276,23 +276,11 @@ class ScenarioItem(pytest.Item):
 
 @contextmanager
 def _blas_limit() -> Iterator[None]:
-    """BLAS / OpenMP pools limited as ``enginebench`` limits them (see :mod:`bench.cli`)."""
-    from threadpoolctl import threadpool_limits
+    """BLAS / OpenMP pools limited as ``enginebench`` limits them (:mod:`bench.threads`)."""
+    from ..threads import thread_count, thread_limit
 
-    from ..cli import _THREAD_VARS, _threads
-
-    n = _threads(None)
-    saved = {name: os.environ.get(name) for name in _THREAD_VARS}
-    os.environ.update({name: str(n) for name in _THREAD_VARS})
-    try:
-        with threadpool_limits(limits=n):
-            yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
+    with thread_limit(thread_count()):
+        yield
 
 
 # ----------------------------------------------------------------------- the session
@@ -300,12 +288,12 @@ def pytest_collection_finish(session: pytest.Session) -> None:
     items = [i for i in session.items if isinstance(i, ScenarioItem)]
     if not items or session.config.option.collectonly:
         return
-    from ..cli import _threads
     from ..dataset import check_writable
+    from ..threads import thread_count
     from ..errors import BenchError, OutputError
 
     try:
-        _threads(None)  # a bad $ENGINEBENCH_THREADS: once, not on every item
+        thread_count()  # a bad $ENGINEBENCH_THREADS: once, not on every item
     except BenchError as exc:
         raise pytest.UsageError(_one_line(exc)) from None
     seen: dict[str, str] = {}

@@ -32,9 +32,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..dataset import Dataset, check_writable
+from ..dataset import Dataset, atomic_write, check_writable
 from ..errors import BenchError, FmuBuildError, OutputError, ScenarioError
-from .cache import Cache, atomic_write, digest
+from .cache import Cache, digest
 from .checks import Check, baseline_scenario, check_applicable, evaluate
 from .load import Run, load_runs
 from .measure import MEASUREMENT_FORMAT, check_fault_channels, measure, run_monitor
@@ -349,11 +349,14 @@ def _init_worker(out_dir: str, cache_dir: str, progress: bool) -> None:
     global _WORKER
     from multiprocessing.util import Finalize
 
+    from ..threads import THREAD_VARIABLES, thread_count
+
+    # the pool process lives for the whole suite: the limit holds until it ends
     from threadpoolctl import threadpool_limits
 
-    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[name] = "1"
-    threadpool_limits(limits=1)
+    n = thread_count()
+    os.environ.update({name: str(n) for name in THREAD_VARIABLES})
+    threadpool_limits(limits=n)
     _WORKER = Worker(Path(out_dir), Path(cache_dir), progress=progress)
     # a pool process ends through os._exit, which skips atexit: without this its FMU
     # instances are never terminated nor freed and their extracted files stay in the

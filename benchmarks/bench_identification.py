@@ -45,8 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
 
 from identification import cva, estimate_system, identify, select_order  # noqa: E402
-# private: no public name for the one-step innovations of a StateSpaceEstimate
-from identification._order import one_step_innovations  # noqa: E402
+from identification import one_step_innovations  # noqa: E402
 from systems import FEEDBACK_DELAYS, simulate_truth, truth_system  # noqa: E402
 
 NAMES = [f"u{j}" for j in range(1, 8)] + [f"u{j}sq" for j in range(1, 8)]

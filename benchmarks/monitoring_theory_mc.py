@@ -40,8 +40,7 @@ from monitoring import (  # noqa: E402
     output_bias,
     quad_inv,
 )
-# private: no public name for the nuisance-projected (effective-score) statistics
-from monitoring._stats import projected_statistics  # noqa: E402
+from monitoring import projected_statistics  # noqa: E402
 from systems import BURN_IN, inputs, linear_model, score_runs  # noqa: E402
 
 

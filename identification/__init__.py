@@ -33,9 +33,16 @@ from ._identify import SELECTION_BUDGET, identify
 from ._results import IdentificationResult, PemRefinement
 from ._pem import (CommonDenominatorFit, FedBackDelay, PemOrderSweep, fed_back_delay,
                    fit_common_denominator, sweep_orders)
-from ._order import OrderSelection, StateSpaceEstimate, estimate_system, select_order
+from ._order import (
+    OrderSelection,
+    StateSpaceEstimate,
+    estimate_system,
+    one_step_innovations,
+    select_order,
+)
 
 __all__ = [
+    "one_step_innovations",
     "Basis",
     "FunctionTerm",
     "InnovationsModel",

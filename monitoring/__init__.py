@@ -49,10 +49,10 @@ from ._alarms import (
 )
 from ._errors import MonitoringError, MonitoringWarning, SingularInformationWarning
 from ._faults import Fault, input_bias, input_gain, output_bias, parse_fault, transform
-from ._monitor import Detection, MonitorResult, OutlierReport, monitor
+from ._monitor import Detection, MonitorResult, OutlierReport, check_information, monitor
 from ._score import Evaluation, FaultModel
 from ._startup import PAPER_BURN_IN, startup_samples
-from ._stats import glr_statistic, huber_kappa, quad_inv, window_statistic
+from ._stats import glr_statistic, huber_kappa, projected_statistics, quad_inv, window_statistic
 from ._streaming import StreamingMonitor
 from ._theory import DetectionTime, detection_sample_size, noncentrality
 
@@ -68,6 +68,8 @@ __all__ = [
     "assess_onset",
     "block_calibration_test",
     "calibrate",
+    "check_information",
+    "projected_statistics",
     "startup_samples",
     "Detection",
     "DetectionTime",

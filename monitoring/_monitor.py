@@ -514,23 +514,62 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
         raise MonitoringError(f"information must be 'expected' or 'observed'; got {information!r}")
     if not (0 < alpha < 1):
         raise MonitoringError(f"alpha must be in (0, 1); got {alpha}")
+    if not (outlier_threshold > 0 and math.isfinite(outlier_threshold)):
+        raise MonitoringError(f"outlier_threshold must be positive; got {outlier_threshold}")
+    if robust and information != "expected":
+        raise MonitoringError("the robust statistic uses the expected information; "
+                              "use information='expected'")
+    given = _check_thresholds(thresholds, window=window is not None,
+                              glr=glr_window is not None, robust=robust)
     fm = FaultModel(model, faults, burn_in=burn_in, initial_covariance=initial_covariance)
     y, u = fm.check_data(y, u)
-    n_s = y.shape[0]
-    if time is None:
-        t_arr = np.arange(n_s) * model.sample_time
-    else:
-        t_arr = np.asarray(time, dtype=float).reshape(-1)
-        if t_arr.shape != (n_s,):
-            raise MonitoringError(f"time must have {n_s} entries; got {t_arr.shape[0]}")
-        bad = np.flatnonzero(~np.isfinite(t_arr))
-        if bad.size:
-            raise MonitoringError(
-                f"time contains NaN or inf (first at index {bad[0]}); alarm times would be NaN")
+    t_arr = _time_stamps(time, y.shape[0], model.sample_time)
     ev = fm.evaluate(y, u, second=information == "observed", checked=True)
     s = ev.score_obs()
     info_t = ev.information_obs(information)
     d = fm.n_params
+    cum = _cumulative(s, info_t, ev.used, fm)
+    chi2_thr = float(scipy.stats.chi2.isf(alpha, d))
+    thr = given.get("cumulative", chi2_thr)
+    stat = float(cum["W_U"][-1])
+    kw: dict = {}
+    if window is not None:
+        kw.update(_windowed(s, info_t, window, given.get("window", chi2_thr), t_arr))
+    if glr_window is not None:
+        kw.update(_glr(s, info_t, glr_window, glr_min_window, alpha, d, given.get("glr"), t_arr))
+    if robust:
+        kw.update(_robust(ev, s, info_t, cum["information_per_sample"], huber_c,
+                          outlier_threshold, given.get("robust", chi2_thr), t_arr))
+    W_marg, W_proj = cum["W_marginal"], cum["W_projected"]
+    return MonitorResult(
+        fault_names=fm.names, fault_descriptions=tuple(f.description for f in fm.faults),
+        time=t_arr, burn_in=fm.burn_in, information_kind=information, score_obs=s,
+        information_obs=info_t, **cum, theta0=fm.theta0, alpha=float(alpha), df=d,
+        threshold=thr, chi2_threshold=chi2_thr, threshold_source="given" if given else "chi2",
+        statistic=stat, pvalue=float(scipy.stats.chi2.sf(stat, d)),
+        pvalue_marginal=scipy.stats.chi2.sf(W_marg[-1], 1),
+        pvalue_projected=scipy.stats.chi2.sf(np.maximum(W_proj[-1], 0.0), 1),
+        alarm=_detection("cumulative", cum["W_U"], thr, t_arr),
+        outlier_threshold=float(outlier_threshold), **kw)
+
+
+def _time_stamps(time: np.ndarray | None, n_s: int, sample_time: float) -> np.ndarray:
+    """The record's time stamps, checked; the model's sample grid by default."""
+    if time is None:
+        return np.arange(n_s) * sample_time
+    t_arr = np.asarray(time, dtype=float).reshape(-1)
+    if t_arr.shape != (n_s,):
+        raise MonitoringError(f"time must have {n_s} entries; got {t_arr.shape[0]}")
+    bad = np.flatnonzero(~np.isfinite(t_arr))
+    if bad.size:
+        raise MonitoringError(
+            f"time contains NaN or inf (first at index {bad[0]}); alarm times would be NaN")
+    return t_arr
+
+
+def _cumulative(s: np.ndarray, info_t: np.ndarray, used: np.ndarray, fm: FaultModel) -> dict:
+    """The cumulative joint, marginal and projected statistics (eq. 11, §VIII) and the
+    per-sample information, score correlation and one-step estimate at the end."""
     U = np.cumsum(s, axis=0)
     info = np.cumsum(info_t, axis=0)
     check_information(info[-1], fm.faults)
@@ -538,75 +577,64 @@ def monitor(model: InnovationsModel, faults: Sequence[Fault], y: np.ndarray, u: 
     diag = np.einsum("taa->ta", info)
     with np.errstate(invalid="ignore", divide="ignore"):
         W_marg = np.where(diag > 0, U * U / diag, np.nan)
-    if d == 2:  # W_{a|b} = W_joint - W_b (partitioned inverse)
+    if U.shape[1] == 2:  # W_{a|b} = W_joint - W_b (partitioned inverse)
         W_proj = np.stack([W - W_marg[:, 1], W - W_marg[:, 0]], axis=1)
     else:
         W_proj = projected_statistics(U, info, W)
-    n_used = np.cumsum(ev.used)
-    N = int(n_used[-1])
-    Is = info[-1] / N
+    n_used = np.cumsum(used)
     sd = np.sqrt(np.diag(info[-1]))
-    corr = info[-1] / np.outer(sd, sd)
-    theta_hat = fm.theta0 + np.linalg.solve(info[-1], U[-1])
-    chi2_thr = float(scipy.stats.chi2.isf(alpha, d))
-    given = _check_thresholds(thresholds, window=window is not None,
-                              glr=glr_window is not None, robust=robust)
-    thr = given.get("cumulative", chi2_thr)
-    stat = float(W[-1])
-    alarm = _detection("cumulative", W, thr, t_arr)
-    if not (outlier_threshold > 0 and math.isfinite(outlier_threshold)):
-        raise MonitoringError(f"outlier_threshold must be positive; got {outlier_threshold}")
-    kw: dict = {}
-    if window is not None:
-        if int(window) != window or window < 1:
-            raise MonitoringError(f"window must be a positive integer; got {window!r}")
-        Ww = window_statistic(s, info_t, int(window))
-        kw.update(window=int(window), W_window=Ww,
-                  window_alarm=_detection("window", Ww, given.get("window", chi2_thr), t_arr))
-    if glr_window is not None:
-        if int(glr_window) != glr_window or not (1 <= glr_min_window <= glr_window):
-            raise MonitoringError(
-                f"need integers 1 <= glr_min_window <= glr_window; got {glr_min_window}, "
-                f"{glr_window}")
-        Wg, onset = glr_statistic(s, info_t, int(glr_window), int(glr_min_window))
-        n_tests = int(glr_window) - int(glr_min_window) + 1
-        gchi2 = float(scipy.stats.chi2.isf(alpha / n_tests, d))
-        gthr = given.get("glr", gchi2)
-        det = _detection("glr", Wg, gthr, t_arr)
-        if det.index is not None:
-            k = int(onset[det.index])
-            det = Detection(statistic="glr", threshold=gthr, index=det.index, time=det.time,
-                            onset_index=k, onset_time=float(t_arr[k]))
-        kw.update(glr_max_window=int(glr_window), glr_min_window=int(glr_min_window), W_glr=Wg,
-                  glr_onset=onset, glr_threshold=gthr, glr_chi2_threshold=gchi2, glr_alarm=det)
-    flagged = None
-    if robust:
-        if information != "expected":
-            raise MonitoringError("the robust statistic uses the expected information; "
-                                  "use information='expected'")
-        kappa = huber_kappa(huber_c)
-        e_clip = np.clip(ev.e, -huber_c, huber_c)
-        s_rob = -np.einsum("tap,tp->ta", ev.de, e_clip)
-        s_rob[~ev.used] = 0.0
-        flagged = _outliers(s, info_t, Is, ev.used, outlier_threshold)
-        i_rob = info_t.copy()
-        s_rob[flagged.flagged] = 0.0
-        i_rob[flagged.flagged] = 0.0
-        Wr = quad_inv(np.cumsum(s_rob, axis=0), kappa * np.cumsum(i_rob, axis=0))
-        kw.update(huber_c=float(huber_c), W_robust=Wr,
-                  robust_alarm=_detection("robust", Wr, given.get("robust", chi2_thr), t_arr),
-                  precomputed_outliers=flagged)
-    res = MonitorResult(
-        fault_names=fm.names, fault_descriptions=tuple(f.description for f in fm.faults),
-        time=t_arr, burn_in=fm.burn_in, n_used=n_used, information_kind=information,
-        score_obs=s, information_obs=info_t, U=U, information=info, W_U=W, W_marginal=W_marg,
-        W_projected=W_proj, information_per_sample=Is, score_correlation=corr,
-        theta0=fm.theta0, theta_hat=theta_hat, alpha=float(alpha), df=d, threshold=thr,
-        chi2_threshold=chi2_thr, threshold_source="given" if given else "chi2", statistic=stat, pvalue=float(scipy.stats.chi2.sf(stat, d)),
-        pvalue_marginal=scipy.stats.chi2.sf(W_marg[-1], 1),
-        pvalue_projected=scipy.stats.chi2.sf(np.maximum(W_proj[-1], 0.0), 1),
-        alarm=alarm, outlier_threshold=float(outlier_threshold), **kw)
-    return res
+    return {"U": U, "information": info, "W_U": W, "W_marginal": W_marg, "W_projected": W_proj,
+            "n_used": n_used, "information_per_sample": info[-1] / int(n_used[-1]),
+            "score_correlation": info[-1] / np.outer(sd, sd),
+            "theta_hat": fm.theta0 + np.linalg.solve(info[-1], U[-1])}
+
+
+def _windowed(s: np.ndarray, info_t: np.ndarray, window: int, threshold: float,
+              t_arr: np.ndarray) -> dict:
+    """The sliding-window statistic over the last ``window`` samples and its alarm."""
+    if int(window) != window or window < 1:
+        raise MonitoringError(f"window must be a positive integer; got {window!r}")
+    Ww = window_statistic(s, info_t, int(window))
+    return {"window": int(window), "W_window": Ww,
+            "window_alarm": _detection("window", Ww, threshold, t_arr)}
+
+
+def _glr(s: np.ndarray, info_t: np.ndarray, glr_window: int, glr_min_window: int, alpha: float,
+         d: int, threshold: float | None, t_arr: np.ndarray) -> dict:
+    """The window-limited GLR over the onset, its Bonferroni threshold and its alarm."""
+    if int(glr_window) != glr_window or not (1 <= glr_min_window <= glr_window):
+        raise MonitoringError(
+            f"need integers 1 <= glr_min_window <= glr_window; got {glr_min_window}, "
+            f"{glr_window}")
+    Wg, onset = glr_statistic(s, info_t, int(glr_window), int(glr_min_window))
+    n_tests = int(glr_window) - int(glr_min_window) + 1
+    gchi2 = float(scipy.stats.chi2.isf(alpha / n_tests, d))
+    gthr = gchi2 if threshold is None else threshold
+    det = _detection("glr", Wg, gthr, t_arr)
+    if det.index is not None:
+        k = int(onset[det.index])
+        det = Detection(statistic="glr", threshold=gthr, index=det.index, time=det.time,
+                        onset_index=k, onset_time=float(t_arr[k]))
+    return {"glr_max_window": int(glr_window), "glr_min_window": int(glr_min_window),
+            "W_glr": Wg, "glr_onset": onset, "glr_threshold": gthr, "glr_chi2_threshold": gchi2,
+            "glr_alarm": det}
+
+
+def _robust(ev, s: np.ndarray, info_t: np.ndarray, Is: np.ndarray, huber_c: float,
+            outlier_threshold: float, threshold: float, t_arr: np.ndarray) -> dict:
+    """The Huber-robust statistic with the flagged outliers at weight zero (§X)."""
+    kappa = huber_kappa(huber_c)
+    e_clip = np.clip(ev.e, -huber_c, huber_c)
+    s_rob = -np.einsum("tap,tp->ta", ev.de, e_clip)
+    s_rob[~ev.used] = 0.0
+    flagged = _outliers(s, info_t, Is, ev.used, outlier_threshold)
+    i_rob = info_t.copy()
+    s_rob[flagged.flagged] = 0.0
+    i_rob[flagged.flagged] = 0.0
+    Wr = quad_inv(np.cumsum(s_rob, axis=0), kappa * np.cumsum(i_rob, axis=0))
+    return {"huber_c": float(huber_c), "W_robust": Wr,
+            "robust_alarm": _detection("robust", Wr, threshold, t_arr),
+            "precomputed_outliers": flagged}
 
 
 def _check_thresholds(thresholds: Mapping[str, float] | None, *, window: bool, glr: bool,

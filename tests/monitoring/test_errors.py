@@ -126,7 +126,7 @@ def test_statistics_are_never_silently_nan(data):
 
 def test_nearly_singular_information_warns_and_singular_raises():
     from monitoring import SingularInformationWarning
-    from monitoring._monitor import check_information
+    from monitoring import check_information
 
     faults = [output_bias("y"), input_gain("b")]
     near = np.array([[1.0, 1 - 1e-8], [1 - 1e-8, 1.0]]) * 50.0

@@ -14,7 +14,7 @@ import pytest
 import scipy.stats
 
 from monitoring import input_gain, monitor, output_bias
-from monitoring._stats import projected_statistics, quad_inv
+from monitoring import projected_statistics, quad_inv
 from systems import inputs, linear_model, score_runs
 
 

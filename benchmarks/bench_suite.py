@@ -83,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(d, ignore_errors=True)
     print(f"machine: {os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable; python "
           f"{platform.python_version()}; --jobs {args.jobs}")
-    print(f"catalogue: {scen}")
+    shown = Path(scen).relative_to(ROOT) if Path(scen).is_relative_to(ROOT) else scen
+    print(f"catalogue: {shown}")  # repository-relative: no machine path in the saved output
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
     status = 0
     try:

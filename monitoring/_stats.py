@@ -178,6 +178,19 @@ def projected_statistics(U: np.ndarray, info: np.ndarray, joint: np.ndarray) -> 
     ``W_{a|rest} = (U_a - I_ar I_rr^-1 U_r)^2 / (I_aa - I_ar I_rr^-1 I_ra)``,
     computed as ``W_joint - W_rest`` (the same number, by the partitioned
     inverse).  For d = 1 it equals the joint statistic.
+
+    Parameters
+    ----------
+    U : (n, d) ndarray
+        Cumulative scores.
+    info : (n, d, d) ndarray
+        Cumulative information.
+    joint : (n,) ndarray
+        The joint statistic ``U' I^-1 U`` of the same rows (:func:`quad_inv`).
+
+    Returns
+    -------
+    (n, d) ndarray
     """
     n, d = U.shape
     if d == 1:

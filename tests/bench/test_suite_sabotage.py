@@ -202,3 +202,87 @@ def test_dropped_delays(unbroken: tuple, tmp_path: Path, monkeypatch: pytest.Mon
         value = float(text.rpartition(" ")[2])
         assert want == f"below {bound}" and value >= bound
         assert value > 3 * good[name]["nofault_max"]["cumulative"]
+
+
+# ------------------------------------------------------------------ the catalogue itself
+CATALOGUE = Path(__file__).resolve().parents[2] / "scenarios" / "paper"
+PAPER = ("bias_recorded.yaml", "clog_recorded.yaml", "both_recorded.yaml")
+
+
+def _halve(monkeypatch: pytest.MonkeyPatch) -> None:
+    import monitoring
+
+    real = monitoring.monitor
+
+    def halved(*args: object, **kwargs: object) -> object:
+        res = real(*args, **kwargs)
+        return dataclasses.replace(
+            res, information=res.information / 2, information_obs=res.information_obs / 2,
+            information_per_sample=res.information_per_sample / 2, W_U=2 * res.W_U,
+            W_marginal=2 * res.W_marginal, W_projected=2 * res.W_projected,
+            theta_hat=res.theta0 + 2 * (res.theta_hat - res.theta0),
+            statistic=2 * res.statistic)
+
+    monkeypatch.setattr(monitoring, "monitor", halved)
+
+
+def _flip(monkeypatch: pytest.MonkeyPatch) -> None:
+    import monitoring
+
+    real = monitoring.Fault.apply
+
+    def flipped(self: monitoring.Fault, x: object, theta: float) -> tuple:
+        value, first, second = real(self, x, theta)
+        return (value, -first, -second) if self.kind == "input_gain" else (value, first, second)
+
+    monkeypatch.setattr(monitoring.Fault, "apply", flipped)
+
+
+def _undelay(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = runner_module._identify
+
+    def undelayed(run: object, data: object) -> object:
+        model = real(run, data)
+        return dataclasses.replace(model, input_delays=(0,) * len(model.input_delays))
+
+    monkeypatch.setattr(runner_module, "_identify", undelayed)
+
+
+@pytest.fixture(scope="module")
+def paper_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The paper scenarios on the unbroken pipeline: all pass; their cache for the breaks."""
+    out = tmp_path_factory.mktemp("paper")
+    runs = [r for f in PAPER for r in load_runs(CATALOGUE / f)]
+    res = run_suite(runs, out_dir=out, jobs=1)
+    assert res.passed, [c.message for r in res.runs for c in r.failures]
+    return out / "cache"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("brk,keep,broken", [
+    (_halve, ("datasets", "models"), {"bias_recorded", "clog_recorded", "both_recorded"}),
+    (_flip, ("datasets", "models"), {"clog_recorded", "both_recorded"}),
+    # measured: only the joint test breaks.  The engine model's fuel-path delays are 1 sample
+    # (the transport delay varies 5-34 samples and is not modelled, see the issue on the engine's
+    # regime), so dropping the blocks moves fpw and maf by one sample and the single-fault
+    # expectations still hold; the two-fault isolation and estimates do not.
+    (_undelay, ("datasets",), {"both_recorded"}),
+], ids=["halved-information", "flipped-gain", "dropped-delays"])
+def test_breaks_fail_the_paper_catalogue(paper_cache: Path, tmp_path: Path,
+                                         monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str], brk, keep,
+                                         broken: set[str]) -> None:
+    """The catalogue's paper scenarios (recorded bias, clog, both) fail under each break that
+    touches them, each failure naming the expectation and both numbers; the flipped gain leaves
+    the bias alone (it has no gain parameter), the dropped delays only the joint test."""
+    for kind in keep:
+        shutil.copytree(paper_cache / kind, tmp_path / "out" / "cache" / kind)
+    brk(monkeypatch)
+    status = main(["run", *[str(CATALOGUE / f) for f in PAPER], "--out", str(tmp_path / "out"),
+                   "--jobs", "1"])
+    lines = capsys.readouterr().out.splitlines()
+    assert status == 1
+    verdicts = {ln.split()[1]: ln.split()[0] for ln in lines if ln.startswith(("PASS", "FAIL"))}
+    assert {n for n, v in verdicts.items() if v == "FAIL"} == broken, lines
+    checks = [m for ln in lines if (m := _CHECK.match(ln)) is not None]
+    assert checks and all(m["measured"] and m["expected"] for m in checks)

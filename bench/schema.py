@@ -336,6 +336,9 @@ class _Walker:
         return self.section(rest, schema.options[kind], field_path)
 
     def value(self, node: yaml.Node, f: Field, field_path: str) -> Any:
+        if f.default is None and isinstance(node, yaml.ScalarNode) and \
+                node.tag == "tag:yaml.org,2002:null":
+            return None  # an optional key given as null: absent (removes an inherited value)
         if f.type == "mapping":
             return self.nested(node, f.schema, field_path)
         if f.type == "range_map":

@@ -497,3 +497,19 @@ def test_sweep_over_mapping_values_names_the_runs(tmp_path):
     runs = load_runs(p)
     assert [r.name for r in runs] == ["m[ecu={trim_limit: 0.5}]", "m[ecu={trim_limit: 0.3}]"]
     assert [r.scenario.ecu.trim_limit for r in runs] == [0.5, 0.3]
+
+
+def test_null_removes_an_inherited_optional_value(tmp_path):
+    from bench.suite.load import load_runs
+
+    (tmp_path / "base.yaml").write_text(
+        "name: base\nseed: 4\nduration: 3\n"
+        "profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}\n"
+        "expect: {alarm: false, theta_hat: {clog: [0.5, 0.9]}, h0_max_below: 5}\n",
+        encoding="utf-8")
+    (tmp_path / "child.yaml").write_text(
+        "extends: base.yaml\nname: child\nexpect: {theta_hat: null, h0_max_below: null}\n",
+        encoding="utf-8")
+    (run,) = load_runs(tmp_path / "child.yaml")
+    assert run.expect.theta_hat is None and run.expect.h0_max_below is None
+    assert run.expect.alarm is False

@@ -76,13 +76,20 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
              json_path: Path | None, progress: bool = False) -> int:
     from .suite.checks import check_applicable
     from .suite.junit import write_junit
-    from .suite.runner import run_suite
+    from .suite.runner import check_unique, prepare_out, run_suite
 
     for r in runs:
         check_applicable(r)  # every input error before anything runs
-    for p in (junit, json_path):
-        if p is not None:
+    check_unique(runs)
+    files = [p for p in (junit, json_path) if p is not None]
+    inside = [p for p in files if p.resolve().is_relative_to(out.resolve())]
+    for p in files:
+        if p not in inside:
             check_writable(p, OutputError)
+    prepare_out(out)  # a --junit or --json file inside it is checked once it exists
+    for p in inside:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        check_writable(p, OutputError)
     tmp_cache = tempfile.mkdtemp(prefix="enginebench-cache-") if no_cache else None
 
     def show(res) -> None:

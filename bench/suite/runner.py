@@ -39,7 +39,7 @@ from .checks import Check, baseline_scenario, check_applicable, evaluate
 from .load import Run, load_runs
 from .measure import MEASUREMENT_FORMAT, check_fault_channels, measure, run_monitor
 
-__all__ = ["RunResult", "SuiteResult", "Worker", "run_suite", "select", "DEFAULT_CACHE"]
+__all__ = ["RunResult", "SuiteResult", "Worker", "run_suite", "check_unique", "prepare_out", "select", "DEFAULT_CACHE"]
 
 #: The cache's place under the output directory unless ``cache_dir`` says otherwise.
 DEFAULT_CACHE = "cache"
@@ -402,6 +402,26 @@ def _index_in_file(run: Run) -> int:
     return [r.name for r in load_runs(run.source)].index(run.name)
 
 
+def check_unique(runs: Sequence[Run]) -> None:
+    """Raise :class:`ScenarioError` when two runs would write the same output directory."""
+    ids = [r.run_id for r in runs]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        where = sorted({str(r.source) for r in runs if r.run_id in dup})
+        raise ScenarioError(f"two scenarios have the same name {dup} ({', '.join(where)}): "
+                            "their outputs would collide; give each its own name")
+
+
+def prepare_out(out: Path) -> None:
+    """Create the output directory (and its parents) and check that files can be made there."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the output directory: "
+                          f"{exc.strerror or exc}") from None
+    check_writable(out / "summary.json", OutputError)
+
+
 def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path | None = None,
               jobs: int = 1, on_result: Callable[[RunResult], None] | None = None,
               progress: bool = False
@@ -431,18 +451,8 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
         raise BenchError(f"jobs must be a positive integer; got {jobs!r}")
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / DEFAULT_CACHE
-    ids = [r.run_id for r in runs]
-    dup = sorted({i for i in ids if ids.count(i) > 1})
-    if dup:
-        where = sorted({str(r.source) for r in runs if r.run_id in dup})
-        raise ScenarioError(f"two scenarios have the same name {dup} ({', '.join(where)}): "
-                            "their outputs would collide; give each its own name")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{out}: cannot create the output directory: "
-                          f"{exc.strerror or exc}") from None
-    check_writable(out / "summary.json", OutputError)
+    check_unique(runs)
+    prepare_out(out)
     t0 = time.perf_counter()
     results: list[RunResult | None] = [None] * len(runs)
     shown = 0

@@ -541,3 +541,16 @@ def test_progress_reaches_every_simulation(tmp_path, monkeypatch):
     assert main(["run", str(scen), "--jobs", "1", "--no-cache", "--progress",
                  "--out", str(tmp_path / "out")]) == 0
     assert seen == [True, True]  # the scenario and its NoFault twin
+
+
+def test_junit_and_json_inside_an_out_directory_not_made_yet(suite: Suite, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]
+                                                           ) -> None:
+    """`.ci/run`'s form: --junit and --json under an --out that the run itself creates."""
+    out = tmp_path / "new" / "out"
+    status = main(["run", str(suite.dir / "nofault.yaml"), "--jobs", "1", "--out", str(out),
+                   "--junit", str(out / "reports" / "j.xml"), "--json", str(out / "s.json")])
+    capsys.readouterr()
+    assert status == 0
+    ET.parse(out / "reports" / "j.xml")
+    assert json.loads((out / "s.json").read_text())["passed"]

@@ -20,15 +20,8 @@ from bench.suite.checks import check_applicable
 from bench.suite.load import MAX_RUNS, discover, load_runs
 from bench.suite.runner import select
 
-#: A short identification profile (300 s); nothing here simulates it.
-SHORT = """\
-seed: 3
-sample_time: 0.01
-samples: 30000
-profile: {kind: identification, idle_time: 30, rpm_grid: [1200, 2500], map_grid: [40, 70],
-          block_time: 50, tipins: 2}
-"""
-CLOG = "faults:\n  - {kind: injector_clog, gamma: 0.7, onset: 200, ramp: 0}\n"
+from short_scenario import CLOG, SHORT  # nothing here simulates it
+
 BASE = f"name: base\n{SHORT}{CLOG}monitor:\n  threshold: {{h0_max_factor: 2.0}}\n"
 _ERROR = re.compile(r"^enginebench: error: (?P<file>.+?):(?P<line>\d+): "
                     r"field '(?P<field>[^']+)': (?P<message>.+)$")

@@ -35,13 +35,7 @@ from bench.errors import BenchError, FmiStatusError, ScenarioError
 from bench.suite.load import discover, load_runs
 from bench.suite.runner import SuiteResult, run_suite
 
-SHORT = """\
-seed: 3
-sample_time: 0.01
-samples: 30000
-profile: {kind: identification, idle_time: 30, rpm_grid: [1200, 2500], map_grid: [40, 70],
-          block_time: 50, tipins: 2}
-"""
+from short_scenario import SHORT
 CLOG = f"""\
 name: clog
 {SHORT}faults:

@@ -36,15 +36,10 @@ from bench.cli import main
 from bench.suite.load import discover, load_runs
 from bench.suite.runner import SuiteResult, run_suite
 
-SHORT = """\
-seed: 3
-sample_time: 0.01
-samples: 30000
-profile: {kind: identification, idle_time: 30, rpm_grid: [1200, 2500], map_grid: [40, 70],
-          block_time: 50, tipins: 2}
-faults:
-  - {kind: injector_clog, gamma: 0.7, onset: 200, ramp: 0}
-"""
+from short_scenario import CLOG
+from short_scenario import SHORT as _PROFILE
+
+SHORT = _PROFILE + CLOG
 FILES = {
     "one.yaml": f"""\
 name: one

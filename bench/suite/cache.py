@@ -132,8 +132,7 @@ class Cache:
                 return json.loads(p.read_text(encoding="utf-8")), True
             except (OSError, ValueError):
                 pass
-        value = make()
-        text = json.dumps(value, sort_keys=True, allow_nan=False)
+        text = json.dumps(make(), sort_keys=True, allow_nan=False)
         atomic_write(p, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"),
                      what="the cache", make_parent=True)
-        return value, False
+        return json.loads(text), False  # as a later run reads it (tuples become lists)

@@ -8,7 +8,7 @@ without a fault) is rejected when the scenario is loaded, not here: see :func:`c
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -65,6 +65,20 @@ def check_applicable(run: Run) -> None:
     e = run.expect
     if e is None:
         return
+    computed = {"cumulative": True, "window": run.monitor.window is not None,
+                "glr": run.monitor.glr_window is not None, "robust": run.monitor.robust}
+    if not computed[e.statistic]:
+        option = {"window": "window", "glr": "glr_window", "robust": "robust"}[e.statistic]
+        raise run.error(f"the {e.statistic} statistic is not computed: give monitor.{option}",
+                        "expect.statistic")
+    if e.detect_within is not None and e.detect_within.theory_factor is not None \
+            and e.statistic != "cumulative":
+        raise run.error("theory_factor is the cumulative statistic's theory (eq. 20); judge "
+                        f"the {e.statistic} statistic with samples or seconds",
+                        "expect.detect_within.theory_factor")
+    if e.delays is not None and set(e.delays) - set(run.identify.input_names):
+        raise run.error(f"unknown input(s) {sorted(set(e.delays) - set(run.identify.input_names))};"
+                        f" identify.inputs are {list(run.identify.input_names)}", "expect.delays")
     if not run.scenario.faults:
         for key in ("detect_within", "slope_ratio"):
             if getattr(e, key) is not None:
@@ -119,8 +133,9 @@ def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
     if e is None:
         return ()
     out: list[Check] = []
-    alarm = m["alarm"]
+    alarm = m["alarms"][e.statistic]
     onset = m["onset_time"]
+    which = "" if e.statistic == "cumulative" else f" ({e.statistic} statistic)"
     if e.alarm is not None:
         happened = alarm["detected"] if onset is not None else alarm["episodes"] > 0
         where = "at or after the onset" if onset is not None else "anywhere"
@@ -131,7 +146,7 @@ def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
                          expected=f"{'an' if e.alarm else 'no'} alarm {where}"))
     if e.no_alarm_before is not None:
         t = onset if e.no_alarm_before == "onset" else float(e.no_alarm_before)
-        first = _first_episode_start(m)
+        first = _first_episode_start(m, e.statistic)
         ok = first is None or first >= t
         out.append(Check(name="expect.no_alarm_before", passed=ok,
                          measured="no alarm episode" if first is None else
@@ -139,7 +154,7 @@ def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
                          expected=f"none before {_fmt(t, ' s')}"
                          + (" (the onset)" if e.no_alarm_before == "onset" else "")))
     if e.detect_within is not None:
-        out.append(_detect_within(e.detect_within, m))
+        out.append(_detect_within(e.detect_within, m, alarm))
     if e.slope_ratio is not None:
         lo, hi = e.slope_ratio
         r = m["slope_ratio"]
@@ -169,19 +184,39 @@ def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
                              measured=f"theta_hat {_fmt(v)}", expected=f"in [{lo:g}, {hi:g}]"))
     for i, cm in enumerate(e.channel_mean):
         out.append(_channel_mean(i, cm, data))
+    ident = m.get("identification") or {}
+    if e.order is not None:
+        lo, hi = e.order
+        n = ident.get("order")
+        out.append(Check(name="expect.order", passed=n is not None and lo <= n <= hi,
+                         measured=f"state order {n} ({ident.get('criterion')})",
+                         expected=f"in [{lo:g}, {hi:g}]"))
+    if e.delays is not None:
+        got = ident.get("delays") or {}
+        for name, (lo, hi) in e.delays.items():
+            v = got.get(name)
+            out.append(Check(name=f"expect.delays.{name}",
+                             passed=v is not None and lo <= v <= hi,
+                             measured=f"delay {v} samples" if v is not None else
+                             f"{name} not among the model's inputs",
+                             expected=f"in [{lo:g}, {hi:g}]"))
+    if which:
+        out = [replace(c, measured=c.measured + which)
+               if c.name.split(".")[1] in ("alarm", "no_alarm_before", "detect_within") else c
+               for c in out]
     return tuple(out)
 
 
-def _first_episode_start(m: dict[str, Any]) -> float | None:
-    det = m["detection"]["cumulative"]
+def _first_episode_start(m: dict[str, Any], statistic: str) -> float | None:
+    det = m["detection"][statistic]
     starts = [fa["start_time"] for fa in det["false_alarms"]]
     if starts:
         return min(starts)
-    return m["alarm"]["detection_time"] if m["alarm"]["detected"] else None
+    alarm = m["alarms"][statistic]
+    return alarm["detection_time"] if alarm["detected"] else None
 
 
-def _detect_within(d: Any, m: dict[str, Any]) -> Check:
-    alarm = m["alarm"]
+def _detect_within(d: Any, m: dict[str, Any], alarm: dict[str, Any]) -> Check:
     h = m["sample_time"]
     delay = alarm["delay_samples"]
     measured = ("not detected" if delay is None else

@@ -32,7 +32,7 @@ DEFAULT_FAULT_NAMES = {"afr_sensor_bias": "bias", "injector_clog": "clog"}
 POWER = 0.9
 #: Part of every cached measurement's key: raise it when what :func:`measure` computes changes,
 #: so that caches made by an earlier version are not read as this one's.
-MEASUREMENT_FORMAT = 2
+MEASUREMENT_FORMAT = 3
 
 
 def monitor_faults(run: Run) -> tuple[Any, ...]:
@@ -164,7 +164,24 @@ def _slope(w: np.ndarray, k0: int) -> float | None:
     return float(np.polyfit(k, seg[ok], 1)[0])
 
 
-def measure(run: Run, mon: Monitored) -> dict[str, Any]:
+def _alarm_summary(a: Any, res: Any) -> dict[str, Any]:
+    """A statistic's alarms against the onset, in the figures the checks and reports use."""
+    return {"detected": a.detected, "detection_time": a.detection_time,
+            "delay_samples": a.delay_samples, "delay_seconds": a.delay_seconds,
+            "false_alarms": len(a.false_alarms),
+            "first_false_alarm": None if not a.false_alarms else a.false_alarms[0].start_time,
+            "episodes": len(res.episodes(a.statistic))}
+
+
+def _identification(model: Any) -> dict[str, Any]:
+    """The baseline model's state order, delays and criterion curve (the paper's Fig. 1)."""
+    info = getattr(model, "info", None) or {}
+    return {"order": int(model.n_states), "criterion": info.get("criterion"),
+            "delays": dict(info.get("delays") or {}),
+            "criterion_curve": info.get("criterion_curve")}
+
+
+def measure(run: Run, mon: Monitored, model: Any = None) -> dict[str, Any]:
     """The JSON-ready figures of a monitored run (see the module docstring)."""
     from monitoring import MonitoringError, detection_sample_size, noncentrality
 
@@ -237,13 +254,9 @@ def measure(run: Run, mon: Monitored) -> dict[str, Any]:
                         base.statistic_paths()},
         "calibration": None if mon.calibration is None else mon.calibration.to_json_dict(),
         "detection": assessments,
-        "alarm": {"detected": cumulative.detected, "detection_time": cumulative.detection_time,
-                  "delay_samples": cumulative.delay_samples,
-                  "delay_seconds": cumulative.delay_seconds,
-                  "false_alarms": len(cumulative.false_alarms),
-                  "first_false_alarm": (None if not cumulative.false_alarms else
-                                        cumulative.false_alarms[0].start_time),
-                  "episodes": len(res.episodes("cumulative"))},
+        "alarm": _alarm_summary(cumulative, res),
+        "alarms": {a.statistic: _alarm_summary(a, res) for a in found},
+        "identification": None if model is None else _identification(model),
         "theory": theory,
         "slope": slope,
         "slope_ratio": ratio,

@@ -252,7 +252,7 @@ class Worker:
 
         def compute() -> dict:
             mon_box.append(run_monitor(run, data, model, nofault))
-            return measure(run, mon_box[0])
+            return measure(run, mon_box[0], model)
 
         m, mhit = cache.result(mkey, compute)
         checks = evaluate(run, m, data)

@@ -38,6 +38,8 @@ __all__ = ["Baseline", "IdentifySpec", "MonitorFaultSpec", "ThresholdRule", "Mon
 DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
 #: Keys the loader consumes before validation.
 STRUCTURAL_KEYS = ("extends", "sweep")
+#: The statistics an expectation may judge (monitoring.STATISTICS; tested to agree).
+STATISTIC_NAMES = ("cumulative", "window", "glr", "robust")
 
 
 def _exactly_one(section: str, values: dict, names: tuple[str, ...]) -> str | None:
@@ -318,6 +320,7 @@ CHANNEL_MEAN_SECTION = Section(
 class Expectations:
     """What must happen; every check present is evaluated and reported."""
 
+    statistic: str = "cumulative"
     alarm: bool | None = None
     no_alarm_before: str | None = None
     detect_within: DetectWithin | None = None
@@ -326,6 +329,8 @@ class Expectations:
     h0_max_below: float | None = None
     theta_hat: dict | None = None
     channel_mean: tuple[ChannelMean, ...] = ()
+    order: tuple[float, float] | None = None
+    delays: dict | None = None
 
     def __post_init__(self) -> None:
         if self.no_alarm_before is not None and self.no_alarm_before != "onset":
@@ -337,23 +342,29 @@ class Expectations:
                                       ) from None
             if not (math.isfinite(t) and t >= 0):
                 raise FieldCheckError("no_alarm_before", f"expected a time >= 0; got {t:g}")
-        if self.slope_ratio is not None and self.slope_ratio[0] > self.slope_ratio[1]:
-            raise FieldCheckError("slope_ratio", "expected [low, high] with low <= high")
+        for key in ("slope_ratio", "order"):
+            pair = getattr(self, key)
+            if pair is not None and pair[0] > pair[1]:
+                raise FieldCheckError(key, "expected [low, high] with low <= high")
 
     @property
     def names(self) -> tuple[str, ...]:
         """The checks present, in report order."""
         return tuple(n for n in ("alarm", "no_alarm_before", "detect_within", "slope_ratio",
-                                 "isolated", "h0_max_below", "theta_hat", "channel_mean")
+                                 "isolated", "h0_max_below", "theta_hat", "channel_mean",
+                                 "order", "delays")
                      if getattr(self, n) not in (None, ()))
 
 
 EXPECT_SECTION = Section(
     name="expect", factory=Expectations,
     description="Checks that make the scenario pass or fail; each failure is reported with the "
-                "measured and the expected value. The statistic is the cumulative W_U at the "
-                "threshold in use.",
+                "measured and the expected value. The alarm checks judge `statistic` (the "
+                "cumulative W_U by default) at its threshold in use.",
     fields=(
+        Field(name="statistic", type="str", default="cumulative", choices=STATISTIC_NAMES,
+              description="the statistic the alarm checks judge (window, glr and robust need "
+                          "their monitor options)"),
         Field(name="alarm", type="bool", default=None,
               description="an alarm at or after the fault onset (no fault: anywhere) must "
                           "(true) or must not (false) happen"),
@@ -374,6 +385,11 @@ EXPECT_SECTION = Section(
               description="{fault: [low, high]} of the one-step estimate theta0 + I^-1 U"),
         Field(name="channel_mean", type="list", schema=CHANNEL_MEAN_SECTION, default=(),
               description="means of simulated channels over time windows"),
+        Field(name="order", type="float_list", min_items=2, max_items=2, default=None,
+              minimum=0.0, description="[low, high] of the baseline model's state order (Fig. 1)"),
+        Field(name="delays", type="range_map", default=None, minimum=0.0,
+              description="{input: [low, high]} of the baseline's estimated input delays "
+                          "[samples]"),
     ))
 
 #: The sections a scenario file may have beyond the simulation's.

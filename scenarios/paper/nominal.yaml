@@ -5,19 +5,13 @@
 # baseline model (21 states, quadratic basis, delays removed), of every file with the closed loop
 # and the 25 % cap.
 #
-# Plain simulation on purpose, no test sections: `enginebench simulate scenarios/paper/nominal.yaml`
-# and the benchmarks (engine_investigation.py, engine_monitoring_replication.py) read it, and the
-# simulation schema refuses `monitor:`/`expect:`/`tags:`.  As a virtual test it has no expectations:
-# it is the NoFault run scored for both faults at the chi-square(2) 1 % level 9.21 after the default
-# start-up (402 samples): 29 alarm episodes, maximum 30.8, i.e. mismodelling.  The checks on it are
-# in nofault_bias.yaml (Fig. 2), nofault_clog.yaml (Fig. 4) and nofault_both.yaml.
-#
-# Not in the catalogue: the paper's Fig. 1 (AIC against state order for bases with and without
-# delays removed).  A scenario's measurements are monitoring figures only; `expect:` has no check on
-# the identified order or the AIC curve, so the suite cannot express it.  See
-# benchmarks/engine_aic_curves.py: on the engine the quadratic basis with delays removed has its
-# minimum at 21 states (the paper: 7) and the curve without delays removed lies lower (minimum AIC
-# -434,466 against -434,166), where the paper found it decidedly inferior.
+# No test sections on purpose: it is the base every paper file extends, and the benchmarks
+# (engine_investigation.py, engine_monitoring_replication.py) simulate it.  As a virtual test it has
+# no expectations: it is the NoFault run scored for both faults at the chi-square(2) 1 % level 9.21
+# after the default start-up (402 samples): 29 alarm episodes, maximum 30.8, i.e. mismodelling.
+# The checks on it are in nofault_bias.yaml (Fig. 2), nofault_clog.yaml (Fig. 4), nofault_both.yaml,
+# and the paper's Fig. 1 (the order AIC chooses for each basis, with and without the delays
+# removed) in fig1_linear.yaml, fig1_quadratic.yaml and fig1_cubic.yaml.
 name: nominal
 seed: 2026
 sample_time: 0.01

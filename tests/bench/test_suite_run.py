@@ -548,3 +548,50 @@ def test_junit_and_json_inside_an_out_directory_not_made_yet(suite: Suite, tmp_p
     assert status == 0
     ET.parse(out / "reports" / "j.xml")
     assert json.loads((out / "s.json").read_text())["passed"]
+
+
+def test_other_statistics_order_and_delays_are_judged(suite: Suite, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """`expect.statistic` moves the alarm checks to the GLR; `order` and `delays` judge the
+    baseline's identification (the paper's Fig. 1), with the measured numbers in the message."""
+    clog = suite.result("clog").measurement
+    order = clog["identification"]["order"]
+    fpw = clog["identification"]["delays"]["fpw"]
+    base = (suite.dir / "clog.yaml").read_text()
+    glr = base.replace("name: clog", "name: glr").replace(
+        "  threshold: {h0_max_factor: 2.0}", "  glr_window: 500\n  threshold: {h0_max_factor: 2.0}")
+    glr = glr.split("expect:")[0] + (
+        "expect:\n  statistic: glr\n  alarm: true\n  no_alarm_before: onset\n"
+        "  detect_within: {seconds: 2}\n"
+        f"  order: [{order}, {order}]\n  delays: {{fpw: [{fpw}, {fpw}]}}\n")
+    wrong = glr.replace("name: glr", "name: glr_wrong").replace(
+        f"  order: [{order}, {order}]", f"  order: [{order + 1}, {order + 5}]")
+    write(tmp_path, {"glr.yaml": glr, "glr_wrong.yaml": wrong})
+    status, out, _ = cli(capsys, tmp_path / "out", str(tmp_path / "glr.yaml"),
+                         str(tmp_path / "glr_wrong.yaml"), "--jobs", "1", cache=suite.cache)
+    assert status == 1
+    assert out[0].startswith("PASS  glr ") and out[1].startswith("FAIL  glr_wrong ")
+    assert out[2] == (f"      expect.order FAILED: measured state order {order} (aic); expected "
+                      f"in [{order + 1}, {order + 5}]")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    m = summary["runs"][0]["measurement"]
+    assert m["alarms"]["glr"]["detected"] and m["alarms"]["glr"]["delay_samples"] is not None
+    assert m["alarms"]["cumulative"] == m["alarm"]
+
+
+@pytest.mark.parametrize("expect, words", [
+    ("statistic: window\n  alarm: true", "the window statistic is not computed: give monitor.window"),
+    ("statistic: glr\n  detect_within: {theory_factor: 2}", "theory_factor is the cumulative"),
+    ("delays: {tps: [1, 2]}", "unknown input(s) ['tps']"),
+])
+def test_inapplicable_statistic_and_delays_are_input_errors(tmp_path: Path, expect: str,
+                                                            words: str,
+                                                            capsys: pytest.CaptureFixture[str]
+                                                            ) -> None:
+    text = (f"name: x\n{SHORT}faults:\n  - {{kind: injector_clog, gamma: 0.7, onset: 200}}\n"
+            f"monitor:\n  glr_window: 50\nexpect:\n  {expect}\n")
+    write(tmp_path, {"x.yaml": text})
+    assert main(["run", str(tmp_path / "x.yaml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "x.yaml:" in err, err
+    assert not (tmp_path / "out").exists()

@@ -77,6 +77,7 @@ class RunResult:
     elapsed: float
     cached: dict
     outputs: dict
+    statistic: str = "cumulative"
 
     @property
     def failures(self) -> tuple[Check, ...]:
@@ -85,16 +86,17 @@ class RunResult:
     def line(self) -> str:
         """One report line: verdict, alarm vs theory, slope ratio, isolation, elapsed."""
         m = self.measurement
-        a, th = m["alarm"], m["theory"]
+        a, th = m["alarms"][self.statistic], m["theory"]
+        label = "" if self.statistic == "cumulative" else f"{self.statistic} "
         if m["onset_time"] is None:
             alarm = (f"no fault, {a['false_alarms']} false alarm(s)" if a["episodes"]
                      else "no fault, no alarm")
         elif a["detected"]:
-            alarm = f"alarm +{a['delay_seconds']:.3g} s"
-            if th and th.get("least_n") is not None:
+            alarm = f"{label}alarm +{a['delay_seconds']:.3g} s"
+            if th and th.get("least_n") is not None and not label:
                 alarm += f" (theory +{th['least_n'] * m['sample_time']:.3g} s)"
         else:
-            alarm = "not detected"
+            alarm = f"{label}not detected"
         if m["onset_time"] is not None and a["false_alarms"]:
             alarm += f", {a['false_alarms']} false alarm(s)"
         parts = [f"{'PASS' if self.passed else 'FAIL'}  {self.name}", alarm]
@@ -109,7 +111,7 @@ class RunResult:
                 "tags": list(self.tags), "passed": self.passed,
                 "checks": [c.to_json_dict() for c in self.checks],
                 "measurement": self.measurement, "elapsed": self.elapsed,
-                "cached": self.cached, "outputs": self.outputs}
+                "cached": self.cached, "outputs": self.outputs, "statistic": self.statistic}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -262,7 +264,8 @@ class Worker:
         return RunResult(name=run.name, run_id=run.run_id, source=str(run.source),
                          tags=run.tags, passed=all(c.passed for c in checks), checks=checks,
                          measurement=m, elapsed=time.perf_counter() - t0,
-                         cached={"data": dhit, **hits, "measurement": mhit}, outputs=outputs)
+                         cached={"data": dhit, **hits, "measurement": mhit}, outputs=outputs,
+                         statistic=run.expect.statistic if run.expect else "cumulative")
 
     def _write_outputs(self, run: Run, data: Dataset, dkey: str, model: Any, mkey: str,
                        m: dict, monitored: Callable[[], Any]) -> dict[str, str]:

@@ -11,9 +11,8 @@
 # sqrt(h N0 / s) = sqrt(75 x 58,000 / 16) ~ 520 samples where the theory (which counts from the
 # onset) says 10; for the same reason its fitted slope after the onset is 0.78 delta_s
 # (seeds 0.64-0.84), and theta_hat 0.823 is the record's average (58,500 x 1 + 58,730 x 0.648) /
-# 117,230 = 0.824.  The expectations judge the cumulative statistic only (the suite's `expect`
-# has no check on the GLR or window delays; their numbers are in the run's summary.json,
-# measurement.detection).
+# 117,230 = 0.824.  The expectations here judge the cumulative statistic; clog_midrun_glr.yaml
+# judges the GLR and the window statistic on the same data.
 extends: ../paper/nofault_clog.yaml
 name: clog_midrun
 faults:

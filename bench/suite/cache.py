@@ -89,6 +89,11 @@ class Cache:
     def _path(self, kind: str, key: str, suffix: str) -> Path:
         return self.root / kind / f"{key}{suffix}"
 
+    def has(self, kind: str, key: str) -> bool:
+        """Whether an entry of ``kind`` (``datasets``, ``models``, ``results``) is stored."""
+        suffix = {"datasets": ".npz", "models": ".json", "results": ".json"}[kind]
+        return self._path(kind, key, suffix).is_file()
+
     def dataset(self, key: str, make: Callable[[], Dataset]) -> tuple[Dataset, bool]:
         """The dataset under ``key``, made and stored when absent; and whether it was there."""
         p = self._path("datasets", key, ".npz")

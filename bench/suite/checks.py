@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -126,9 +127,10 @@ def _fmt(x: float | None, unit: str = "") -> str:
     return f"{x:.4g}{unit}"
 
 
-def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
+def evaluate(run: Run, m: dict[str, Any], data: Dataset | Callable[[], Dataset]
+             ) -> tuple[Check, ...]:
     """Every check of ``run.expect`` on the measurements ``m`` (:func:`bench.suite.measure.
-    measure`) and the scenario's data (for ``channel_mean``)."""
+    measure`) and the scenario's data (for ``channel_mean``; a callable is called only then)."""
     e = run.expect
     if e is None:
         return ()
@@ -182,8 +184,10 @@ def evaluate(run: Run, m: dict[str, Any], data: Dataset) -> tuple[Check, ...]:
             out.append(Check(name=f"expect.theta_hat.{name}",
                              passed=v is not None and lo <= v <= hi,
                              measured=f"theta_hat {_fmt(v)}", expected=f"in [{lo:g}, {hi:g}]"))
-    for i, cm in enumerate(e.channel_mean):
-        out.append(_channel_mean(i, cm, data))
+    if e.channel_mean:
+        ds = data() if callable(data) else data
+        for i, cm in enumerate(e.channel_mean):
+            out.append(_channel_mean(i, cm, ds))
     ident = m.get("identification") or {}
     if e.order is not None:
         lo, hi = e.order

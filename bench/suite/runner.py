@@ -199,20 +199,25 @@ class Worker:
             bench.__exit__(None, None, None)
 
     # --------------------------------------------------------------- steps
-    def _dataset(self, scenario: Any) -> tuple[Dataset, str, bool]:
+    def _dataset(self, scenario: Any) -> _LazyData:
+        """The scenario's dataset, read from the cache (or simulated) only when asked for: a
+        warm run whose measurement and outputs are cached never reads its data."""
         bench, cache = self._open()
         key = cache.dataset_key(scenario)
-        ds, hit = cache.dataset(key, lambda: bench.run(scenario, command="enginebench run",
-                                                       progress=self.progress))
-        return ds, key, hit
 
-    def _model(self, run: Run, data: Dataset, data_key: str) -> tuple[Any, str, bool]:
+        def load() -> tuple[Dataset, bool]:
+            return cache.dataset(key, lambda: bench.run(scenario, command="enginebench run",
+                                                        progress=self.progress))
+
+        return _LazyData(key=key, present=cache.has("datasets", key), load=load)
+
+    def _model(self, run: Run, data: _LazyData) -> tuple[Any, str, bool]:
         _, cache = self._open()
-        key = cache.model_key(data_key, run.identify)
-        model, hit = cache.model(key, lambda: _identify(run, data))
+        key = cache.model_key(data.key, run.identify)
+        model, hit = cache.model(key, lambda: _identify(run, data.get()))
         return model, key, hit
 
-    def _baseline(self, run: Run) -> tuple[Any, Dataset, dict[str, str], dict[str, bool]]:
+    def _baseline(self, run: Run) -> tuple[Any, _LazyData, dict[str, str], dict[str, bool]]:
         """The model, its fault-free data, their keys, and which came from the cache."""
         from identification import IdentificationError, InnovationsModel
 
@@ -227,14 +232,12 @@ class Worker:
                 raise run.error(f"the model's sample time is {model.sample_time:g} s; this "
                                 f"scenario's is {run.scenario.sample_time:g} s",
                                 "baseline.model")
-            twin = replace(run.scenario, faults=())
-            data, dkey, hit = self._dataset(twin)
-            return model, data, {"nofault": dkey, "model": digest(model.to_dict())}, \
-                {"baseline": hit, "model": True}
-        scen = baseline_scenario(run)
-        data, dkey, hit = self._dataset(scen)
-        model, mkey, mhit = self._model(run, data, dkey)
-        return model, data, {"nofault": dkey, "model": mkey}, {"baseline": hit, "model": mhit}
+            data = self._dataset(replace(run.scenario, faults=()))
+            return model, data, {"nofault": data.key, "model": digest(model.to_dict())}, \
+                {"model": True}
+        data = self._dataset(baseline_scenario(run))
+        model, mkey, mhit = self._model(run, data)
+        return model, data, {"nofault": data.key, "model": mkey}, {"model": mhit}
 
     def execute(self, run: Run) -> RunResult:
         """Simulate, identify (or reuse), monitor, check, write the outputs."""
@@ -246,29 +249,30 @@ class Worker:
         model, nofault, keys, hits = self._baseline(run)
         check_fault_channels(run, tuple(model.output_names), tuple(model.input_channels),
                              what="the baseline model")
-        data, dkey, dhit = self._dataset(run.scenario)
-        mkey = digest({"what": "measurement", "data": dkey, **keys, "monitor": run.monitor,
+        data = self._dataset(run.scenario)
+        mkey = digest({"what": "measurement", "data": data.key, **keys, "monitor": run.monitor,
                        "faults": run.scenario.faults, "version": __version__,
                        "format": MEASUREMENT_FORMAT})
         mon_box: list[Any] = []
 
-        def compute() -> dict:
-            mon_box.append(run_monitor(run, data, model, nofault))
-            return measure(run, mon_box[0], model)
+        def monitored() -> Any:
+            if not mon_box:
+                mon_box.append(run_monitor(run, data.get(), model, nofault.get()))
+            return mon_box[0]
 
-        m, mhit = cache.result(mkey, compute)
-        checks = evaluate(run, m, data)
-        outputs = self._write_outputs(run, data, dkey, model, mkey, m,
-                                      lambda: mon_box[0] if mon_box else
-                                      run_monitor(run, data, model, nofault))
+        m, mhit = cache.result(mkey, lambda: measure(run, monitored(), model))
+        checks = evaluate(run, m, data.get)
+        outputs = self._write_outputs(run, data, model, mkey, m, monitored)
         return RunResult(name=run.name, run_id=run.run_id, source=str(run.source),
                          tags=run.tags, passed=all(c.passed for c in checks), checks=checks,
                          measurement=m, elapsed=time.perf_counter() - t0,
-                         cached={"data": dhit, **hits, "measurement": mhit}, outputs=outputs,
+                         cached={"data": data.hit, "baseline": nofault.hit, **hits,
+                                 "measurement": mhit}, outputs=outputs,
                          statistic=run.expect.statistic if run.expect else "cumulative")
 
-    def _write_outputs(self, run: Run, data: Dataset, dkey: str, model: Any, mkey: str,
+    def _write_outputs(self, run: Run, data: _LazyData, model: Any, mkey: str,
                        m: dict, monitored: Callable[[], Any]) -> dict[str, str]:
+        dkey = data.key
         d = self.out_dir / run.run_id
         d.mkdir(parents=True, exist_ok=True)
         ext = _data_suffix()
@@ -277,7 +281,7 @@ class Worker:
         previous = _read_json(files["summary"])
         old_keys = previous.get("keys", {}) if isinstance(previous, dict) else {}
         if old_keys.get("data") != dkey or not files["data"].is_file():
-            data.write(files["data"])
+            data.get().write(files["data"])
         if old_keys.get("measurement") != mkey or not files["scores"].is_file():
             res = monitored().result
             cols = res.columns()
@@ -291,6 +295,27 @@ class Worker:
                    "keys": {"data": dkey, "measurement": mkey}, "measurement": m}
         _write_json(files["summary"], summary)
         return {k: str(v) for k, v in files.items()}
+
+
+@dataclass(slots=True)
+class _LazyData:
+    """A cached dataset loaded on first :meth:`get`; ``hit`` says whether it came from the
+    cache (as found when loaded; before that, whether its entry is there)."""
+
+    key: str
+    present: bool
+    load: Callable[[], tuple[Dataset, bool]]
+    value: Dataset | None = None
+    loaded_hit: bool | None = None
+
+    def get(self) -> Dataset:
+        if self.value is None:
+            self.value, self.loaded_hit = self.load()
+        return self.value
+
+    @property
+    def hit(self) -> bool:
+        return self.present if self.loaded_hit is None else self.loaded_hit
 
 
 def _identify(run: Run, data: Dataset) -> Any:

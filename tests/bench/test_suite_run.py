@@ -512,9 +512,12 @@ def test_monitor_fault_on_a_channel_the_model_lacks(suite: Suite, narrow_model: 
                    "'monitor.faults[1].channel': fault 'throttle' (input_gain) acts on input "
                    "'TPS', which the baseline model lacks; its inputs are "
                    "['fpw', 'maf', 'map', 'rpm']"]
-    assert sorted(p.name for p in out.iterdir()) == ["cache"]  # no run directory, no summary
+    # the model is checked before any data is read or simulated: no run directory, no summary,
+    # nothing in the cache
+    assert sorted(p.name for p in out.iterdir()) in ([], ["cache"])
     assert not (tmp_path / "j.xml").exists()
-    assert check_cache_entries(out / "cache") == 1  # the NoFault data, complete
+    if (out / "cache").exists():
+        assert check_cache_entries(out / "cache") == 0
     assert leftovers(out) == []
 
 

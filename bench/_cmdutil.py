@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .dataset import Dataset, check_writable, read_dataset
+from .dataset import TIME_NAMES, Dataset, check_writable, read_recording
 
 if TYPE_CHECKING:
     from identification import InnovationsModel
 
 __all__ = ["positive_int", "nonnegative_int", "positive_float", "probability", "split_names", "sample_time_of", "check_model_path",
            "load_model", "add_data_check_options", "require_samples", "check_time_steps",
-           "read_model_data", "SAMPLE_TIME_RTOL"]
+           "read_model_data", "SAMPLE_TIME_RTOL", "add_recording_options", "read_data"]
 
 #: Relative tolerance of the sample-time checks: the model's against the data's, and every time
 #: step against the median step.
@@ -134,7 +134,9 @@ def check_time_steps(ds: Dataset, path: str | Path, error: type[Exception]) -> f
     dt = float(np.median(steps))
     if not dt > 0:
         raise error(f"{path}: column 'time' must increase; got a median step of {dt:g}")
-    bad = np.flatnonzero(~(np.abs(steps - dt) <= SAMPLE_TIME_RTOL * dt))
+    # rows dropped by --drop-nan leave gaps of whole steps
+    k = np.maximum(np.rint(steps / dt), 1) if ds.metadata.get("dropped_rows") else 1.0
+    bad = np.flatnonzero(~(np.abs(steps - k * dt) <= SAMPLE_TIME_RTOL * dt * k))
     if bad.size:
         r = int(bad[0]) + 1
         raise error(f"{path}: non-uniform time steps: expected every step to be the median "
@@ -155,8 +157,45 @@ def _recorded_sample_time(ds: Dataset, path: str | Path, error: type[Exception]
     return dt
 
 
+def add_recording_options(parser: argparse.ArgumentParser) -> None:
+    """Add the options of :func:`bench.dataset.read_recording` (plain CSV / Parquet files)."""
+    g = parser.add_argument_group(
+        "recordings from elsewhere", "a plain .csv/.txt/.dat/.tsv with a header row (or "
+        "--columns), or a .parquet without enginebench metadata; enginebench's own files are "
+        "read as they are")
+    g.add_argument("--time-column", metavar="NAME", default=None,
+                   help=f"time column [s] (default: the first of {', '.join(TIME_NAMES)})")
+    g.add_argument("--sample-time", type=positive_float, metavar="SECONDS", default=None,
+                   help="sample time of a recording without a time column")
+    g.add_argument("--delimiter", metavar="D", default=None,
+                   help="',', ';', 'tab', 'whitespace' or one character (default: sniffed)")
+    g.add_argument("--decimal", choices=(".", ","), default=None,
+                   help="decimal point (default: ',' when the delimiter is not a comma and the "
+                   "first data line holds one)")
+    g.add_argument("--columns", metavar="NAME,NAME,...", default=None,
+                   help="channel names of a file without a header row")
+    g.add_argument("--rename", action="append", default=[], metavar="OLD:NEW",
+                   help="rename a channel of the recording (repeatable), e.g. Lambda1:afr; pass "
+                   "the same renaming to predict and monitor as to identify")
+    g.add_argument("--drop-nan", action="store_true",
+                   help="drop rows with NaN or empty cells instead of stopping at the first")
+
+
+def read_data(args: argparse.Namespace, path: str, error: type[Exception]) -> Dataset:
+    """:func:`read_recording` of ``path`` with the options of :func:`add_recording_options`."""
+    columns = None if getattr(args, "columns", None) is None else \
+        split_names(args.columns, "--columns", error)
+    return read_recording(path, time_column=getattr(args, "time_column", None),
+                          sample_time=getattr(args, "sample_time", None),
+                          delimiter=getattr(args, "delimiter", None),
+                          decimal=getattr(args, "decimal", None), columns=columns,
+                          rename=getattr(args, "rename", None) or (),
+                          drop_nan=getattr(args, "drop_nan", False))
+
+
 def read_model_data(model: InnovationsModel, data_path: str, error: type[Exception], *,
-                    ignore_sample_time: bool = False) -> tuple[Dataset, np.ndarray, np.ndarray]:
+                    ignore_sample_time: bool = False, args: argparse.Namespace | None = None
+                    ) -> tuple[Dataset, np.ndarray, np.ndarray]:
     """The channels a model reads, from a dataset file, checked against the model.
 
     Checks that the file has samples and the model's channels, that its ``time`` steps are
@@ -173,6 +212,8 @@ def read_model_data(model: InnovationsModel, data_path: str, error: type[Excepti
     ignore_sample_time : bool
         A sample-time mismatch prints a one-line warning on stderr instead of raising
         (``--ignore-sample-time``, :func:`add_data_check_options`).
+    args : argparse.Namespace, optional
+        The options of :func:`add_recording_options` (a plain recording, ``--rename``).
 
     Returns
     -------
@@ -182,13 +223,14 @@ def read_model_data(model: InnovationsModel, data_path: str, error: type[Excepti
     u : (n_samples, n_channels) ndarray
         The model's raw input channels.
     """
-    ds = read_dataset(data_path)
+    ds = read_data(args or argparse.Namespace(), data_path, error)
     require_samples(ds, data_path, error)
     need = list(model.input_channels) + list(model.output_names)
     missing = [c for c in need if c not in ds.channels]
     if missing:
         raise error(f"{data_path}: no channel(s) {missing} that the model needs; "
-                    f"channels: {', '.join(ds.channels)}")
+                    f"channels: {', '.join(ds.channels)} (--rename OLD:NEW maps a recording's "
+                    "names to the model's)")
     dt = _recorded_sample_time(ds, data_path, error)
     if dt is not None and abs(dt - model.sample_time) > SAMPLE_TIME_RTOL * model.sample_time:
         message = (f"{data_path}: sample time {dt:.7g} s, but the model was identified at "

@@ -27,14 +27,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._cmdutil import (
+    add_recording_options,
     check_model_path,
     check_time_steps,
     positive_int,
+    read_data,
     require_samples,
     sample_time_of,
     split_names,
 )
-from .dataset import Dataset, read_dataset
+from .dataset import Dataset
 from .errors import ModelCommandError
 
 if TYPE_CHECKING:
@@ -86,6 +88,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="prediction-error refinement of the CVA model (one output): 'auto' when "
                    "an input is fed back from the output without excitation, 'pem' always")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    add_recording_options(p)
     p.set_defaults(run=run)
     return p
 
@@ -129,13 +132,14 @@ def run(args: argparse.Namespace) -> int:
     if set(outputs) & set(inputs):
         raise ModelCommandError(f"channel(s) {sorted(set(outputs) & set(inputs))} given both as "
                                 "output and input")
-    ds = read_dataset(args.data)
+    ds = read_data(args, args.data, ModelCommandError)
     require_samples(ds, args.data, ModelCommandError)
     check_time_steps(ds, args.data, ModelCommandError)
     missing = [c for c in outputs + inputs if c not in ds.channels]
     if missing:
         raise ModelCommandError(f"{args.data}: no channel(s) {missing}; channels: "
-                                f"{', '.join(ds.channels)}")
+                                f"{', '.join(ds.channels)} (--rename OLD:NEW renames a "
+                                "recording's channels)")
     # a held input (a constant operating point) carries no information and makes the
     # identification's terms constant: leave it out and say so; a held output is an error
     held_out = ds.constant_channels(outputs)

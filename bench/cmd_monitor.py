@@ -39,6 +39,7 @@ import numpy as np
 
 from ._cmdutil import (
     add_data_check_options,
+    add_recording_options,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -105,6 +106,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--outlier-threshold", type=positive_float, default=5.0, metavar="T",
                    help="flag samples beyond T robust (median/MAD) sigmas (default 5)")
     add_data_check_options(p)
+    add_recording_options(p)
     p.add_argument("-o", dest="out", metavar="SCORES", required=True,
                    help="scores dataset to write (.csv or .parquet)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of text")
@@ -186,7 +188,7 @@ def _calibration(model, options: _Options, args: argparse.Namespace):
             raise MonitorCommandError("--factor needs --calibrate NOFAULT_DATA")
         return None
     ds, y, u = read_model_data(model, args.calibrate, MonitorCommandError,
-                               ignore_sample_time=args.ignore_sample_time)
+                               ignore_sample_time=args.ignore_sample_time, args=args)
     schedule = recorded_faults(ds.metadata, ds.channels, ds.column)
     if schedule.known and not schedule.fault_free:
         raise MonitorCommandError(f"--calibrate {args.calibrate}: expected fault-free data; its "
@@ -217,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
                        burn_in=args.burn_in)
     calibration = _calibration(model, options, args)
     ds, y, u = read_model_data(model, args.data, MonitorCommandError,
-                               ignore_sample_time=args.ignore_sample_time)
+                               ignore_sample_time=args.ignore_sample_time, args=args)
     if calibration is not None:
         thresholds = dict(calibration.thresholds)
     elif args.threshold is not None:

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cmdutil import (add_data_check_options, load_model, positive_int, read_model_data,
-                       sample_time_of)
+from ._cmdutil import (add_data_check_options, add_recording_options, load_model, positive_int,
+                       read_model_data, sample_time_of)
 from .errors import ModelCommandError
 from .dataset import Dataset, check_output_path
 
@@ -70,6 +70,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="prediction horizon in samples, or inf to simulate (default 1)")
     p.add_argument("-o", dest="out", metavar="OUT", required=True, help="dataset to write")
     add_data_check_options(p)
+    add_recording_options(p)
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(run=run)
     return p
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     out_path = check_output_path(Path(args.out))
     model = load_model(args.model, ModelCommandError)
     ds, y, u = read_model_data(model, args.data, ModelCommandError,
-                               ignore_sample_time=args.ignore_sample_time)
+                               ignore_sample_time=args.ignore_sample_time, args=args)
     try:
         model.check_data(y, u)  # the measured outputs are written and scored for every horizon
         y_hat = model.predict(y, u, horizon=args.horizon)

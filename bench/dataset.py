@@ -10,6 +10,10 @@ Two file formats, chosen by the extension:
     one float64 column per channel; the metadata JSON under the schema metadata key
     ``enginebench-metadata`` (needs pyarrow).
 
+Recordings from elsewhere (a plain CSV or text file with a header row, a Parquet file without the
+metadata key) are read by :func:`read_recording`, which hands enginebench's own files to
+:func:`read_dataset` unchanged.
+
 Writes are atomic: the file is written to a temporary name in the target directory and moved into
 place with ``os.replace``; on any failure the temporary file is removed and the target is untouched.
 """
@@ -17,6 +21,7 @@ place with ``os.replace``; on any failure the temporary file is removed and the 
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import types
@@ -30,7 +35,8 @@ import numpy as np
 
 from .errors import OutputError
 
-__all__ = ["Dataset", "read_dataset", "check_output_path", "atomic_write", "FORMATS", "METADATA_KEY"]
+__all__ = ["Dataset", "read_dataset", "read_recording", "RecordingError", "parse_rename",
+           "TIME_NAMES", "check_output_path", "atomic_write", "FORMATS", "METADATA_KEY"]
 
 FORMATS: tuple[str, ...] = (".csv", ".parquet")
 METADATA_KEY = "enginebench-metadata"
@@ -329,3 +335,364 @@ def _read_parquet(p: Path) -> Dataset:
         raise OutputError(f"{p}: no channels (an empty dataset)")
     data = np.column_stack([table.column(c).to_numpy() for c in channels])
     return Dataset(channels=channels, data=data, metadata=json.loads(raw))
+
+
+# --- recordings from elsewhere -----------------------------------------------------------------
+
+#: Column names taken as the time column of a plain recording, in this order.
+TIME_NAMES: tuple[str, ...] = ("time", "t", "Time", "timestamp")
+#: Extensions read as delimited text.
+TEXT_FORMATS: tuple[str, ...] = (".csv", ".txt", ".dat", ".tsv")
+_DELIMITERS = {"tab": "\t", "whitespace": None, "space": None, ",": ",", ";": ";", "\t": "\t"}
+
+
+class RecordingError(OutputError, ValueError):
+    """A recording that cannot be read as asked (the message names the file, line and channel)."""
+
+
+def parse_rename(pairs: Sequence[str]) -> dict[str, str]:
+    """``["Lambda1:afr", ...]`` -> ``{"Lambda1": "afr", ...}``; rejects malformed and repeated."""
+    out: dict[str, str] = {}
+    for text in pairs:
+        old, sep, new = text.partition(":")
+        old, new = old.strip(), new.strip()
+        if not sep or not old or not new:
+            raise RecordingError(f"--rename: expected OLD:NEW; got {text!r}")
+        if old in out:
+            raise RecordingError(f"--rename: {old!r} renamed twice")
+        out[old] = new
+    return out
+
+
+def read_recording(path: str | Path, *, time_column: str | None = None,
+                   sample_time: float | None = None, delimiter: str | None = None,
+                   decimal: str | None = None, columns: Sequence[str] | None = None,
+                   rename: Mapping[str, str] | Sequence[str] = (),
+                   drop_nan: bool = False) -> Dataset:
+    """Read an enginebench dataset, or a plain recording from elsewhere.
+
+    A file in enginebench's own format (a ``.csv`` whose first line is the metadata line, a
+    ``.parquet`` with the metadata key) is read by :func:`read_dataset`, bit-identical; the
+    format options do not apply to it, ``rename`` and ``drop_nan`` do.  Any other ``.csv``,
+    ``.txt``, ``.dat``, ``.tsv`` is delimited text with a header row of channel names (or none,
+    with ``columns``); any other ``.parquet`` gives one channel per numeric column.
+
+    Parameters
+    ----------
+    path : str or Path
+    time_column : str, optional
+        The time column [s], by its name in the file.  Default: the first of :data:`TIME_NAMES`
+        present.  It becomes the channel ``time``; its steps must be uniform.
+    sample_time : float, optional
+        Sample time [s] of a recording without a time column (an error with one).
+    delimiter : str, optional
+        ``","``, ``";"``, ``"tab"``, ``"whitespace"`` or another single character.  Default:
+        sniffed from the first line (the most frequent of ``;``, tab, ``,``; else whitespace).
+    decimal : {".", ","}, optional
+        Default: ``","`` when the delimiter is not a comma and the first data line holds one.
+    columns : sequence of str, optional
+        Channel names of a file without a header row.
+    rename : mapping or sequence of ``"OLD:NEW"``
+        Channel renaming, applied after reading (``Lambda1:afr``).
+    drop_nan : bool
+        Drop rows with a NaN or empty cell instead of raising; the time steps over the dropped
+        rows are then whole multiples of the sample time.
+
+    Returns
+    -------
+    Dataset
+        A plain recording's metadata: ``source``, ``format``, ``sample_time``, ``time_column``,
+        ``rename``, ``dropped_rows`` (and ``delimiter``, ``decimal`` for text).
+
+    Raises
+    ------
+    RecordingError
+        One line naming the file, and where it applies the line (``line N``, from 1, as an
+        editor numbers them) or time, and the channel.
+    """
+    p = Path(path)
+    renaming = dict(rename) if isinstance(rename, Mapping) else parse_rename(rename)
+    suffix = p.suffix.lower()
+    if suffix not in TEXT_FORMATS + (".parquet",):
+        raise RecordingError(f"{p}: unknown dataset extension {p.suffix or '(none)'!r}; use "
+                             f"one of {', '.join(TEXT_FORMATS + ('.parquet',))}")
+    if not p.is_file():
+        raise RecordingError(f"{p}: no such dataset file")
+    if _is_own_format(p, suffix):
+        ds = read_dataset(p)
+        if renaming:
+            ds = Dataset(channels=_renamed(ds.channels, renaming, p), data=ds.data,
+                         metadata={**ds.metadata, "rename": renaming})
+        if drop_nan:
+            keep = ~np.isnan(ds.data).any(axis=1)
+            if not keep.all():
+                ds = Dataset(channels=ds.channels, data=ds.data[keep],
+                             metadata={**ds.metadata, "dropped_rows": int((~keep).sum())})
+        return ds
+    if suffix == ".parquet":
+        names, data, lines, meta = _read_plain_parquet(p)
+    else:
+        names, data, lines, meta = _read_text(p, delimiter, decimal, columns)
+    return _finish(p, names, data, lines, meta, time_column=time_column,
+                   sample_time=sample_time, rename=renaming, drop_nan=drop_nan)
+
+
+def _is_own_format(p: Path, suffix: str) -> bool:
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            md = pq.read_schema(p).metadata or {}
+        except Exception as exc:  # pyarrow raises its own ArrowInvalid on a non-parquet file
+            raise RecordingError(f"{p}: not a parquet file: {' '.join(str(exc).split())}"
+                                 ) from None
+        return METADATA_KEY.encode() in md
+    if suffix != ".csv":
+        return False
+    with open(p, encoding="utf-8", errors="replace") as fh:
+        return fh.readline().startswith(_CSV_PREFIX)
+
+
+def _renamed(channels: Sequence[str], renaming: Mapping[str, str], p: Path) -> tuple[str, ...]:
+    missing = [old for old in renaming if old not in channels]
+    if missing:
+        raise RecordingError(f"{p}: --rename: no channel(s) {missing}; channels: "
+                             f"{', '.join(channels)}")
+    out = tuple(renaming.get(c, c) for c in channels)
+    dup = sorted({c for c in out if out.count(c) > 1})
+    if dup:
+        raise RecordingError(f"{p}: --rename gives two channels the name(s) {dup}")
+    return out
+
+
+def _split(line: str, delim: str | None) -> list[str]:
+    return line.split() if delim is None else [c.strip().strip('"') for c in line.split(delim)]
+
+
+def _read_text(p: Path, delimiter: str | None, decimal: str | None,
+               columns: Sequence[str] | None):
+    """Names, ``(n, k)`` float data, the file line of each row (from 1), metadata."""
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise RecordingError(f"{p}: not UTF-8 text (byte {exc.start})") from None
+    lines = text.splitlines()
+    first = 0
+    while first < len(lines) and (not lines[first].strip()
+                                  or lines[first].lstrip().startswith("#")):
+        first += 1  # blank and comment lines before the header
+    if first == len(lines):
+        raise RecordingError(f"{p}: no header row and no data (an empty file)")
+    head = lines[first]
+    if delimiter is None:
+        counts = {d: head.count(d) for d in (";", "\t", ",")}
+        best = max(counts, key=counts.get)
+        delim = best if counts[best] else None
+    elif delimiter in _DELIMITERS:
+        delim = _DELIMITERS[delimiter]
+    elif len(delimiter) == 1 and delimiter not in ".-+0123456789eE":
+        delim = delimiter
+    else:
+        raise RecordingError(f"--delimiter: expected ',', ';', 'tab', 'whitespace' or one "
+                             f"character; got {delimiter!r}")
+    if delim == " ":
+        delim = None  # runs of spaces are one separator
+    if columns is not None:
+        names = [str(c) for c in columns]
+        body_start = first
+    else:
+        names = _split(head, delim)
+        body_start = first + 1
+        if all(_is_number(c) for c in names if c):
+            raise RecordingError(f"{p}: line {first + 1}: the first row is numbers, not channel "
+                                 "names; a file without a header row needs --columns NAME,...")
+    if any(not c for c in names) or len(set(names)) != len(names):
+        raise RecordingError(f"{p}: line {first + 1}: channel names must be non-empty and "
+                             f"unique; got {names}")
+    sample = next((ln for ln in lines[body_start:] if ln.strip()), "")
+    if decimal is None:
+        decimal = "," if delim != "," and "," in sample else "."
+    if decimal not in (".", ","):
+        raise RecordingError(f"--decimal: expected '.' or ','; got {decimal!r}")
+    if decimal == "," and delim == ",":
+        raise RecordingError(f"{p}: decimal comma and comma delimiter; pass --delimiter")
+    rows = [i for i in range(body_start, len(lines)) if lines[i].strip()]
+    k = len(names)
+    data = _parse_fast(lines, rows, delim, decimal, k)
+    if data is None:
+        data = _parse_slow(p, lines, rows, delim, decimal, names)
+    meta = {"format": "text", "delimiter": "whitespace" if delim is None else delim,
+            "decimal": decimal}
+    return names, data, np.asarray(rows) + 1, meta
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s.replace(",", "."))
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_fast(lines, rows, delim, decimal, k) -> np.ndarray | None:
+    """All rows at once (``np.fromstring`` on the whole body); None when anything is off."""
+    body = [lines[i] for i in rows]
+    if delim is not None:
+        if any(ln.count(delim) != k - 1 for ln in body):
+            return None
+        joined = "\n".join(body)
+        if '"' in joined:
+            return None
+        joined = joined.replace(delim, " ")
+    else:
+        joined = "\n".join(body)
+    if decimal == ",":
+        joined = joined.replace(",", ".")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            flat = np.fromstring(joined, dtype=np.float64, sep=" ")
+    except (ValueError, DeprecationWarning):
+        return None
+    if flat.size != len(body) * k:
+        return None
+    return flat.reshape(len(body), k)
+
+
+def _parse_slow(p: Path, lines, rows, delim, decimal, names) -> np.ndarray:
+    """Row by row, to say which line and channel are wrong; empty cells are NaN."""
+    k = len(names)
+    out = np.empty((len(rows), k))
+    for r, i in enumerate(rows):
+        cells = _split(lines[i], delim)
+        if delim is not None and len(cells) == k + 1 and not cells[-1]:
+            cells = cells[:-1]  # a trailing delimiter
+        if len(cells) != k:
+            raise RecordingError(f"{p}: line {i + 1}: expected {k} cells ({', '.join(names)}); "
+                                 f"got {len(cells)}")
+        for j, c in enumerate(cells):
+            c = c.strip().strip('"')
+            if not c:
+                out[r, j] = np.nan
+                continue
+            try:
+                out[r, j] = float(c.replace(",", ".") if decimal == "," else c)
+            except ValueError:
+                raise RecordingError(f"{p}: line {i + 1}: channel {names[j]!r}: not a number: "
+                                     f"{c!r}") from None
+    return out
+
+
+def _read_plain_parquet(p: Path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(p)
+    names = list(table.column_names)
+    if not names:
+        raise RecordingError(f"{p}: no channels (an empty dataset)")
+    cols = []
+    for name in names:
+        col = table.column(name)
+        if pa.types.is_integer(col.type) or pa.types.is_floating(col.type) \
+                or pa.types.is_boolean(col.type):
+            cols.append(col.to_numpy(zero_copy_only=False).astype(np.float64))
+            continue
+        values = col.to_pylist()
+        x = np.empty(len(values))
+        for r, v in enumerate(values):
+            try:
+                x[r] = np.nan if v is None else float(v)
+            except (TypeError, ValueError):
+                raise RecordingError(f"{p}: row {r} (from 0): channel {name!r}: not a number: "
+                                     f"{v!r}") from None
+        cols.append(x)
+    data = np.column_stack(cols) if cols[0].size else np.empty((0, len(names)))
+    # parquet has no lines; rows are named from 0 as "row N"
+    return names, data, None, {"format": "parquet"}
+
+
+def _where(lines: np.ndarray | None, r: int) -> str:
+    return f"row {r} (from 0)" if lines is None else f"line {int(lines[r])}"
+
+
+def _finish(p: Path, names: list[str], data: np.ndarray, lines, meta: dict, *,
+            time_column, sample_time, rename, drop_nan) -> Dataset:
+    """Time column, NaN rows, time checks and renaming of a plain recording."""
+    if time_column is not None:
+        if time_column not in names:
+            raise RecordingError(f"{p}: --time-column: no column {time_column!r}; columns: "
+                                 f"{', '.join(names)}")
+        tcol = time_column
+    else:
+        tcol = next((n for n in TIME_NAMES if n in names), None)
+    if tcol is not None and sample_time is not None:
+        raise RecordingError(f"{p}: has the time column {tcol!r}; --sample-time is for a "
+                             "recording without one")
+    if tcol is None and sample_time is None:
+        raise RecordingError(f"{p}: no time column ({', '.join(TIME_NAMES)}); name it with "
+                             "--time-column, or give --sample-time SECONDS")
+    if sample_time is not None and not (math.isfinite(sample_time) and sample_time > 0):
+        raise RecordingError(f"--sample-time: expected a positive number; got {sample_time}")
+    if data.shape[0] == 0:
+        raise RecordingError(f"{p}: no data rows")
+    bad = np.isnan(data)
+    dropped = 0
+    if bad.any():
+        if drop_nan:
+            keep = ~bad.any(axis=1)
+            dropped = int((~keep).sum())
+            data = data[keep]
+            if lines is not None:
+                lines = lines[keep]
+            if data.shape[0] == 0:
+                raise RecordingError(f"{p}: every row has a NaN or empty cell (--drop-nan)")
+        else:
+            r, j = (int(v) for v in np.argwhere(bad)[0])
+            raise RecordingError(f"{p}: {_where(lines, r)}: channel {names[j]!r} is NaN or empty "
+                                 f"({int(bad.any(axis=1).sum())} such row(s)); pass --drop-nan to "
+                                 "drop them")
+    if not np.isfinite(data).all():
+        r, j = (int(v) for v in np.argwhere(~np.isfinite(data))[0])
+        raise RecordingError(f"{p}: {_where(lines, r)}: channel {names[j]!r} is infinite")
+    if tcol is not None:
+        sample_time = _check_time(p, data[:, names.index(tcol)], lines, tcol, gaps=dropped > 0)
+        names = ["time" if n == tcol else n for n in names]
+        if names.count("time") > 1:
+            raise RecordingError(f"{p}: time column {tcol!r} and another column 'time'; name "
+                                 "the time column with --time-column")
+    rename = {k: v for k, v in rename.items()}
+    if tcol is not None and tcol in rename:
+        rename.pop(tcol)
+    channels = _renamed(names, rename, p)
+    meta = {"source": str(p), **meta, "sample_time": sample_time, "time_column": tcol,
+            "rename": rename, "dropped_rows": dropped}
+    return Dataset(channels=channels, data=data, metadata=meta)
+
+
+def _check_time(p: Path, t: np.ndarray, lines, name: str, *, gaps: bool) -> float:
+    """The sample time of a time column: increasing, no repeats, uniform steps."""
+    if t.size < 2:
+        raise RecordingError(f"{p}: time column {name!r}: one row; no sample time")
+    steps = np.diff(t)
+    back = np.flatnonzero(steps < 0)
+    if back.size:
+        r = int(back[0]) + 1
+        raise RecordingError(f"{p}: {_where(lines, r)}: time column {name!r} goes backwards "
+                             f"({t[r - 1]:.10g} to {t[r]:.10g} s); sort the recording")
+    dup = np.flatnonzero(steps == 0)
+    if dup.size:
+        r = int(dup[0]) + 1
+        raise RecordingError(f"{p}: {_where(lines, r)}: time column {name!r} repeats the time "
+                             f"stamp {t[r]:.10g} s of the row before ({dup.size} repeat(s))")
+    dt = float(np.median(steps))
+    k = np.rint(steps / dt) if gaps else 1.0
+    off = np.flatnonzero(~(np.abs(steps - k * dt) <= 1e-6 * dt * np.maximum(k, 1)) | (k < 1))
+    if off.size:
+        r = int(off[0]) + 1
+        raise RecordingError(f"{p}: {_where(lines, r)}: time column {name!r}: non-uniform step "
+                             f"{steps[r - 1]:.7g} s (time {t[r - 1]:.10g} to {t[r]:.10g} s), the "
+                             f"median step is {dt:.7g} s; resample to a uniform grid")
+    # the mean step is the better estimate of a uniform grid written with rounded time stamps
+    # the mean step, to 12 digits: time stamps written as 0.01 * k give 0.01, not 0.01 + 1 ulp
+    return float(f"{(t[-1] - t[0]) / (k.sum() if gaps else t.size - 1):.12g}")

@@ -169,6 +169,14 @@ def _score(model, options: _Options, ds: Dataset, y: np.ndarray, u: np.ndarray, 
         raise MonitorCommandError(f"{path}: {exc}") from None
 
 
+def _recorded(ds: Dataset) -> RecordedFaults:
+    """The dataset's own fault record; its scenario is read with the whole scenario schema, so
+    the data of a virtual test (``enginebench run``: test sections in its text) are read too."""
+    from .suite.spec import SUITE_SCHEMA
+
+    return recorded_faults(ds.metadata, ds.channels, ds.column, schema=SUITE_SCHEMA)
+
+
 def _faults_of(ds: Dataset, onset_option: float | str | None) -> RecordedFaults:
     """The data's fault schedule: ``--onset`` if given, else the dataset's own record."""
     if onset_option == "none":
@@ -176,7 +184,7 @@ def _faults_of(ds: Dataset, onset_option: float | str | None) -> RecordedFaults:
     if onset_option is not None:
         return RecordedFaults(known=True, onset=float(onset_option),
                               description=f"a fault from {onset_option:g} s (--onset)")
-    return recorded_faults(ds.metadata, ds.channels, ds.column)
+    return _recorded(ds)
 
 
 def _calibration(model, options: _Options, args: argparse.Namespace):
@@ -189,7 +197,7 @@ def _calibration(model, options: _Options, args: argparse.Namespace):
         return None
     ds, y, u = read_model_data(model, args.calibrate, MonitorCommandError,
                                ignore_sample_time=args.ignore_sample_time, args=args)
-    schedule = recorded_faults(ds.metadata, ds.channels, ds.column)
+    schedule = _recorded(ds)
     if schedule.known and not schedule.fault_free:
         raise MonitorCommandError(f"--calibrate {args.calibrate}: expected fault-free data; its "
                                   f"record says {schedule.description}")

@@ -38,3 +38,24 @@ def test_the_monitor_parameter_at_its_true_value_maps_recorded_data_back_to_nomi
     before = t < fault.onset
     same, _, _ = param.apply(recorded[before, col], param.null_value)
     np.testing.assert_array_equal(same, nominal[before, col])
+
+
+def test_the_fault_record_of_a_virtual_tests_data_is_its_scenario():
+    """Data written by `enginebench run` carry a scenario text with test sections: monitor reads
+    the onset from it (exact), not from the truth columns."""
+    import numpy as np
+
+    from bench.cmd_monitor import _recorded
+    from bench.dataset import Dataset
+
+    text = ("name: x\nseed: 1\nduration: 10\n"
+            "profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}\n"
+            "faults: [{kind: injector_clog, gamma: 0.7, onset: 4.0}]\n"
+            "monitor: {threshold: {h0_max_factor: 2}}\nexpect: {alarm: true}\ntags: [ci]\n")
+    t = 0.01 * np.arange(1000)
+    gain = np.where(t >= 4.01, 0.7, 1.0)  # the truth column lags one sample (fmus/INTERFACE.md)
+    ds = Dataset(channels=("time", "injector_gain", "afr_sensor_bias"),
+                 data=np.column_stack([t, gain, np.zeros_like(t)]),
+                 metadata={"scenario_text": text})
+    rec = _recorded(ds)
+    assert rec.known and rec.onset == 4.0 and "injector_clog" in rec.description

@@ -13,13 +13,7 @@ from bench.cli import COMMANDS, main
 from bench.dataset import read_dataset
 
 ROOT = Path(__file__).resolve().parents[2]
-SHORT = """\
-name: short
-seed: 4
-duration: 3
-profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}
-noise: true
-"""
+from short_scenario import CONSTANT as SHORT
 
 
 def _write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:

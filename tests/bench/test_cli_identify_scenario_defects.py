@@ -27,7 +27,7 @@ from identification import InnovationsModel
 
 ROOT = Path(__file__).resolve().parents[2]
 POINT = "profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}\n"
-SHORT = f"name: short\nseed: 4\nduration: 3\n{POINT}noise: true\n"
+from short_scenario import CONSTANT as SHORT  # the same point as POINT
 
 
 def _one_error_line(err: str) -> str:

@@ -17,13 +17,7 @@ import bench.cli as cli
 from bench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-SHORT = """\
-name: short
-seed: 4
-duration: 3
-profile: {kind: constant, operating_point: {rpm: 1500, TPS: 8}}
-noise: true
-"""
+from short_scenario import CONSTANT as SHORT
 _THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
 
 

@@ -35,23 +35,9 @@ from bench.errors import BenchError, FmiStatusError, ScenarioError
 from bench.suite.load import discover, load_runs
 from bench.suite.runner import SuiteResult, run_suite
 
-from short_scenario import SHORT
-CLOG = f"""\
-name: clog
-{SHORT}faults:
-  - {{kind: injector_clog, gamma: 0.7, onset: 200, ramp: 0}}
-monitor:
-  threshold: {{h0_max_factor: 2.0}}
-expect:
-  alarm: true
-  no_alarm_before: onset
-  detect_within: {{seconds: 2}}
-  theta_hat: {{clog: [0.85, 0.95]}}
-  slope_ratio: [0.25, 0.8]
-  h0_max_below: 9
-  isolated: [clog]
-tags: [ci, clog]
-"""
+from short_scenario import CLOG as CLOG_FAULT
+from short_scenario import CLOG_CHECKS, SHORT
+CLOG = f"name: clog\n{SHORT}{CLOG_FAULT}{CLOG_CHECKS}tags: [ci, clog]\n"
 FILES = {
     "clog.yaml": CLOG,
     # fails on purpose: 35 samples measured; the rest of expect is inherited and holds

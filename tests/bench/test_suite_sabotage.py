@@ -36,24 +36,12 @@ from bench.cli import main
 from bench.suite.load import discover, load_runs
 from bench.suite.runner import SuiteResult, run_suite
 
-from short_scenario import CLOG
+from short_scenario import CLOG, CLOG_CHECKS
 from short_scenario import SHORT as _PROFILE
 
 SHORT = _PROFILE + CLOG
 FILES = {
-    "one.yaml": f"""\
-name: one
-{SHORT}monitor:
-  threshold: {{h0_max_factor: 2.0}}
-expect:
-  alarm: true
-  no_alarm_before: onset
-  detect_within: {{seconds: 2}}
-  theta_hat: {{clog: [0.85, 0.95]}}
-  slope_ratio: [0.25, 0.8]
-  h0_max_below: 9
-  isolated: [clog]
-""",
+    "one.yaml": f"name: one\n{SHORT}{CLOG_CHECKS}",
     "two.yaml": f"""\
 name: two
 {SHORT}monitor:

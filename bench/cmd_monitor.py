@@ -148,16 +148,14 @@ def _score(model, options: _Options, ds: Dataset, y: np.ndarray, u: np.ndarray, 
            thresholds: dict[str, float] | None = None):
     """:func:`monitoring.monitor` of one dataset; errors name ``path``."""
     from identification import IdentificationError
-    from monitoring import MonitoringError, monitor
+    from monitoring import MonitoringError, monitor, state_spread
 
     # Without a time channel or a recorded sample time, the model's sample time (monitor's default).
     t = ds.column("time") if "time" in ds.channels else \
         np.arange(ds.n_samples) * sample_time_of(ds) if "sample_time" in ds.metadata else None
     p0 = None
     if options.start == "kalman":
-        # x(0|-1) = 0 with the spread of the steady-state predictor's states over the record
-        x = model.predictor_states(y, model.model_inputs(u))
-        p0 = np.atleast_2d(np.cov(x, rowvar=False))
+        p0 = state_spread(model, y, u)
     try:
         return monitor(model, options.faults, y, u, time=t, burn_in=options.burn_in,
                        initial_covariance=p0, information=options.information,

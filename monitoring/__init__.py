@@ -51,7 +51,7 @@ from ._errors import MonitoringError, MonitoringWarning, SingularInformationWarn
 from ._faults import Fault, input_bias, input_gain, output_bias, parse_fault, transform
 from ._monitor import Detection, MonitorResult, OutlierReport, check_information, monitor
 from ._score import Evaluation, FaultModel
-from ._startup import PAPER_BURN_IN, startup_samples
+from ._startup import PAPER_BURN_IN, startup_samples, state_spread
 from ._stats import glr_statistic, huber_kappa, projected_statistics, quad_inv, window_statistic
 from ._streaming import StreamingMonitor
 from ._theory import DetectionTime, detection_sample_size, noncentrality
@@ -71,6 +71,7 @@ __all__ = [
     "check_information",
     "projected_statistics",
     "startup_samples",
+    "state_spread",
     "Detection",
     "DetectionTime",
     "Evaluation",

@@ -19,7 +19,7 @@ from identification import InnovationsModel
 
 from ._errors import MonitoringError
 
-__all__ = ["PAPER_BURN_IN", "startup_samples"]
+__all__ = ["PAPER_BURN_IN", "startup_samples", "state_spread"]
 
 #: The paper's start-up (§VI): the first 29 samples initialise the predictor.
 PAPER_BURN_IN = 29
@@ -60,3 +60,25 @@ def startup_samples(model: InnovationsModel, *, tolerance: float = 1e-6,
                               f"Phi - K H = {rho:.6g} >= 1): no start-up length forgets its start")
     decay = 0 if rho <= tolerance else math.ceil(math.log(tolerance) / math.log(rho))
     return int(max(int(minimum), model.max_delay + decay))
+
+
+def state_spread(model: InnovationsModel, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The covariance of the steady-state predictor's states over a record.
+
+    The ``P0`` of the time-varying Kalman start (``monitor(..., initial_covariance=P0)``) that
+    ``enginebench monitor --start kalman`` and a scenario's ``monitor: {start: kalman}`` use: the
+    initial state ``x(0|-1) = 0`` is as uncertain as the states are spread over the data.
+
+    Parameters
+    ----------
+    model : InnovationsModel
+    y : (n_samples, p) ndarray
+    u : (n_samples, n_channels) ndarray
+        Raw input channels in the model's order.
+
+    Returns
+    -------
+    (n, n) ndarray
+    """
+    x = model.predictor_states(y, model.model_inputs(u))
+    return np.atleast_2d(np.cov(x, rowvar=False))

@@ -110,14 +110,13 @@ def _model_data(model: Any, ds: Dataset, run: Run, what: str) -> tuple[np.ndarra
 def _score(model: Any, faults: tuple, ds: Dataset, run: Run, what: str,
            thresholds: dict | None = None) -> Any:
     from identification import IdentificationError
-    from monitoring import MonitoringError, monitor
+    from monitoring import MonitoringError, monitor, state_spread
 
     y, u = _model_data(model, ds, run, what)
     spec = run.monitor
     p0 = None
     if spec.start == "kalman":
-        x = model.predictor_states(y, model.model_inputs(u))
-        p0 = np.atleast_2d(np.cov(x, rowvar=False))
+        p0 = state_spread(model, y, u)
     try:
         return monitor(model, faults, y, u, time=ds.column("time"), burn_in=spec.burn_in,
                        initial_covariance=p0, information=spec.information,

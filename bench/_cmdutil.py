@@ -158,15 +158,21 @@ def _recorded_sample_time(ds: Dataset, path: str | Path, error: type[Exception]
 
 
 def add_recording_options(parser: argparse.ArgumentParser) -> None:
-    """Add the options of :func:`bench.dataset.read_recording` (plain CSV / Parquet files)."""
+    """Add the options of :func:`bench.dataset.read_recording` (plain CSV / Parquet / MDF)."""
     g = parser.add_argument_group(
         "recordings from elsewhere", "a plain .csv/.txt/.dat/.tsv with a header row (or "
-        "--columns), or a .parquet without enginebench metadata; enginebench's own files are "
-        "read as they are")
+        "--columns), a .parquet without enginebench metadata, or an ASAM MDF .mf4/.mdf (MDF4 "
+        "or MDF3, needs asammdf: the channels the command needs, resampled to one grid); "
+        "enginebench's own files are read as they are")
     g.add_argument("--time-column", metavar="NAME", default=None,
                    help=f"time column [s] (default: the first of {', '.join(TIME_NAMES)})")
     g.add_argument("--sample-time", type=positive_float, metavar="SECONDS", default=None,
-                   help="sample time of a recording without a time column")
+                   help="sample time of a recording without a time column; of an MDF "
+                   "recording, the step of the grid its channels are resampled to (default: "
+                   "the slowest channel's)")
+    g.add_argument("--resample", choices=("hold", "linear"), default=None,
+                   help="how an MDF recording's channels are brought to the grid: hold (the "
+                   "latest sample at or before each grid time, default) or linear")
     g.add_argument("--delimiter", metavar="D", default=None,
                    help="',', ';', 'tab', 'whitespace' or one character (default: sniffed)")
     g.add_argument("--decimal", choices=(".", ","), default=None,
@@ -175,14 +181,26 @@ def add_recording_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--columns", metavar="NAME,NAME,...", default=None,
                    help="channel names of a file without a header row")
     g.add_argument("--rename", action="append", default=[], metavar="OLD:NEW",
-                   help="rename a channel of the recording (repeatable), e.g. Lambda1:afr; pass "
-                   "the same renaming to predict and monitor as to identify")
-    g.add_argument("--drop-nan", action="store_true",
-                   help="drop rows with NaN or empty cells instead of stopping at the first")
+                   help="rename a channel of the recording (repeatable), e.g. Lambda1:afr; in "
+                   "an MDF file OLD may be NAME@GROUP (groups from 0) to pick one of a name "
+                   "found in several groups; pass the same renaming to predict and monitor as "
+                   "to identify")
+    nan = g.add_mutually_exclusive_group()
+    nan.add_argument("--drop-nan", action="store_true",
+                     help="drop rows with NaN or empty cells instead of stopping at the first")
+    nan.add_argument("--interpolate-gaps", action="store_true",
+                     help="go on over NaN or empty cells and missing samples: interior runs "
+                     "and missing time stamps (steps of whole sample times) are interpolated "
+                     "linearly, rows before every channel has a value or after one has its "
+                     "last are dropped (no extrapolation)")
 
 
-def read_data(args: argparse.Namespace, path: str, error: type[Exception]) -> Dataset:
-    """:func:`read_recording` of ``path`` with the options of :func:`add_recording_options`."""
+def read_data(args: argparse.Namespace, path: str, error: type[Exception], *,
+              channels: list[str] | None = None) -> Dataset:
+    """:func:`read_recording` of ``path`` with the options of :func:`add_recording_options`.
+
+    ``channels``: the ones the command needs (an MDF recording reads only these).
+    """
     columns = None if getattr(args, "columns", None) is None else \
         split_names(args.columns, "--columns", error)
     return read_recording(path, time_column=getattr(args, "time_column", None),
@@ -190,7 +208,9 @@ def read_data(args: argparse.Namespace, path: str, error: type[Exception]) -> Da
                           delimiter=getattr(args, "delimiter", None),
                           decimal=getattr(args, "decimal", None), columns=columns,
                           rename=getattr(args, "rename", None) or (),
-                          drop_nan=getattr(args, "drop_nan", False))
+                          drop_nan=getattr(args, "drop_nan", False),
+                          interpolate_gaps=getattr(args, "interpolate_gaps", False),
+                          channels=channels, resample=getattr(args, "resample", None))
 
 
 def read_model_data(model: InnovationsModel, data_path: str, error: type[Exception], *,
@@ -223,9 +243,9 @@ def read_model_data(model: InnovationsModel, data_path: str, error: type[Excepti
     u : (n_samples, n_channels) ndarray
         The model's raw input channels.
     """
-    ds = read_data(args or argparse.Namespace(), data_path, error)
-    require_samples(ds, data_path, error)
     need = list(model.input_channels) + list(model.output_names)
+    ds = read_data(args or argparse.Namespace(), data_path, error, channels=need)
+    require_samples(ds, data_path, error)
     missing = [c for c in need if c not in ds.channels]
     if missing:
         raise error(f"{data_path}: no channel(s) {missing} that the model needs; "
@@ -236,8 +256,10 @@ def read_model_data(model: InnovationsModel, data_path: str, error: type[Excepti
         message = (f"{data_path}: sample time {dt:.7g} s, but the model was identified at "
                    f"{model.sample_time:.7g} s")
         if not ignore_sample_time:
-            raise error(f"{message}; resample the data, or pass --ignore-sample-time to use "
-                        "the model anyway")
+            how = (f"--sample-time {model.sample_time:.7g} resamples an MDF recording to it"
+                   if ds.metadata.get("format") == "mdf" else "resample the data")
+            raise error(f"{message}; {how}, or pass --ignore-sample-time to use the model "
+                        "anyway")
         print(f"enginebench: warning: {message}; used anyway (--ignore-sample-time), one "
               "model step per data sample", file=sys.stderr)
     u = np.column_stack([ds.column(c) for c in model.input_channels])

@@ -59,7 +59,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p = subparsers.add_parser(NAME, help="identify an innovations model (CVA) from a dataset",
                               description="Nonlinear CVA identification: basis expansion, delay "
                               "tests, CVA between past and corrected future, state order by AIC.")
-    p.add_argument("data", metavar="DATA", help="dataset (.csv or .parquet)")
+    p.add_argument("data", metavar="DATA", help="dataset (.csv, .parquet, .mf4) or a recording "
+                   "from elsewhere (text, Parquet, MDF4/MDF3)")
     p.add_argument("-o", dest="model_path", metavar="MODEL.json", required=True,
                    help="model file to write")
     p.add_argument("--output", dest="outputs", default="afr", metavar="afr[,torque]",
@@ -132,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     if set(outputs) & set(inputs):
         raise ModelCommandError(f"channel(s) {sorted(set(outputs) & set(inputs))} given both as "
                                 "output and input")
-    ds = read_data(args, args.data, ModelCommandError)
+    ds = read_data(args, args.data, ModelCommandError, channels=outputs + inputs)
     require_samples(ds, args.data, ModelCommandError)
     check_time_steps(ds, args.data, ModelCommandError)
     missing = [c for c in outputs + inputs if c not in ds.channels]

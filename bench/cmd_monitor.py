@@ -67,7 +67,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                               "of fault parameters on a dataset, with isolation, unknown-onset "
                               "and outlier-robust variants.")
     p.add_argument("model", metavar="MODEL.json", help="model written by 'enginebench identify'")
-    p.add_argument("data", metavar="DATA", help="dataset (.csv or .parquet)")
+    p.add_argument("data", metavar="DATA", help="dataset (.csv, .parquet, .mf4) or a recording "
+                   "from elsewhere (text, Parquet, MDF4/MDF3)")
     p.add_argument("--fault", action="append", required=True, metavar="NAME:KIND:CHANNEL",
                    help="fault parameter (repeatable); KIND is output_bias, input_bias or "
                    "input_gain")

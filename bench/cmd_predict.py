@@ -65,7 +65,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                               description="K-step-ahead prediction (or simulation with --horizon "
                               "inf) and the NRMSE fit per output.")
     p.add_argument("model", metavar="MODEL.json", help="model written by 'enginebench identify'")
-    p.add_argument("data", metavar="DATA", help="dataset (.csv or .parquet)")
+    p.add_argument("data", metavar="DATA", help="dataset (.csv, .parquet, .mf4) or a recording "
+                   "from elsewhere (text, Parquet, MDF4/MDF3)")
     p.add_argument("--horizon", type=parse_horizon, default=1, metavar="1|K|inf",
                    help="prediction horizon in samples, or inf to simulate (default 1)")
     p.add_argument("-o", dest="out", metavar="OUT", required=True, help="dataset to write")

@@ -1,18 +1,21 @@
 """``enginebench run PATH... [-k PATTERN] [--tags ci] [--jobs N] [--out DIR] [--junit FILE]
-[--json FILE] [--no-cache] [--progress]``: scenario files as virtual tests.
+[--json FILE] [--report DIR] [--no-cache] [--progress]``: scenario files as virtual tests.
 
 Per scenario (per sweep point): simulate, identify the baseline (or reuse it from the cache),
 monitor, check the ``expect:`` section; one line each as it finishes (in the order given), the
 failed checks with measured and expected values, and a summary.  Exit 0 when every expectation
 holds, 1 when any fails, 2 on a usage or input error (before anything runs: every file is loaded
-and checked first).  Also the main job: ``enginebench`` with no arguments runs the embedded
-default suite (:func:`default_suite`).
+and checked first).  ``--report DIR`` writes the HTML report (``DIR/index.html``, a page per
+scenario with the paper's figures, ``DIR/report.json``; :mod:`bench.report`).  Also the main
+job: ``enginebench`` with no arguments runs the embedded default suite (:func:`default_suite`)
+and writes its report to ``enginebench-out/report/``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -23,10 +26,13 @@ from ._cmdutil import positive_int
 from .dataset import check_writable
 from .errors import BenchError, OutputError
 
-__all__ = ["NAME", "add_parser", "run", "default_suite", "DEFAULT_OUT", "DEFAULT_SUITE"]
+__all__ = ["NAME", "add_parser", "run", "default_suite", "DEFAULT_OUT", "DEFAULT_SUITE",
+           "DEFAULT_REPORT"]
 
 NAME = "run"
 DEFAULT_OUT = Path("enginebench-out")
+#: Where the main job writes its report.
+DEFAULT_REPORT = DEFAULT_OUT / "report"
 #: The embedded default suite (package data), run by ``enginebench`` with no arguments.
 DEFAULT_SUITE = "suites/default"
 
@@ -49,6 +55,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--junit", type=Path, metavar="FILE", help="also write JUnit XML")
     p.add_argument("--json", dest="json_path", type=Path, metavar="FILE",
                    help="also write the whole summary as JSON")
+    p.add_argument("--report", type=Path, metavar="DIR", default=None,
+                   help="also write the HTML report: DIR/index.html (the suite table), a page per "
+                   "scenario with the paper's figures, DIR/report.json with every number shown")
     p.add_argument("--progress", action="store_true",
                    help="progress of each simulation on stderr (a bar on a terminal, a line every "
                    "10 s otherwise)")
@@ -73,7 +82,7 @@ def _load(paths: list[str], pattern: str | None, tags: list[str] | None) -> list
 
 
 def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | None,
-             json_path: Path | None, progress: bool = False) -> int:
+             json_path: Path | None, progress: bool = False, report: Path | None = None) -> int:
     from .suite.checks import check_applicable
     from .suite.junit import write_junit
     from .suite.runner import check_unique, prepare_out, run_suite
@@ -90,6 +99,10 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
     for p in inside:
         p.parent.mkdir(parents=True, exist_ok=True)
         check_writable(p, OutputError)
+    if report is not None:
+        from .report.write import check_report_dir
+
+        check_report_dir(report)
     tmp_cache = tempfile.mkdtemp(prefix="enginebench-cache-") if no_cache else None
 
     def show(res) -> None:
@@ -99,7 +112,14 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
 
     try:
         suite = run_suite(runs, out_dir=out, cache_dir=tmp_cache, jobs=jobs, on_result=show,
-                          progress=progress)
+                          progress=progress, report=report is not None)
+        if report is not None:
+            from .suite.runner import DEFAULT_CACHE
+            from .report.write import write_report
+
+            index = write_report(suite.runs, runs, report, suite=suite,
+                                 cache_dir=tmp_cache or out / DEFAULT_CACHE,
+                                 command=shlex.join(["enginebench", *sys.argv[1:]]))
     finally:
         if tmp_cache is not None:
             shutil.rmtree(tmp_cache, ignore_errors=True)
@@ -113,6 +133,9 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
 
         _write_json(json_path, suite.to_json_dict())
         print(f"wrote {json_path}")
+    if report is not None:
+        print(f"report {index} (open it in a browser; every number in "
+              f"{index.parent / 'report.json'})")
     return 0 if suite.passed else 1
 
 
@@ -124,11 +147,12 @@ def run(args: argparse.Namespace) -> int:
     runs = _load(args.paths, args.pattern, tags)
     jobs = args.jobs or (os.cpu_count() or 1)
     return _execute(runs, args.out, jobs, no_cache=args.no_cache, junit=args.junit,
-                    json_path=args.json_path, progress=args.progress)
+                    json_path=args.json_path, progress=args.progress, report=args.report)
 
 
 def default_suite() -> int:
-    """The main job: the embedded default suite into ``enginebench-out/``."""
+    """The main job: the embedded default suite into ``enginebench-out/``, its report into
+    ``enginebench-out/report/``."""
     suite_dir = resources.files("bench") / DEFAULT_SUITE
     if not os.access(".", os.W_OK | os.X_OK) and not DEFAULT_OUT.is_dir():
         raise OutputError(f"{DEFAULT_OUT}: the current directory is not writable")
@@ -141,4 +165,4 @@ def default_suite() -> int:
     print(f"enginebench {len(runs)} scenario(s) of the default suite ({suite_dir})",
           file=sys.stderr)
     return _execute(runs, DEFAULT_OUT, os.cpu_count() or 1, no_cache=False, junit=None,
-                    json_path=None)
+                    json_path=None, report=DEFAULT_REPORT)

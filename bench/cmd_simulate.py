@@ -2,7 +2,8 @@
 
 The file is read as a whole scenario file (``extends:``, test sections; a ``sweep:`` must give
 one run): the dataset is what ``enginebench run`` would simulate for it.  Without ``-o`` it goes
-to ``enginebench-out/<name>.csv``.
+to ``enginebench-out/<name>.csv``; ``-o run.mf4`` writes ASAM MDF4 (needs asammdf) with each
+channel's unit from the FMUs' model descriptions and the metadata in the header comment.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
               as_json: bool = False) -> int:
     import fmus
 
-    from .cosim import CHANNELS, simulate
+    from .cosim import CHANNELS, channel_units, simulate
 
     default = output is None
     if output is None:
@@ -90,7 +91,9 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
         except OSError as exc:
             raise OutputError(f"{output.parent}: cannot create the output directory: "
                               f"{exc.strerror or exc}") from None
-    data.write(output)
+    # MDF4 channels carry their units (the FMUs' modelDescription); CSV and Parquet have none
+    units = channel_units(engine, ecu, data.channels) if output.suffix.lower() == ".mf4" else None
+    data.write(output, units=units)
     if as_json:
         print(json.dumps({"output": str(output), "samples": data.n_samples,
                           "channels": list(data.channels), "sample_time": scenario.sample_time,

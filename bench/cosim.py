@@ -38,7 +38,7 @@ from .fmi import FMI2_WARNING, Slave, sha256
 from .scenario import Scenario
 from .seeds import derive_seeds
 
-__all__ = ["CHANNELS", "PAPER_CHANNELS", "TRUTH_CHANNELS", "Bench", "simulate"]
+__all__ = ["CHANNELS", "PAPER_CHANNELS", "TRUTH_CHANNELS", "Bench", "simulate", "channel_units"]
 
 #: The paper's channels, in its order.
 PAPER_CHANNELS: tuple[str, ...] = ("time", "afr", "torque", "TPS", "VIgnition", "fpw", "maf", "map",
@@ -393,3 +393,35 @@ def simulate(scenario: Scenario, *, engine_fmu: str | Path, ecu_fmu: str | Path,
         return bench.run(scenario, progress=progress, extra_channels=extra_channels,
                          command=command)
 
+
+def channel_units(engine_fmu: str | Path, ecu_fmu: str | Path,
+                  channels: tuple[str, ...] = CHANNELS) -> dict[str, str]:
+    """The unit of each dataset channel, from the FMUs' ``modelDescription.xml``.
+
+    A channel takes the ``unit`` of the FMU variable it is recorded from (``injector_gain``
+    from ``injector_gain_active``, ...; the ECU's for ``fpw``, ``SA``, ``stft``, ``ltft``);
+    ``time`` is in s.  A channel without a Real variable of that name gets ``""``.
+
+    Returns
+    -------
+    dict of str to str
+        ``{channel: unit}`` for every name in ``channels``.
+    """
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    units: dict[str, dict[str, str]] = {}
+    for seg, fmu in (("A", ecu_fmu), ("B", engine_fmu)):
+        with zipfile.ZipFile(fmu) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        units[seg] = {v.get("name", ""): real.get("unit", "")
+                      for v in root.iter("ScalarVariable")
+                      if (real := v.find("Real")) is not None}
+    out = {}
+    for name in channels:
+        if name == "time":
+            out[name] = "s"
+            continue
+        seg, _, var = _SOURCE.get(name, f"B:{name}").partition(":")
+        out[name] = units[seg].get(var) or units["B" if seg == "A" else "A"].get(var, "")
+    return out

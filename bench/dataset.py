@@ -9,10 +9,13 @@ Two file formats, chosen by the extension:
 ``.parquet``
     one float64 column per channel; the metadata JSON under the schema metadata key
     ``enginebench-metadata`` (needs pyarrow).
+``.mf4``
+    ASAM MDF4, one channel group of float64 channels with their units, ``time`` as the master
+    channel, the metadata JSON in the header comment (needs asammdf; :mod:`bench.mdf`).
 
 Recordings from elsewhere (a plain CSV or text file with a header row, a Parquet file without the
-metadata key) are read by :func:`read_recording`, which hands enginebench's own files to
-:func:`read_dataset` unchanged.
+metadata key, an MDF4 / MDF3 file from a logger) are read by :func:`read_recording`, which hands
+enginebench's own files to :func:`read_dataset` unchanged.
 
 Writes are atomic: the file is written to a temporary name in the target directory and moved into
 place with ``os.replace``; on any failure the temporary file is removed and the target is untouched.
@@ -38,7 +41,7 @@ from .errors import OutputError
 __all__ = ["Dataset", "read_dataset", "read_recording", "RecordingError", "parse_rename",
            "TIME_NAMES", "check_output_path", "atomic_write", "FORMATS", "METADATA_KEY"]
 
-FORMATS: tuple[str, ...] = (".csv", ".parquet")
+FORMATS: tuple[str, ...] = (".csv", ".parquet", ".mf4")
 METADATA_KEY = "enginebench-metadata"
 _CSV_PREFIX = f"# {METADATA_KEY}: "
 # numpy's loadtxt on a file without rows ("Empty input file" before numpy 1.23)
@@ -124,8 +127,15 @@ class Dataset:
         return (self.channels == other.channels and self.data.shape == other.data.shape
                 and bool(np.array_equal(self.data.view(np.uint64), other.data.view(np.uint64))))
 
-    def write(self, path: str | Path) -> Path:
-        """Write atomically as ``.csv`` or ``.parquet`` (by the extension of ``path``).
+    def write(self, path: str | Path, *, units: Mapping[str, str] | None = None) -> Path:
+        """Write atomically as ``.csv``, ``.parquet`` or ``.mf4`` (by the extension of ``path``).
+
+        Parameters
+        ----------
+        path : str or Path
+        units : mapping of str to str, optional
+            Channel -> unit, written with the channels of an ``.mf4`` (default: the metadata's
+            ``units``, as a recording read from MDF has them); CSV and Parquet have no units.
 
         Returns
         -------
@@ -139,7 +149,13 @@ class Dataset:
             behind).
         """
         p = check_output_path(path)
-        writer = _write_csv if p.suffix.lower() == ".csv" else _write_parquet
+        suffix = p.suffix.lower()
+        if suffix == ".mf4":
+            from .mdf import write_mdf
+
+            atomic_write(p, lambda tmp: write_mdf(self, tmp, units))
+            return p
+        writer = _write_csv if suffix == ".csv" else _write_parquet
         atomic_write(p, lambda tmp: writer(self, tmp))
         return p
 
@@ -165,6 +181,10 @@ def check_output_path(path: str | Path) -> Path:
         except ImportError:
             raise OutputError(f"{p}: writing parquet needs pyarrow "
                               "(pip install 'enginebench[parquet]')") from None
+    if p.suffix.lower() == ".mf4":
+        from .mdf import require_asammdf
+
+        require_asammdf(p, "writing", OutputError)
     return check_writable(p, OutputError)
 
 
@@ -278,12 +298,12 @@ def read_dataset(path: str | Path) -> Dataset:
     Parameters
     ----------
     path : str or Path
-        ``.csv`` or ``.parquet``.
+        ``.csv``, ``.parquet`` or ``.mf4``.
 
     Returns
     -------
     Dataset
-        Bit-identical to the one written.
+        Bit-identical to the one written, metadata included.
 
     Raises
     ------
@@ -298,6 +318,14 @@ def read_dataset(path: str | Path) -> Dataset:
                           f"{', '.join(FORMATS)}")
     if not p.is_file():
         raise OutputError(f"{p}: no such dataset file")
+    if suffix == ".mf4":
+        from .mdf import read_own_mdf
+
+        ds = read_own_mdf(p)
+        if ds is None:
+            raise OutputError(f"{p}: not an enginebench dataset: no {METADATA_KEY!r} in the MDF "
+                              "header comment")
+        return ds
     try:
         return _read_csv(p) if suffix == ".csv" else _read_parquet(p)
     except (ValueError, KeyError) as exc:
@@ -368,23 +396,30 @@ def read_recording(path: str | Path, *, time_column: str | None = None,
                    sample_time: float | None = None, delimiter: str | None = None,
                    decimal: str | None = None, columns: Sequence[str] | None = None,
                    rename: Mapping[str, str] | Sequence[str] = (),
-                   drop_nan: bool = False) -> Dataset:
+                   drop_nan: bool = False, interpolate_gaps: bool = False,
+                   channels: Sequence[str] | None = None,
+                   resample: str | None = None) -> Dataset:
     """Read an enginebench dataset, or a plain recording from elsewhere.
 
     A file in enginebench's own format (a ``.csv`` whose first line is the metadata line, a
-    ``.parquet`` with the metadata key) is read by :func:`read_dataset`, bit-identical; the
-    format options do not apply to it, ``rename`` and ``drop_nan`` do.  Any other ``.csv``,
-    ``.txt``, ``.dat``, ``.tsv`` is delimited text with a header row of channel names (or none,
-    with ``columns``); any other ``.parquet`` gives one channel per numeric column.
+    ``.parquet`` with the metadata key, an ``.mf4`` with it in the header comment) is read by
+    :func:`read_dataset`, bit-identical; the format options do not apply to it, ``rename``,
+    ``drop_nan`` and ``interpolate_gaps`` do.  Any other ``.csv``, ``.txt``, ``.dat``, ``.tsv``
+    is delimited text with a header row of channel names (or none, with ``columns``); any other
+    ``.parquet`` gives one channel per numeric column; an ``.mf4`` / ``.mdf`` (MDF4 or MDF3)
+    gives its channels resampled to one grid (:mod:`bench.mdf`, needs asammdf).
 
     Parameters
     ----------
     path : str or Path
     time_column : str, optional
-        The time column [s], by its name in the file.  Default: the first of :data:`TIME_NAMES`
-        present.  It becomes the channel ``time``; its steps must be uniform.
+        The time column [s] of a text or Parquet file, by its name in the file.  Default: the
+        first of :data:`TIME_NAMES` present.  It becomes the channel ``time``; its steps must be
+        uniform.  (An MDF file's time is each channel group's master channel.)
     sample_time : float, optional
-        Sample time [s] of a recording without a time column (an error with one).
+        Sample time [s] of a text or Parquet recording without a time column (an error with
+        one); of an MDF recording, the step of the grid it is resampled to (default: the
+        slowest selected channel's).
     delimiter : str, optional
         ``","``, ``";"``, ``"tab"``, ``"whitespace"`` or another single character.  Default:
         sniffed from the first line (the most frequent of ``;``, tab, ``,``; else whitespace).
@@ -393,16 +428,32 @@ def read_recording(path: str | Path, *, time_column: str | None = None,
     columns : sequence of str, optional
         Channel names of a file without a header row.
     rename : mapping or sequence of ``"OLD:NEW"``
-        Channel renaming, applied after reading (``Lambda1:afr``).
+        Channel renaming, applied after reading (``Lambda1:afr``); in an MDF file ``OLD`` may be
+        ``NAME@GROUP``, which also picks that group's channel of a name found in several.
     drop_nan : bool
         Drop rows with a NaN or empty cell instead of raising; the time steps over the dropped
         rows are then whole multiples of the sample time.
+    interpolate_gaps : bool
+        Go on over NaN / empty cells and missing samples instead of raising: interior NaN runs
+        of a channel are interpolated linearly in time; rows before the last channel's first
+        value and after the first channel's last value are dropped (nothing is extrapolated);
+        missing time stamps (a step of ``k`` whole sample times) get the ``k - 1`` rows back,
+        every channel interpolated linearly.  MDF: the same per channel at its own times,
+        before resampling.  Not with ``drop_nan``.
+    channels : sequence of str, optional
+        The channels a caller needs, by their names after ``rename``.  An MDF recording reads
+        only these (and says which are missing); the other formats read every column.
+    resample : {'hold', 'linear'}, optional
+        How an MDF recording's channels are brought to the grid (default ``hold``); only for
+        MDF.
 
     Returns
     -------
     Dataset
         A plain recording's metadata: ``source``, ``format``, ``sample_time``, ``time_column``,
-        ``rename``, ``dropped_rows`` (and ``delimiter``, ``decimal`` for text).
+        ``rename``, ``dropped_rows`` (and ``delimiter``, ``decimal`` for text;
+        ``interpolated_cells``, ``filled_rows``, ``trimmed_rows`` with ``interpolate_gaps``; for
+        MDF see :func:`bench.mdf.read_plain_mdf`: ``units``, ``resample``, ``groups``, ...).
 
     Raises
     ------
@@ -410,16 +461,31 @@ def read_recording(path: str | Path, *, time_column: str | None = None,
         One line naming the file, and where it applies the line (``line N``, from 1, as an
         editor numbers them) or time, and the channel.
     """
+    from .mdf import MDF_SUFFIXES, read_own_mdf, read_plain_mdf
+
     p = Path(path)
     renaming = dict(rename) if isinstance(rename, Mapping) else parse_rename(rename)
     suffix = p.suffix.lower()
-    if suffix not in TEXT_FORMATS + (".parquet",):
+    known = TEXT_FORMATS + (".parquet",) + MDF_SUFFIXES
+    if suffix not in known:
         raise RecordingError(f"{p}: unknown dataset extension {p.suffix or '(none)'!r}; use "
-                             f"one of {', '.join(TEXT_FORMATS + ('.parquet',))}")
+                             f"one of {', '.join(known)}")
     if not p.is_file():
         raise RecordingError(f"{p}: no such dataset file")
-    if _is_own_format(p, suffix):
-        ds = read_dataset(p)
+    if drop_nan and interpolate_gaps:
+        raise RecordingError("give --drop-nan or --interpolate-gaps, not both")
+    mdf = suffix in MDF_SUFFIXES
+    if resample is not None and not mdf:
+        raise RecordingError(f"{p}: --resample is for MDF recordings (.mf4, .mdf); this file "
+                             "has one time axis")
+    if mdf and time_column is not None:
+        raise RecordingError(f"{p}: --time-column is for text and Parquet files; an MDF file's "
+                             "time is each channel group's master channel")
+    if mdf:
+        ds = read_own_mdf(p)  # None: an MDF file from elsewhere
+    else:
+        ds = read_dataset(p) if _is_own_format(p, suffix) else None
+    if ds is not None:
         if renaming:
             ds = Dataset(channels=_renamed(ds.channels, renaming, p), data=ds.data,
                          metadata={**ds.metadata, "rename": renaming})
@@ -428,13 +494,26 @@ def read_recording(path: str | Path, *, time_column: str | None = None,
             if not keep.all():
                 ds = Dataset(channels=ds.channels, data=ds.data[keep],
                              metadata={**ds.metadata, "dropped_rows": int((~keep).sum())})
+        if interpolate_gaps and np.isnan(ds.data).any():
+            tcol = "time" if "time" in ds.channels else None
+            data, _, trimmed = _trim_nan_edges(p, ds.channels, ds.data, None, tcol)
+            data, cells, _ = _fill_gaps(data, None if tcol is None else
+                                        ds.channels.index(tcol), None)
+            ds = Dataset(channels=ds.channels, data=data,
+                         metadata={**ds.metadata, "interpolated_cells": cells,
+                                   "trimmed_rows": trimmed})
         return ds
+    if mdf:
+        return read_plain_mdf(p, channels=channels, sample_time=sample_time,
+                              resample_method=resample, rename=renaming, drop_nan=drop_nan,
+                              interpolate_gaps=interpolate_gaps)
     if suffix == ".parquet":
         names, data, lines, meta = _read_plain_parquet(p)
     else:
         names, data, lines, meta = _read_text(p, delimiter, decimal, columns)
     return _finish(p, names, data, lines, meta, time_column=time_column,
-                   sample_time=sample_time, rename=renaming, drop_nan=drop_nan)
+                   sample_time=sample_time, rename=renaming, drop_nan=drop_nan,
+                   interpolate_gaps=interpolate_gaps)
 
 
 def _is_own_format(p: Path, suffix: str) -> bool:
@@ -617,8 +696,8 @@ def _where(lines: np.ndarray | None, r: int) -> str:
 
 
 def _finish(p: Path, names: list[str], data: np.ndarray, lines, meta: dict, *,
-            time_column, sample_time, rename, drop_nan) -> Dataset:
-    """Time column, NaN rows, time checks and renaming of a plain recording."""
+            time_column, sample_time, rename, drop_nan, interpolate_gaps) -> Dataset:
+    """Time column, NaN rows, time checks, gaps and renaming of a plain recording."""
     if time_column is not None:
         if time_column not in names:
             raise RecordingError(f"{p}: --time-column: no column {time_column!r}; columns: "
@@ -638,6 +717,7 @@ def _finish(p: Path, names: list[str], data: np.ndarray, lines, meta: dict, *,
         raise RecordingError(f"{p}: no data rows")
     bad = np.isnan(data)
     dropped = 0
+    counts: dict[str, int] = {}
     if bad.any():
         if drop_nan:
             keep = ~bad.any(axis=1)
@@ -647,16 +727,25 @@ def _finish(p: Path, names: list[str], data: np.ndarray, lines, meta: dict, *,
                 lines = lines[keep]
             if data.shape[0] == 0:
                 raise RecordingError(f"{p}: every row has a NaN or empty cell (--drop-nan)")
+        elif interpolate_gaps:
+            data, lines, counts["trimmed_rows"] = _trim_nan_edges(p, names, data, lines, tcol)
         else:
             r, j = (int(v) for v in np.argwhere(bad)[0])
             raise RecordingError(f"{p}: {_where(lines, r)}: channel {names[j]!r} is NaN or empty "
                                  f"({int(bad.any(axis=1).sum())} such row(s)); pass --drop-nan to "
-                                 "drop them")
-    if not np.isfinite(data).all():
-        r, j = (int(v) for v in np.argwhere(~np.isfinite(data))[0])
+                                 "drop them, or --interpolate-gaps to interpolate over them")
+    if np.isinf(data).any():
+        r, j = (int(v) for v in np.argwhere(np.isinf(data))[0])
         raise RecordingError(f"{p}: {_where(lines, r)}: channel {names[j]!r} is infinite")
     if tcol is not None:
-        sample_time = _check_time(p, data[:, names.index(tcol)], lines, tcol, gaps=dropped > 0)
+        sample_time = _check_time(p, data[:, names.index(tcol)], lines, tcol,
+                                  gaps=dropped > 0 or interpolate_gaps)
+    if interpolate_gaps:
+        data, cells, filled = _fill_gaps(data, None if tcol is None else names.index(tcol),
+                                         sample_time if tcol is not None else None)
+        counts = {"interpolated_cells": cells, "filled_rows": filled,
+                  "trimmed_rows": counts.get("trimmed_rows", 0)}
+    if tcol is not None:
         names = ["time" if n == tcol else n for n in names]
         if names.count("time") > 1:
             raise RecordingError(f"{p}: time column {tcol!r} and another column 'time'; name "
@@ -666,7 +755,7 @@ def _finish(p: Path, names: list[str], data: np.ndarray, lines, meta: dict, *,
         rename.pop(tcol)
     channels = _renamed(names, rename, p)
     meta = {"source": str(p), **meta, "sample_time": sample_time, "time_column": tcol,
-            "rename": rename, "dropped_rows": dropped}
+            "rename": rename, "dropped_rows": dropped, **counts}
     return Dataset(channels=channels, data=data, metadata=meta)
 
 
@@ -690,9 +779,93 @@ def _check_time(p: Path, t: np.ndarray, lines, name: str, *, gaps: bool) -> floa
     off = np.flatnonzero(~(np.abs(steps - k * dt) <= 1e-6 * dt * np.maximum(k, 1)) | (k < 1))
     if off.size:
         r = int(off[0]) + 1
+        whole = round(steps[r - 1] / dt)
+        hint = (f"; a step of {whole} sample times ({whole - 1} missing time stamp(s)) is filled "
+                "by linear interpolation with --interpolate-gaps"
+                if not gaps and whole >= 2
+                and abs(steps[r - 1] - whole * dt) <= 1e-6 * dt * whole else "")
         raise RecordingError(f"{p}: {_where(lines, r)}: time column {name!r}: non-uniform step "
                              f"{steps[r - 1]:.7g} s (time {t[r - 1]:.10g} to {t[r]:.10g} s), the "
-                             f"median step is {dt:.7g} s; resample to a uniform grid")
+                             f"median step is {dt:.7g} s; resample to a uniform grid{hint}")
     # the mean step is the better estimate of a uniform grid written with rounded time stamps
     # the mean step, to 12 digits: time stamps written as 0.01 * k give 0.01, not 0.01 + 1 ulp
     return float(f"{(t[-1] - t[0]) / (k.sum() if gaps else t.size - 1):.12g}")
+
+
+def _trim_nan_edges(p: Path, names: Sequence[str], data: np.ndarray, lines, tcol: str | None):
+    """``--interpolate-gaps``, first half: the rows before every channel has a value and after
+    one has its last dropped (nothing is extrapolated); a NaN time stamp is an error.
+
+    Returns the data, their lines and the number of rows dropped.
+    """
+    valid = ~np.isnan(data)
+    if tcol is not None:
+        jt = list(names).index(tcol)
+        if not valid[:, jt].all():
+            r = int(np.flatnonzero(~valid[:, jt])[0])
+            raise RecordingError(f"{p}: {_where(lines, r)}: time column {tcol!r} is NaN or "
+                                 "empty; --interpolate-gaps fills channels, not time stamps "
+                                 "(--drop-nan drops the row)")
+    never = [c for c, ok in zip(names, valid.any(axis=0)) if not ok]
+    if never:
+        raise RecordingError(f"{p}: channel(s) {never} are NaN or empty on every row; nothing "
+                             "to interpolate from (--interpolate-gaps)")
+    n = data.shape[0]
+    first = int(np.max(np.argmax(valid, axis=0)))
+    last = int(np.min(n - 1 - np.argmax(valid[::-1], axis=0)))
+    if first > last:
+        raise RecordingError(f"{p}: no row range in which every channel has a value "
+                             "(--interpolate-gaps interpolates inside one, never beyond)")
+    keep = slice(first, last + 1)
+    return data[keep], None if lines is None else lines[keep], n - (last - first + 1)
+
+
+def _fill_gaps(data: np.ndarray, jt: int | None, sample_time: float | None
+               ) -> tuple[np.ndarray, int, int]:
+    """``--interpolate-gaps``, second half: interior NaN cells and missing rows, linearly.
+
+    Parameters
+    ----------
+    data : (n, k) ndarray
+        No NaN in the first and last row (:func:`_trim_nan_edges`); the time column ``jt``
+        (None: rows are equally spaced) strictly increasing.
+    jt : int or None
+    sample_time : float or None
+        With a time column: a step of ``m`` whole sample times gets ``m - 1`` rows at
+        ``t_a + j (t_b - t_a) / m``.
+
+    Returns
+    -------
+    data : (n', k) ndarray
+        Every channel ``numpy.interp`` of its non-NaN values over the time of all rows; the
+        rows there were keep their values bit for bit.
+    cells : int
+        NaN cells interpolated.
+    filled : int
+        Rows added.
+    """
+    t = data[:, jt] if jt is not None else np.arange(data.shape[0], dtype=np.float64)
+    nan = np.isnan(data)
+    cells = int(nan.sum())
+    new_t = np.empty(0)
+    if jt is not None and sample_time is not None and data.shape[0] > 1:
+        steps = np.diff(t)
+        m = np.rint(steps / sample_time).astype(np.int64)
+        at = np.flatnonzero(m >= 2)
+        if at.size:
+            new_t = np.concatenate([t[a] + (t[a + 1] - t[a]) * np.arange(1, m[a]) / m[a]
+                                    for a in at])
+    if not cells and not new_t.size:
+        return data, 0, 0
+    all_t = np.concatenate([t, new_t])
+    order = np.argsort(all_t, kind="stable")
+    out = np.empty((all_t.size, data.shape[1]))
+    for j in range(data.shape[1]):
+        if j == jt:
+            out[:, j] = all_t
+            continue
+        ok = ~nan[:, j]
+        col = np.interp(all_t, t[ok], data[ok, j])
+        col[:t.size][ok] = data[ok, j]  # the recorded values exactly
+        out[:, j] = col
+    return out[order], cells, int(new_t.size)

@@ -50,7 +50,7 @@ class _Required:
 REQUIRED: Any = _Required()
 
 _SCALAR_TYPES = ("int", "float", "bool", "str")
-_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list", "str_list", "range_map")
+_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list", "str_list", "range_map", "str_map")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -66,7 +66,8 @@ class Field:
         validated by ``schema``; ``list`` is a list of mappings each validated by ``schema``;
         ``float_list`` is a list of numbers (each checked against the range); ``str_list`` a list
         of strings (each checked against ``choices`` / ``pattern``); ``range_map`` a mapping from
-        names to ``[low, high]`` number pairs with ``low <= high`` (a dict of tuples).
+        names to ``[low, high]`` number pairs with ``low <= high`` (a dict of tuples);
+        ``str_map`` a mapping from names to strings (a dict).
     description : str
         One line for the README table.
     default : object, optional
@@ -343,6 +344,8 @@ class _Walker:
             return self.nested(node, f.schema, field_path)
         if f.type == "range_map":
             return self.range_map(node, f, field_path)
+        if f.type == "str_map":
+            return self.str_map(node, f, field_path)
         if f.type in ("list", "float_list", "str_list"):
             if not isinstance(node, yaml.SequenceNode):
                 raise self.fail(f"expected a list; got {_describe(node)}", node, field_path)
@@ -377,6 +380,15 @@ class _Walker:
             if lo > hi:
                 raise self.fail(f"expected low <= high; got [{lo:g}, {hi:g}]", value_node, sub)
             out[key] = (lo, hi)
+        return out
+
+    def str_map(self, node: yaml.Node, f: Field, field_path: str) -> dict[str, str]:
+        items = self.mapping_items(node, field_path, "names to names")
+        out = {}
+        for key, (key_node, value_node) in items.items():
+            sub = _join(field_path, key)
+            self.mark(sub, key_node)
+            out[key] = self.scalar(value_node, f, sub, "str")
         return out
 
     def nested(self, node: yaml.Node, schema: Section | Choice | None, field_path: str) -> Any:

@@ -177,7 +177,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         refined = refine_estimate(terms, selection, chan, feedback, res, orders, data, settings)
         timings["refine"] = time.perf_counter() - t0
     chosen = choose_estimate(orders, refined, chan, advanced)
-    model = build_model(chosen, terms, selection, res, data, settings)
+    model = build_model(chosen, terms, selection, res, data, settings, delay_test=chan.test)
     timings["total"] = time.perf_counter() - t_start
     return IdentificationResult(
         model=model, order=chosen.order, delays=dict(zip(data.input_names, chosen.channel_delays)),

@@ -343,8 +343,14 @@ def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
 
 
 def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, res: CvaResult,
-                data: ChannelData, settings: IdentifySettings) -> InnovationsModel:
-    """The innovations model: the estimate, the kept terms' scaling and their delay blocks."""
+                data: ChannelData, settings: IdentifySettings,
+                delay_test: DelayResult | None = None) -> InnovationsModel:
+    """The innovations model: the estimate, the kept terms' scaling and their delay blocks.
+
+    ``info`` keeps the evidence behind the structure that reports show: the criterion curve
+    (Fig. 1), the delays and, when they were tested, each input's sequential tests
+    (``delay_tests``: lag, LR statistic, df, p-value; §II) at ``delay_alpha``.
+    """
     est, keep = chosen.estimate, list(selection.keep)
     blocks = delay_blocks(term_delays(terms.basis, chosen.channel_delays, data.input_names))
     info = {
@@ -361,9 +367,21 @@ def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, 
         "riccati_gain": bool(est.riccati),
         "refined": chosen.refinement is not None,
     }
+    if delay_test is not None:
+        info["delay_alpha"] = float(delay_test.alpha)
+        info["delay_tests"] = {
+            name: [{"lag": int(t.lag), "statistic": _finite_or_none(t.statistic),
+                    "df": int(t.df), "pvalue": _finite_or_none(t.pvalue)} for t in tests]
+            for name, tests in zip(delay_test.names, delay_test.tests)}
     return InnovationsModel(
         Phi=est.Phi, G=est.G, H=est.H, A=est.A, K=est.K, R=est.R,
         output_names=data.output_names, basis=selection.basis,
         input_delays=tuple(blocks[j] for j in keep), term_offset=terms.offset[keep],
         term_scale=terms.scale[keep], output_offset=terms.y_offset,
         sample_time=float(settings.sample_time), info=info)
+
+
+def _finite_or_none(x: float) -> float | None:
+    """``x`` as a float for JSON, None when not finite."""
+    x = float(x)
+    return x if np.isfinite(x) else None

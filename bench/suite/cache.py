@@ -60,6 +60,11 @@ def simulation_fields(scenario: Scenario) -> dict[str, Any]:
             "injection": scenario.injection, "noise": scenario.noise}
 
 
+#: Part of every cached model's key: raise it when what a model file holds changes (2: the
+#: delay tests in ``info``), so that a cache made by an earlier version identifies afresh.
+MODEL_FORMAT = 2
+
+
 class Cache:
     """Datasets, models and measurements under ``root`` (``datasets/``, ``models/``,
     ``results/``), each named by its key.
@@ -83,7 +88,7 @@ class Cache:
 
     def model_key(self, data_key: str, identify: Any) -> str:
         return digest({"what": "model", "data": data_key, "identify": identify,
-                       "version": __version__})
+                       "version": __version__, "format": MODEL_FORMAT})
 
     # --------------------------------------------------------------- entries
     def _path(self, kind: str, key: str, suffix: str) -> Path:
@@ -91,7 +96,8 @@ class Cache:
 
     def has(self, kind: str, key: str) -> bool:
         """Whether an entry of ``kind`` (``datasets``, ``models``, ``results``) is stored."""
-        suffix = {"datasets": ".npz", "models": ".json", "results": ".json"}[kind]
+        suffix = {"datasets": ".npz", "models": ".json", "results": ".json",
+                  "reports": ".json"}[kind]
         return self._path(kind, key, suffix).is_file()
 
     def dataset(self, key: str, make: Callable[[], Dataset]) -> tuple[Dataset, bool]:
@@ -129,9 +135,11 @@ class Cache:
         atomic_write(p, lambda tmp: model.save(tmp), what="the cache", make_parent=True)
         return model, False
 
-    def result(self, key: str, make: Callable[[], dict]) -> tuple[dict, bool]:
-        """A JSON measurement under ``key``, computed and stored when absent."""
-        p = self._path("results", key, ".json")
+    def result(self, key: str, make: Callable[[], dict], *, kind: str = "results"
+               ) -> tuple[dict, bool]:
+        """A JSON entry under ``key`` (a measurement; ``kind="reports"``: a report's content),
+        computed and stored when absent."""
+        p = self._path(kind, key, ".json")
         if p.is_file():
             try:
                 return json.loads(p.read_text(encoding="utf-8")), True

@@ -60,6 +60,9 @@ def check_applicable(run: Run) -> None:
             raise run.error(f"no such model file {str(run.source.parent / b.model)!r}",
                             "baseline.model")
     else:  # a model file's channels are known when it is read
+        if b is not None and b.data is not None and not (run.source.parent / b.data).is_file():
+            raise run.error(f"no such recording {str(run.source.parent / b.data)!r}",
+                            "baseline.data")
         baseline_scenario(run)
         check_fault_channels(run, run.identify.output_names, run.identify.input_names,
                              what="the baseline model (the 'identify' section)")

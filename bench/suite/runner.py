@@ -1,7 +1,8 @@
 """Run virtual tests: simulate, identify the baseline, monitor, check; a pool of local workers.
 
 Per run (:class:`Worker.execute`): the scenario's dataset (cached by its simulation fields), the
-baseline's model and fault-free data (the NoFault twin, another scenario, or a model file), the
+baseline's model and fault-free data (the NoFault twin, another scenario, a model file, or a
+recording: ``baseline: {data: PATH}``), the
 measurements (:func:`bench.suite.measure.measure`, cached by the keys of everything they depend
 on) and the checks (:func:`bench.suite.checks.evaluate`, always re-evaluated).  Outputs go to
 ``out/<run_id>/``: ``summary.json``, ``model.json`` and the data and scores (``.parquet`` when
@@ -26,7 +27,7 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
@@ -65,6 +66,14 @@ class RunResult:
         Which steps came from the cache (``data``, ``baseline``, ``model``, ``measurement``).
     outputs : dict of str to str
         The files written under the output directory.
+    statistic : str
+        The statistic the expectations judge (the report line's alarm).
+    keys : dict of str to str
+        The cache keys of the run's steps (``data``, ``nofault``, ``model``, ``measurement``):
+        runs with equal keys share the step.
+    report : dict or None
+        The report's content of this run (:func:`bench.report.content.run_content`) when the
+        suite was run with ``report=True``; not in :meth:`to_json_dict`.
     """
 
     name: str
@@ -78,6 +87,8 @@ class RunResult:
     cached: dict
     outputs: dict
     statistic: str = "cumulative"
+    keys: dict = field(default_factory=dict)
+    report: dict | None = None
 
     @property
     def failures(self) -> tuple[Check, ...]:
@@ -170,8 +181,10 @@ class Worker:
         The cache (shared by every worker; entries are written atomically).
     """
 
-    def __init__(self, out_dir: Path, cache_dir: Path, *, progress: bool = False) -> None:
+    def __init__(self, out_dir: Path, cache_dir: Path, *, progress: bool = False,
+                 report: bool = False) -> None:
         self.progress = progress
+        self.report = report
         self.out_dir = Path(out_dir)
         self.cache_dir = Path(cache_dir)
         self._bench: Any = None
@@ -222,6 +235,12 @@ class Worker:
         from identification import IdentificationError, InnovationsModel
 
         b = run.baseline
+        if b is not None and b.data is not None:  # a recording: the model's and the NoFault data
+            _, cache = self._open()
+            data = _recording(run)
+            mkey = cache.model_key(data.key, run.identify)
+            model, hit = cache.model(mkey, lambda: _identify(run, data.get()))
+            return model, data, {"nofault": data.key, "model": mkey}, {"model": hit}
         if b is not None and b.model is not None:
             path = (run.source.parent / b.model)
             try:
@@ -263,12 +282,20 @@ class Worker:
         m, mhit = cache.result(mkey, lambda: measure(run, monitored(), model))
         checks = evaluate(run, m, data.get)
         outputs = self._write_outputs(run, data, model, mkey, m, monitored)
+        content = None
+        if self.report:
+            from ..report.content import CONTENT_FORMAT, run_content
+
+            ckey = digest({"what": "report", "measurement": mkey, "format": CONTENT_FORMAT})
+            content, _ = cache.result(ckey, lambda: run_content(run, m, monitored(), data.get(),
+                                                                model), kind="reports")
         return RunResult(name=run.name, run_id=run.run_id, source=str(run.source),
                          tags=run.tags, passed=all(c.passed for c in checks), checks=checks,
                          measurement=m, elapsed=time.perf_counter() - t0,
                          cached={"data": data.hit, "baseline": nofault.hit, **hits,
                                  "measurement": mhit}, outputs=outputs,
-                         statistic=run.expect.statistic if run.expect else "cumulative")
+                         statistic=run.expect.statistic if run.expect else "cumulative",
+                         keys={"data": data.key, **keys, "measurement": mkey}, report=content)
 
     def _write_outputs(self, run: Run, data: _LazyData, model: Any, mkey: str,
                        m: dict, monitored: Callable[[], Any]) -> dict[str, str]:
@@ -373,7 +400,7 @@ def _write_json(path: Path, value: Any) -> None:
 _WORKER: Worker | None = None  # one per pool process, made by _init_worker
 
 
-def _init_worker(out_dir: str, cache_dir: str, progress: bool) -> None:
+def _init_worker(out_dir: str, cache_dir: str, progress: bool, report: bool) -> None:
     global _WORKER
     from multiprocessing.util import Finalize
 
@@ -385,7 +412,7 @@ def _init_worker(out_dir: str, cache_dir: str, progress: bool) -> None:
     n = thread_count()
     os.environ.update({name: str(n) for name in THREAD_VARIABLES})
     threadpool_limits(limits=n)
-    _WORKER = Worker(Path(out_dir), Path(cache_dir), progress=progress)
+    _WORKER = Worker(Path(out_dir), Path(cache_dir), progress=progress, report=report)
     # a pool process ends through os._exit, which skips atexit: without this its FMU
     # instances are never terminated nor freed and their extracted files stay in the
     # temporary directory
@@ -452,8 +479,7 @@ def prepare_out(out: Path) -> None:
 
 def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path | None = None,
               jobs: int = 1, on_result: Callable[[RunResult], None] | None = None,
-              progress: bool = False
-              ) -> SuiteResult:
+              progress: bool = False, report: bool = False) -> SuiteResult:
     """Run ``runs`` and return their results in the same order.
 
     Parameters
@@ -468,6 +494,11 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
     on_result : callable, optional
         Called with each result in the input order as soon as it and all before it are done
         (the report lines).
+    progress : bool
+        Each simulation's progress on stderr.
+    report : bool
+        Each result carries its report content (figures and numbers, cached):
+        :func:`bench.report.write.write_report` writes the pages.
 
     Raises
     ------
@@ -493,7 +524,7 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
             shown += 1
 
     if jobs == 1 or len(runs) <= 1:
-        worker = Worker(out, cache, progress=progress)
+        worker = Worker(out, cache, progress=progress, report=report)
         try:
             for i, r in enumerate(runs):
                 results[i] = worker.execute(r)
@@ -502,7 +533,7 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
             worker.close()
     else:
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(runs)), initializer=_init_worker,
-                                   initargs=(str(out), str(cache), progress))
+                                   initargs=(str(out), str(cache), progress, report))
         try:
             futures = [pool.submit(_execute_in_worker, str(r.source), _index_in_file(r))
                        for r in runs]
@@ -519,3 +550,75 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
     _write_json(out / "summary.json", suite.to_json_dict())
     sys.stdout.flush()
     return suite
+
+
+# ------------------------------------------------------- baseline: {data: FILE}
+def _recording(run: Run) -> _LazyData:
+    """The recording of ``baseline: {data: FILE}`` as the baseline's fault-free data.
+
+    Its key is the SHA-256 of the file's bytes and how it is read (``rename``, ``time_column``,
+    ``sample_time``, the channels the ``identify`` section needs, the scenario's sample time),
+    so an edited recording makes a new model and new measurements.  The file is parsed only
+    when asked for (a warm run whose model and measurement are cached only hashes it); then its
+    sample time must be the scenario's, and a recording without a ``time`` channel gets one
+    (``k * sample_time``).  Errors name ``baseline.data``.
+    """
+    from ..fmi import sha256
+
+    b = run.baseline
+    assert b is not None and b.data is not None
+    path = run.source.parent / b.data
+    try:
+        content = sha256(path)
+    except OSError as exc:
+        raise run.error(f"cannot read the recording {str(path)!r}: {exc.strerror or exc}",
+                        "baseline.data") from None
+    need = list(dict.fromkeys(run.identify.output_names + run.identify.input_names))
+    how = {"rename": dict(b.rename or {}), "time_column": b.time_column,
+           "sample_time": b.sample_time, "channels": need}
+    key = digest({"what": "recording", "sha256": content, "read": how,
+                  "scenario_sample_time": run.scenario.sample_time, "version": __version__})
+    return _LazyData(key=key, present=False, load=lambda: (_read_recording(run, path, need),
+                                                           False))
+
+
+def _read_recording(run: Run, path: Path, need: list[str]) -> Dataset:
+    """The recording read and checked against the scenario (see :func:`_recording`)."""
+    import numpy as np
+
+    from .._cmdutil import SAMPLE_TIME_RTOL, check_time_steps
+    from ..dataset import read_recording
+
+    b = run.baseline
+    assert b is not None
+
+    def fail(message: str) -> ScenarioError:
+        return run.error(message, "baseline.data")
+
+    try:
+        ds = read_recording(path, rename=dict(b.rename or {}), time_column=b.time_column,
+                            sample_time=b.sample_time, channels=need)
+    except OutputError as exc:  # RecordingError included
+        raise fail(str(exc)) from None
+    missing = [c for c in need if c not in ds.channels]
+    if missing:
+        raise fail(f"{path}: no channel(s) {missing} that the 'identify' section names; "
+                   f"channels: {', '.join(ds.channels)} (baseline.rename maps a recording's "
+                   "names: {OLD: NEW})")
+    if ds.n_samples < 2:
+        raise fail(f"{path}: {ds.n_samples} sample(s); nothing to identify")
+    dt = check_time_steps(ds, path, fail)  # type: ignore[arg-type]
+    recorded = ds.metadata.get("sample_time")
+    if isinstance(recorded, (int, float)) and recorded > 0:
+        dt = float(recorded)
+    h = run.scenario.sample_time
+    if dt is None or abs(dt - h) > SAMPLE_TIME_RTOL * h:
+        found = "no recorded sample time" if dt is None else f"sample time {dt:.7g} s"
+        raise fail(f"{path}: {found}, but this scenario's sample_time is {h:g} s (a model "
+                   "predicts at its own sample time; baseline.sample_time resamples an MDF "
+                   "recording)")
+    if "time" not in ds.channels:
+        ds = Dataset(channels=("time",) + ds.channels,
+                     data=np.column_stack([np.arange(ds.n_samples) * dt, ds.data]),
+                     metadata=ds.metadata)
+    return ds

@@ -6,8 +6,9 @@ these declarations:
 
 ``baseline``
     where the monitoring model comes from: ``{scenario: nominal.yaml}`` (identified on that
-    scenario's data), ``{model: model.json}``, or absent: this scenario with ``faults: []`` and
-    the same seed (the paper's NoFault twin, §VI-VII).
+    scenario's data), ``{model: model.json}``, ``{data: recording.mf4}`` (identified on a
+    recording, which is also the fault-free data the thresholds calibrate on), or absent: this
+    scenario with ``faults: []`` and the same seed (the paper's NoFault twin, §VI-VII).
 ``identify``
     the identification options, named and defaulted as on ``enginebench identify``.
 ``monitor``
@@ -52,17 +53,32 @@ def _exactly_one(section: str, values: dict, names: tuple[str, ...]) -> str | No
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Baseline:
-    """Where the monitoring model comes from (exactly one of the two, or the NoFault twin)."""
+    """Where the monitoring model comes from (exactly one of the three, or the NoFault twin).
+
+    ``data``: a recording (any file ``enginebench identify`` reads: enginebench's own, plain
+    text, Parquet, MDF4 / MDF3), read with ``rename`` / ``time_column`` / ``sample_time`` as
+    on the command line; the model is identified on it with the ``identify`` options and it is
+    the fault-free data the threshold rule calibrates on.
+    """
 
     scenario: str | None = None
     model: str | None = None
+    data: str | None = None
+    rename: dict | None = None
+    time_column: str | None = None
+    sample_time: float | None = None
 
     def __post_init__(self) -> None:
-        _exactly_one("baseline", {"scenario": self.scenario, "model": self.model},
-                     ("scenario", "model"))
-        if self.scenario is None and self.model is None:
-            raise FieldCheckError("scenario", "give scenario: FILE or model: FILE (or leave "
-                                              "baseline out for the NoFault twin)")
+        _exactly_one("baseline", {"scenario": self.scenario, "model": self.model,
+                                  "data": self.data}, ("scenario", "model", "data"))
+        if self.scenario is None and self.model is None and self.data is None:
+            raise FieldCheckError("scenario", "give scenario: FILE, model: FILE or data: FILE "
+                                              "(or leave baseline out for the NoFault twin)")
+        if self.data is None:
+            for key in ("rename", "time_column", "sample_time"):
+                if getattr(self, key) is not None:
+                    raise FieldCheckError(key, f"'{key}' is how 'data' is read; it needs "
+                                               "data: FILE")
 
 
 BASELINE_SECTION = Section(
@@ -75,6 +91,20 @@ BASELINE_SECTION = Section(
         Field(name="model", type="str", default=None,
               description="a model file written by `enginebench identify` (NoFault data for the "
                           "threshold rule then come from the twin)"),
+        Field(name="data", type="str", default=None,
+              description="a fault-free recording (CSV, text, Parquet, MDF4/MDF3, as "
+                          "`enginebench identify` reads it): the model is identified on it and "
+                          "the threshold rule calibrates on it; its sample time must be the "
+                          "scenario's"),
+        Field(name="rename", type="str_map", default=None,
+              description="{OLD: NEW} names of `data`'s channels, as `--rename OLD:NEW` (MDF: "
+                          "OLD may be NAME@GROUP)"),
+        Field(name="time_column", type="str", default=None,
+              description="`data`'s time column, as `--time-column`"),
+        Field(name="sample_time", type="float", default=None, minimum=0.0,
+              exclusive_minimum=True,
+              description="as `--sample-time`: of a recording without a time column; the grid "
+                          "an MDF recording is resampled to"),
     ))
 
 

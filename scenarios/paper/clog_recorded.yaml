@@ -14,6 +14,9 @@
 # 500-sample start-up (the paper: 500 samples after the fault).  The delay is counted from the
 # onset t = 0 (inside the start-up), hence `samples: 510` = start-up + the theory's 10 rather than
 # a theory_factor (that would read 50).  Seeds 1-8: 500-505.
+#
+# Fig. 6: the monitor also computes the Huber-robust statistic (outliers in the per-sample gradient
+# down-weighted), which the report draws beside the plain one.
 extends: nofault_clog.yaml
 name: clog_recorded
 faults:
@@ -21,6 +24,7 @@ faults:
 injection: recorded
 monitor:
   threshold: {h0_max_factor: 3}
+  robust: true
 expect:
   alarm: true
   detect_within: {samples: 510}

@@ -231,6 +231,16 @@ def test_no_arguments_runs_the_embedded_default_suite(tmp_path: Path,
     data = next(run_dir.glob("data.*"))
     d = read_dataset(data)
     assert d.n_samples == 117_230 and (run_dir / "model.json").is_file()
+    # and its report: the index and the scenario's page with the paper's figures
+    report = tmp_path / "enginebench-out" / "report"
+    assert "report enginebench-out/report/index.html" in out
+    index = (report / "index.html").read_text(encoding="utf-8")
+    assert 'href="default.html"' in index and "PASS" in index
+    page = (report / "default.html").read_text(encoding="utf-8")
+    for figure in ("criterion", "statistic-nofault", "statistic-fault", "gradient-outliers",
+                   "isolation", "channels"):
+        assert f'data-figure="{figure}"' in page, figure
+    assert json.loads((report / "report.json").read_text())["summary"]["passed"]
 
 
 def test_no_arguments_in_a_directory_that_refuses_files(monkeypatch: pytest.MonkeyPatch,

@@ -31,6 +31,7 @@ from bench.cmd_identify import ModelCommandError
 from bench.dataset import Dataset, read_dataset
 from bench.errors import OutputError
 from identification import Basis, DataError, InnovationsModel, fit_percent
+from cli_checks import assert_user_error as _assert_user_error
 
 R_Y = 0.04  # innovation variance of the test model
 
@@ -65,15 +66,6 @@ def files(tmp_path):
     model_path = _model().save(tmp_path / "m.json")
     return model_path, _data(tmp_path / "d.csv")
 
-
-def _assert_user_error(capsys, rc, *parts):
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert err.startswith("enginebench: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for part in parts:
-        assert part in err, err
-    return err
 
 
 def _main_no_warnings(argv):

@@ -20,6 +20,7 @@ from bench.cli import main
 from bench.dataset import Dataset, RecordingError, read_dataset, read_recording
 
 from .test_cli_predict_defects import _data, _model
+from cli_checks import assert_user_error as _assert_user_error
 
 DAISY = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "daisy"
 IDENTIFY = ["--output", "y", "--inputs", "u", "--basis", "linear", "--max-order", "4"]
@@ -49,13 +50,6 @@ def _identify(capsys, data: Path, model: Path, *extra: str) -> dict:
     assert rc == 0, err
     return _model_json(model)
 
-
-def _assert_user_error(capsys, rc, *parts):
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert err.startswith("enginebench: error: ") and err.count("\n") == 1, err
-    for part in parts:
-        assert part in err, err
 
 
 def test_own_format_reads_bit_identical(own, tmp_path):

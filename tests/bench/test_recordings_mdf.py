@@ -29,6 +29,7 @@ from bench.errors import OutputError  # noqa: E402
 from short_scenario import CONSTANT  # noqa: E402
 
 from .test_cli_predict_defects import _data, _model  # noqa: E402
+from cli_checks import assert_user_error as _assert_user_error
 
 IDENTIFY = ["--output", "y", "--inputs", "u", "--basis", "linear", "--max-order", "4"]
 
@@ -57,13 +58,6 @@ def _identify(capsys, data: Path, model: Path, *extra: str) -> dict:
     assert rc == 0, err
     return json.loads(model.read_text())
 
-
-def _assert_user_error(capsys, rc, *parts):
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert err.startswith("enginebench: error: ") and err.count("\n") == 1, err
-    for part in parts:
-        assert part in err, err
 
 
 def _assert_models_equal(a: dict, b: dict, *, tol: float = 1e-12) -> None:

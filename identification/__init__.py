@@ -12,7 +12,7 @@ This package knows nothing of FMUs, YAML or the CLI.
 
 from __future__ import annotations
 
-from ._basis import Basis, FunctionTerm, MonomialTerm, make_basis
+from ._basis import Basis, ExpressionTerm, FunctionTerm, MonomialTerm, make_basis, parse_term
 from ._errors import (
     DataError,
     IdentifiabilityWarning,
@@ -44,7 +44,9 @@ from ._order import (
 __all__ = [
     "one_step_innovations",
     "Basis",
+    "ExpressionTerm",
     "FunctionTerm",
+    "parse_term",
     "InnovationsModel",
     "fit_percent",
     "MODEL_FORMAT",

@@ -3,7 +3,9 @@
 Only the inputs are expanded (the paper keeps the AR terms linear in the
 outputs so that a stable AR polynomial gives a stable model).  A term is a
 power product of raw channels, ``TPS``, ``fpw^2``, ``TPS*rpm``, ``fpw^3`` …,
-or a user-given function with its derivatives.  Besides evaluation, a basis
+an expression over the channels (``maf/fpw``, ``log(maf)``:
+:mod:`identification._expression`, saved in model files), or a user-given
+function with its derivatives.  Besides evaluation, a basis
 carries the chain rule that the monitoring package needs: given the first and
 second derivatives of the raw channels with respect to fault parameters, it
 returns those of every term (Table II: ``(gamma fpw)^2`` has derivative
@@ -20,8 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._errors import IdentificationError
+from ._expression import ExpressionTerm, parse_expression
 
-__all__ = ["Basis", "MonomialTerm", "FunctionTerm", "BASIS_KINDS", "make_basis"]
+__all__ = ["Basis", "MonomialTerm", "FunctionTerm", "ExpressionTerm", "BASIS_KINDS", "make_basis",
+           "parse_term"]
 
 _TERM_FACTOR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.\[\]]*)\s*(?:\^\s*(\d+))?\s*$")
 
@@ -81,7 +85,7 @@ class FunctionTerm:
     hess: Callable[[np.ndarray], np.ndarray] = field(compare=False)
 
 
-Term = MonomialTerm | FunctionTerm
+Term = MonomialTerm | ExpressionTerm | FunctionTerm
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,7 +96,7 @@ class Basis:
     ----------
     channels : tuple of str
         The raw input channels, the column order of ``u`` everywhere.
-    terms : tuple of MonomialTerm or FunctionTerm
+    terms : tuple of MonomialTerm, ExpressionTerm or FunctionTerm
         The model inputs, in order.
 
     Examples
@@ -161,7 +165,8 @@ class Basis:
 
     @classmethod
     def from_names(cls, channels: Sequence[str], names: Sequence[str]) -> Basis:
-        """Parse term names such as ``"fpw"``, ``"fpw^2"``, ``"TPS*rpm"``.
+        """Parse term names such as ``"fpw"``, ``"fpw^2"``, ``"TPS*rpm"``, ``"maf/fpw"``,
+        ``"log(maf)"`` (:func:`parse_term`).
 
         Raises
         ------
@@ -169,7 +174,7 @@ class Basis:
             For a name that does not parse or uses an unknown channel.
         """
         ch = tuple(channels)
-        return cls(ch, tuple(parse_monomial(n, ch) for n in names))
+        return cls(ch, tuple(parse_term(n, ch) for n in names))
 
     def with_terms(self, terms: Sequence[Term]) -> Basis:
         """The same channels with another list of terms."""
@@ -190,7 +195,7 @@ class Basis:
 
     @property
     def serialisable(self) -> bool:
-        return all(isinstance(t, MonomialTerm) for t in self.terms)
+        return all(isinstance(t, (MonomialTerm, ExpressionTerm)) for t in self.terms)
 
     # ------------------------------------------------------------ evaluation
     def _check_u(self, u: np.ndarray) -> np.ndarray:
@@ -222,6 +227,10 @@ class Basis:
                 for c, p in t.powers:
                     v = v * u[:, col[c]] ** p
                 out[:, k] = v
+            elif isinstance(t, ExpressionTerm):
+                x = u[:, [col[c] for c in t.channels]]
+                out[:, k] = t.values(x)
+                _check_finite(t, out[:, k], x)
             else:
                 out[:, k] = np.asarray(t.func(u[:, [col[c] for c in t.channels]]), dtype=float)
         return out
@@ -283,6 +292,8 @@ class Basis:
         """Gradient (n, k) and Hessian (n, k, k) of one term w.r.t. its own channels."""
         if isinstance(t, FunctionTerm):
             return (np.asarray(t.grad(x), dtype=float), np.asarray(t.hess(x), dtype=float))
+        if isinstance(t, ExpressionTerm):
+            return t.grad_hess(x)
         n, k = x.shape
         pw = np.array([p for _, p in t.powers], dtype=int)
         g = np.empty((n, k))
@@ -300,20 +311,43 @@ class Basis:
 
     # --------------------------------------------------------- serialisation
     def to_dict(self) -> dict:
-        """JSON-ready description (monomial terms only)."""
+        """JSON-ready description: a monomial as ``[[channel, power], ...]``, an expression as
+        ``{"expr": text}`` (user functions cannot be saved)."""
         if not self.serialisable:
             bad = [t.name for t in self.terms if isinstance(t, FunctionTerm)]
             raise IdentificationError(
                 f"basis terms {bad} are user functions and cannot be saved to a model file")
         return {"channels": list(self.channels),
-                "terms": [[[c, p] for c, p in t.powers] for t in self.terms]}
+                "terms": [{"expr": t.name} if isinstance(t, ExpressionTerm)
+                          else [[c, p] for c, p in t.powers] for t in self.terms]}
 
     @classmethod
     def from_dict(cls, data: dict) -> Basis:
         """Inverse of :meth:`to_dict`."""
-        return cls(tuple(data["channels"]),
-                   tuple(MonomialTerm(tuple((str(c), int(p)) for c, p in t))
-                         for t in data["terms"]))
+        ch = tuple(data["channels"])
+        return cls(ch, tuple(parse_expression(str(t["expr"]), ch) if isinstance(t, dict)
+                             else MonomialTerm(tuple((str(c), int(p)) for c, p in t))
+                             for t in data["terms"]))
+
+
+def _check_finite(t: ExpressionTerm, v: np.ndarray, x: np.ndarray) -> None:
+    """An expression term must be finite wherever it is evaluated (``log`` of a non-positive
+    value, a division by zero): the first sample where it is not, with its channels' values."""
+    bad = ~np.isfinite(v)
+    if bad.any() and np.isfinite(x).all():
+        i = int(np.argmax(bad))
+        values = ", ".join(f"{c} = {x[i, j]:.6g}" for j, c in enumerate(t.channels))
+        raise IdentificationError(f"basis term '{t.name}' is not finite at sample {i} "
+                                  f"({values})")
+
+
+def parse_term(name: str, channels: Sequence[str]) -> MonomialTerm | ExpressionTerm:
+    """A term from its text: a monomial (``fpw``, ``fpw^2``, ``TPS*rpm``) where it is one,
+    else an expression (``maf/fpw``, ``log(maf)``; :func:`parse_expression`)."""
+    ch = tuple(channels)
+    if all(_TERM_FACTOR.match(f) for f in name.split("*")):
+        return parse_monomial(name, ch)
+    return parse_expression(name, ch)
 
 
 def parse_monomial(name: str, channels: Sequence[str]) -> MonomialTerm:

@@ -486,6 +486,14 @@ def read_recording(path: str | Path, *, time_column: str | None = None,
     else:
         ds = read_dataset(p) if _is_own_format(p, suffix) else None
     if ds is not None:
+        own = ds.metadata.get("sample_time")
+        if sample_time is not None and not (own is not None and
+                                            math.isclose(float(own), sample_time, rel_tol=1e-9)):
+            raise RecordingError(
+                f"{p}: an enginebench dataset, sampled at "
+                f"{'an unrecorded sample time' if own is None else f'{float(own):g} s'}, is read "
+                f"as it is; --sample-time {sample_time:g} is for recordings without a time column "
+                "and for resampling MDF recordings from elsewhere")
         if renaming:
             ds = Dataset(channels=_renamed(ds.channels, renaming, p), data=ds.data,
                          metadata={**ds.metadata, "rename": renaming})

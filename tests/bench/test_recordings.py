@@ -216,3 +216,20 @@ def test_daisy_dryer_identifies_from_the_cli(tmp_path, capsys):
     fig = json.loads(captured.out)
     assert fig["fit_percent"]["y1"] > 50  # a real dryer, one-step ahead
     assert _model_json(model)["sample_time"] == 10.0
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mf4"])
+def test_sample_time_given_for_an_own_dataset_must_be_its_own(tmp_path: Path, suffix: str) -> None:
+    """enginebench's own files are read as they are: a --sample-time that differs from the
+    recorded one is an error (it was ignored silently), the same one is accepted."""
+
+    if suffix == ".mf4":
+        pytest.importorskip("asammdf")
+    t = np.arange(50) * 0.01
+    ds = Dataset(channels=("time", "u", "y"), data=np.column_stack([t, np.sin(t), np.cos(t)]),
+                 metadata={"sample_time": 0.01})
+    path = ds.write(tmp_path / f"own{suffix}")
+    with pytest.raises(RecordingError, match=r"sampled at 0\.01 s, is read as it is; "
+                       r"--sample-time 0\.02"):
+        read_recording(path, sample_time=0.02)
+    assert read_recording(path, sample_time=0.01).identical(ds)

@@ -32,8 +32,8 @@ def test_from_names_parses_and_canonicalises():
 
 @pytest.mark.parametrize("name, fragment", [
     ("c", "unknown channel 'c'"),
-    ("a^x", "does not parse"),
-    ("a**2", "does not parse"),
+    ("a^x", "'a\\^x': an exponent must be a number"),
+    ("a**2", r"'a\*\*2': unexpected '\*'"),
 ])
 def test_from_names_rejects_bad_names(name, fragment):
     with pytest.raises(IdentificationError, match=fragment):

@@ -18,7 +18,8 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from . import __version__, cmd_identify, cmd_monitor, cmd_predict, cmd_run, cmd_simulate, cmd_theory
+from . import (__version__, cmd_export, cmd_identify, cmd_monitor, cmd_predict, cmd_run,
+               cmd_simulate, cmd_theory, cmd_validate)
 from ._cmdutil import positive_int
 from .errors import BenchError, FmuBuildError
 from .threads import DEFAULT_THREADS, THREADS_ENV, thread_count, thread_limit
@@ -29,7 +30,7 @@ PROG = "enginebench"
 
 #: Subcommand modules, in the order of ``enginebench --help``.
 COMMANDS: tuple[ModuleType, ...] = (cmd_run, cmd_simulate, cmd_identify, cmd_predict, cmd_monitor,
-                                     cmd_theory)
+                                     cmd_theory, cmd_validate, cmd_export)
 
 
 _THREADS_HELP = (f"BLAS threads of the command (default ${THREADS_ENV}, else {DEFAULT_THREADS}: "

@@ -88,6 +88,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--refine", default="auto", choices=["auto", "pem", "none"],
                    help="prediction-error refinement of the CVA model (one output): 'auto' when "
                    "an input is fed back from the output without excitation, 'pem' always")
+    p.add_argument("--focus", default="prediction", choices=["prediction", "simulation"],
+                   help="what G is fitted for: the one-step predictor (default; what the monitor "
+                   "scores) or the simulation, by least squares on the simulation error given "
+                   "CVA's Phi and H, the order by the simulation error's AIC")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     add_recording_options(p)
     p.set_defaults(run=run)
@@ -163,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
             res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
-                           sample_time=sample_time_of(ds), refine=args.refine, **budget)
+                           sample_time=sample_time_of(ds), refine=args.refine,
+                           focus=args.focus, **budget)
         # one-step-ahead fit on the identification data, as `enginebench predict` scores it
         y = np.column_stack([data[c] for c in outputs])
         u = np.column_stack([ds.column(c) for c in res.model.input_channels])

@@ -219,6 +219,12 @@ def run(args: argparse.Namespace) -> int:
         model = InnovationsModel.load(args.model)
     except (MonitoringError, IdentificationError) as exc:
         raise MonitorCommandError(str(exc)) from None
+    if model.info.get("focus") == "simulation":
+        # the score statistic runs on the one-step predictor; this model's G was fitted for
+        # simulation (K kept from CVA, R re-estimated), so say which model the monitor has
+        print(f"enginebench: note: {args.model} was identified with --focus simulation (G fitted "
+              "to the simulation error); the monitor scores its one-step predictor, which a "
+              "--focus prediction model fits best", file=sys.stderr)
     options = _Options(faults=faults, alpha=args.alpha, information=args.information,
                        window=args.window, glr_window=args.glr_window,
                        glr_min_window=args.glr_min_window, robust=args.robust,

@@ -109,6 +109,11 @@ class Bench:
     ----------
     engine_fmu, ecu_fmu : str or Path
         The two ``.fmu`` files (``fmus.ensure_fmu('engine')``, ``fmus.ensure_fmu('ecu')``).
+    engine_map : mapping of str to str, optional
+        ``{interface name: the engine FMU's variable name}`` for an engine FMU of one's own whose
+        names differ from fmus/INTERFACE.md (a scenario's ``plant: {fmu: PATH, map: {...}}``;
+        :func:`bench.validate.check_engine_fmu` checks it first).  Names not in it are the
+        interface's.
 
     Examples
     --------
@@ -117,8 +122,10 @@ class Bench:
     ...     faulty = bench.run(other_scenario)
     """
 
-    def __init__(self, engine_fmu: str | Path, ecu_fmu: str | Path) -> None:
+    def __init__(self, engine_fmu: str | Path, ecu_fmu: str | Path, *,
+                 engine_map: dict[str, str] | None = None) -> None:
         self._paths = (Path(engine_fmu), Path(ecu_fmu))
+        self._map = dict(engine_map or {})
         self._engine: Slave | None = None
         self._ecu: Slave | None = None
         self._sha: dict[str, str] = {}
@@ -148,7 +155,8 @@ class Bench:
                 engine.__exit__(exc_type, exc, tb)
 
     def run(self, scenario: Scenario, *, progress: bool = False,
-            extra_channels: tuple[str, ...] = (), command: str | None = None) -> Dataset:
+            extra_channels: tuple[str, ...] = (), command: str | None = None,
+            noise_seed: int | None = None) -> Dataset:
         """Simulate ``scenario`` and return its dataset.
 
         Parameters
@@ -162,6 +170,10 @@ class Bench:
             ``trim_total``, ``map_true``).
         command : str, optional
             Creation command for the metadata (default: ``sys.argv``).
+        noise_seed : int, optional
+            The engine FMU's sensor-noise ``seed`` instead of the one derived from the scenario
+            seed; the excitation (every other stream) stays the scenario's.  The Monte Carlo of
+            ``enginebench validate`` varies only this (:func:`bench.validate.replication_noise_seed`).
 
         Returns
         -------
@@ -192,6 +204,10 @@ class Bench:
         extra_ecu = tuple(c for c in extra if c not in extra_engine)
         lay = _Layout(_ECU_OUT + extra_ecu, _ENGINE_OUT + extra_engine)
         seeds = derive_seeds(scenario.seed)
+        if noise_seed is None:
+            noise_seed = seeds.noise_seed
+        elif isinstance(noise_seed, bool) or not 0 <= int(noise_seed) < 2 ** 31:
+            raise BenchError(f"noise_seed must be a non-negative int32; got {noise_seed!r}")
         exc = make_excitation(scenario.profile, samples=scenario.samples,
                               sample_time=scenario.sample_time, seeds=seeds)
         in_loop = scenario.faults if scenario.injection == "in_loop" else ()
@@ -206,7 +222,7 @@ class Bench:
 
         stop = (n - 1) * h
         engine_params = {**scenario.engine.parameters(), **engine_fault_parameters(in_loop),
-                         "seed": seeds.noise_seed, "noise_enable": scenario.noise,
+                         "seed": int(noise_seed), "noise_enable": scenario.noise,
                          "rpm_start": float(buf[0, col["A:rpm_setpoint"]]),
                          # the FMU initialises its manifold at steady state for these inputs
                          **{name: float(buf[0, col[f"A:{name}"]])
@@ -216,7 +232,11 @@ class Bench:
             ecu_params["task_period"] = h
         row = buf.strides[0]
         base = buf.ctypes.data
-        e_in, e_out = engine.vr_array(_ENGINE_IN), engine.vr_array(lay.engine_out)
+        if self._map:  # an engine FMU of one's own with other names
+            engine_params = {self._map.get(k, k): v for k, v in engine_params.items()}
+        e_name = self._map.get
+        e_in = engine.vr_array(tuple(e_name(c, c) for c in _ENGINE_IN))
+        e_out = engine.vr_array(tuple(e_name(c, c) for c in lay.engine_out))
         c_in, c_out = ecu.vr_array(_ECU_IN), ecu.vr_array(lay.ecu_out)
         afr_col = col["B:afr"]
 
@@ -270,7 +290,7 @@ class Bench:
             data = apply_recorded(scenario.faults, names, data)
         meta = {"scenario_name": scenario.name, "scenario_text": scenario.text,
                 "scenario_source": scenario.source, "seed": scenario.seed,
-                "noise_seed": seeds.noise_seed, "sample_time": h, "samples": n,
+                "noise_seed": int(noise_seed), "sample_time": h, "samples": n,
                 "injection": scenario.injection, "fmu_sha256": dict(self._sha),
                 "engine_parameters": {k: v for k, v in engine_params.items()
                                       if k not in ("TPS", "rpm_setpoint", "VIgnition")},

@@ -232,7 +232,11 @@ def cva(y: np.ndarray, w: np.ndarray, *, past_lag: int | None = None,
         moments = LaggedMoments(np.hstack([y, w]), 0)
     arx_curve: tuple[tuple[int, float], ...] = ()
     if past_lag is None:
-        max_past_lag = int(min(max_past_lag, max(1, (n // 10) // max(c, 1))))
+        # the window needs n_s >= 10 L c samples, n_s = n - L - max(L, f_min) + 1 with the
+        # future at least f_min = ceil(max_order / p): cap L so that the ARX choice fits
+        f_min = math.ceil(max_order / p)
+        cap = min((n + 1) // (10 * c + 2), (n - f_min + 1) // (10 * c + 1))
+        max_past_lag = int(min(max_past_lag, max(1, (n // 10) // max(c, 1)), max(1, cap)))
         past_lag, arx_curve = select_past_lag(moments, p, max_lag=max_past_lag,
                                               feedthrough=fa, criterion=lag_criterion)
     big_l = int(past_lag)

@@ -11,8 +11,10 @@ between the past and the corrected future (§III) -> state order by the
 criterion on the model's own innovations (Fig. 1) -> for one output,
 optionally (``refine``; automatically when an input is fed back from the
 output without excitation) a prediction-error refinement over the orders
-(:mod:`identification._refine`) -> an :class:`InnovationsModel` whose delay
-blocks put the removed delays back.
+(:mod:`identification._refine`) -> for ``focus="simulation"``, the order by
+the simulation error's AIC and ``G`` re-estimated on the simulation error
+(:mod:`identification._output_error`), with and without direct terms -> an
+:class:`InnovationsModel` whose delay blocks put the removed delays back.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from ._data import read_channels
 from ._order import select_order
 from ._pipeline import (advance_terms, build_model, canonical_variates, choose_delays,
                         choose_estimate, detect_fed_back_inputs, expand_basis, refine_estimate,
-                        select_terms, wants_refinement)
+                        refit_for_simulation, select_terms, wants_refinement)
 from ._results import IdentificationResult
 from ._settings import IdentifySettings
 
@@ -45,7 +47,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
              max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 60,
              correction: str = "predictor",
              selection_budget: int | None = SELECTION_BUDGET,
-             refine: str = "auto") -> IdentificationResult:
+             refine: str = "auto", focus: str = "prediction") -> IdentificationResult:
     """Identify an innovations model with delay blocks from input-output data (§II-III).
 
     Parameters
@@ -85,7 +87,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     sample_time : float
         Seconds per sample (stored in the model).
     max_delay : int, optional
-        Largest delay tested (default 20 samples); the test regression has
+        Largest delay tested (default 20 samples, lowered on short records until the
+        test regression has at least two rows per coefficient); the test regression has
         ``narx_lags`` AR lags and input lags ``1 .. max_delay + narx_lags // 2``.
     narx_lags : int
         AR and input lags of the NARX used by the delay tests and the term
@@ -121,6 +124,26 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         recovered when the delay exceeds the order plus one; otherwise an
         :class:`IdentifiabilityWarning` says it is not identifiable and the
         CVA estimate is kept.  ``"none"``: CVA only.
+    focus : {"prediction", "simulation"}
+        What the deterministic part is fitted for.  ``"prediction"``: ``G`` (and
+        the feed-through columns of ``A``) from the CVA state regression, which
+        serves the one-step predictor (and the score statistic).
+        ``"simulation"``: given CVA's ``Phi`` and ``H`` at the chosen order, ``G``,
+        the feed-through columns of ``A`` and the initial state are re-estimated
+        by least squares on the simulation error, each output weighted by
+        ``1 / std`` (:mod:`identification._output_error`; SLICOT IB01BD, MATLAB
+        ``n4sidOptions('Focus','simulation')``); ``K`` is kept and ``R`` is
+        recomputed from the model's own one-step innovations.  Not applied on
+        top of a prediction-error refinement (that fit already minimises the
+        one-step error of its own structure).  The order is the one of least
+        simulation-error AIC among the stable CVA orders, and with
+        ``delays="auto"`` two structures are identified -- delays tested from
+        lag 1 (no direct term) and from lag 0 (a direct term ``A`` where an
+        input acts within the sample, as n4sid's ``D``) -- and the one of least
+        in-sample simulation AIC, ``N ln det S + 2 (n (p + m) + p m_A)``, is
+        kept.  ``model.info["focus"]`` records the focus used.  The monitor
+        scores the one-step predictor: give it a ``"prediction"`` model (a
+        direct term under output feedback biases the predictor).
 
     Returns
     -------
@@ -151,32 +174,25 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         input_names=tuple(str(s) for s in input_names), criterion=criterion,
         max_order=max_order, past_lag=past_lag, alpha=alpha, sample_time=sample_time,
         max_delay=max_delay, narx_lags=narx_lags, max_past_lag=max_past_lag,
-        correction=correction, selection_budget=selection_budget, refine=refine)
+        correction=correction, selection_budget=selection_budget, refine=refine,
+        focus=focus)
     data = read_channels(y, u, settings.output_names, settings.input_names)
     timings: dict[str, float] = {}
     terms = expand_basis(data, basis)
     feedback = detect_fed_back_inputs(data, terms, settings)
     timings["basis"] = time.perf_counter() - t_start
-    t0 = time.perf_counter()
-    chan = choose_delays(delays, data, terms, feedback, settings)
-    timings["delays"] = time.perf_counter() - t0
-    advanced = advance_terms(terms, chan, data)
-    t0 = time.perf_counter()
-    selection = select_terms(terms, advanced, data, settings)
-    timings["selection"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = canonical_variates(advanced, selection, settings)
-    timings["cva"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    orders = select_order(res, advanced.y, selection.w, criterion=settings.criterion,
-                          max_order=settings.max_order)
-    timings["order"] = time.perf_counter() - t0
-    refined = None
-    if wants_refinement(feedback, settings):
-        t0 = time.perf_counter()
-        refined = refine_estimate(terms, selection, chan, feedback, res, orders, data, settings)
-        timings["refine"] = time.perf_counter() - t0
-    chosen = choose_estimate(orders, refined, chan, advanced)
+    if settings.focus == "simulation" and isinstance(delays, str) and delays == "auto":
+        # two structures: delays tested from lag 1 (no direct term, the predictor's) and
+        # from lag 0 (direct terms, as n4sid's D); the in-sample simulation AIC picks one
+        passes = [_structure_pass(delays, data, terms, feedback, settings, timings, first)
+                  for first in (1, 0)]
+        if passes[0][0].delays == passes[1][0].delays:
+            passes = passes[:1]
+        chan, advanced, selection, res, orders, chosen = min(
+            passes, key=lambda ps: ps[5].simulation_aic)
+    else:
+        chan, advanced, selection, res, orders, chosen = _structure_pass(
+            delays, data, terms, feedback, settings, timings, None)
     model = build_model(chosen, terms, selection, res, data, settings, delay_test=chan.test)
     timings["total"] = time.perf_counter() - t_start
     return IdentificationResult(
@@ -189,3 +205,41 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         past_lag_at_limit=(past_lag is None and len(res.arx_aic) > 1
                            and res.past_lag == res.arx_aic[-1][0]),
         refinement=chosen.refinement)
+
+
+def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,
+                    timings: dict[str, float], first_lag: int | None):
+    """Delays -> terms -> CVA -> order -> (refinement) -> (simulation refit) for one structure.
+
+    ``first_lag`` is the first lag of the delay tests (None: by the focus).  Returns
+    ``(channel delays, delay-free data, term selection, CVA, order selection, chosen)``;
+    ``timings`` gains the seconds of each step (summed over passes).
+    """
+    def tick(key: str, t0: float) -> None:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    chan = choose_delays(delays, data, terms, feedback, settings, first_lag=first_lag)
+    tick("delays", t0)
+    advanced = advance_terms(terms, chan, data)
+    t0 = time.perf_counter()
+    selection = select_terms(terms, advanced, data, settings)
+    tick("selection", t0)
+    t0 = time.perf_counter()
+    res = canonical_variates(advanced, selection, settings)
+    tick("cva", t0)
+    t0 = time.perf_counter()
+    orders = select_order(res, advanced.y, selection.w, criterion=settings.criterion,
+                          max_order=settings.max_order)
+    tick("order", t0)
+    refined = None
+    if wants_refinement(feedback, settings):
+        t0 = time.perf_counter()
+        refined = refine_estimate(terms, selection, chan, feedback, res, orders, data, settings)
+        tick("refine", t0)
+    chosen = choose_estimate(orders, refined, chan, advanced)
+    if settings.focus == "simulation" and chosen.refinement is None:
+        t0 = time.perf_counter()
+        chosen = refit_for_simulation(chosen, advanced, selection, res, orders)
+        tick("simulation_focus", t0)
+    return chan, advanced, selection, res, orders, chosen

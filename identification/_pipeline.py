@@ -34,11 +34,13 @@ from ._data import ChannelData
 from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays, remove_delays,
                       term_delays)
 from ._errors import DataError, IdentifiabilityWarning, IdentificationError, IdentificationWarning
+from ._filter import lti_states
 from ._feedback import FeedbackCheck, detect_feedback, warn_fed_back
 from ._linalg import dependent_terms
 from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
-from ._order import OrderSelection, StateSpaceEstimate
+from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
+from ._output_error import fit_output_error
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._settings import IdentifySettings
@@ -46,10 +48,10 @@ from ._settings import IdentifySettings
 __all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
            "advance_terms", "TermSelection", "select_terms", "canonical_variates",
            "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
-           "build_model"]
+           "refit_for_simulation", "build_model"]
 
 # Fewest samples left after removing the delays.
-_MIN_SAMPLES = 200
+_MIN_SAMPLES = 100
 
 
 # ------------------------------------------------------------------ 1. basis
@@ -148,13 +150,17 @@ class ChannelDelays:
 
 def choose_delays(delays: str | Sequence[int] | Mapping[str, int], data: ChannelData,
                   terms: Terms, feedback: FeedbackCheck,
-                  settings: IdentifySettings) -> ChannelDelays:
-    """The channel delays: ``"auto"`` by tests, ``"none"`` all 1, or given (sequence, mapping)."""
+                  settings: IdentifySettings, *, first_lag: int | None = None) -> ChannelDelays:
+    """The channel delays: ``"auto"`` by tests, ``"none"`` all 1, or given (sequence, mapping).
+
+    ``first_lag`` (0 or 1) is the first lag the tests of ``"auto"`` try; None: 1, or 0 for
+    ``focus="simulation"``.
+    """
     names = data.input_names
     nch = len(names)
     if isinstance(delays, str):
         if delays == "auto":
-            return _tested_delays(data, terms, feedback, settings)
+            return _tested_delays(data, terms, feedback, settings, first_lag)
         if delays != "none":
             raise IdentificationError(
                 f"delays must be 'auto', 'none' or a sequence of int; got {delays!r}")
@@ -176,7 +182,7 @@ def choose_delays(delays: str | Sequence[int] | Mapping[str, int], data: Channel
 
 
 def _tested_delays(data: ChannelData, terms: Terms, feedback: FeedbackCheck,
-                   settings: IdentifySettings) -> ChannelDelays:
+                   settings: IdentifySettings, first_lag: int | None = None) -> ChannelDelays:
     """Sequential LR tests on a NARX of the standardised channels, Bonferroni over the lags."""
     md = settings.delay_limit
     if md < 1:
@@ -191,14 +197,33 @@ def _tested_delays(data: ChannelData, terms: Terms, feedback: FeedbackCheck,
     # then, and for good without the refinement)
     tested = [j for j in tested if j not in set(feedback.channels)]
     nl = settings.narx_lags
+    # focus "simulation" tests lag 0 too (a direct term, as n4sid's D): the lag-1 start
+    # serves the one-step predictor under output feedback (no feed-through estimated)
+    first = (0 if settings.focus == "simulation" else 1) if first_lag is None else int(first_lag)
+    if settings.max_delay is None:
+        md = _supported_delay(md, data.y.shape[0], data.y.shape[1], len(tested), nl)
+    n_tests = max(md - first, 1)
     test = estimate_delays(terms.y, u_std[:, tested], na=nl,
-                           nb=md + nl // 2, alpha=settings.alpha / n_tests, max_delay=md,
-                           first_lag=1, names=[data.input_names[j] for j in tested],
+                           nb=md + nl // 2 + 1 - first, alpha=settings.alpha / n_tests,
+                           max_delay=md, first_lag=first, names=[data.input_names[j] for j in tested],
                            output_names=data.output_names)
     chan = [1] * len(data.input_names)
     for j, d in zip(tested, test.delays):
         chan[j] = int(d)
     return ChannelDelays(delays=tuple(chan), test=test)
+
+
+def _supported_delay(md: int, n: int, p: int, m: int, na: int) -> int:
+    """The default largest delay, lowered until the test regression has 2 samples per coefficient.
+
+    The regression of :func:`~._delays.estimate_delays` has ``k = na p + m (md + na // 2) + 1``
+    coefficients per output and ``n - md - na // 2`` rows; on short records (DaISy's
+    powerplant: 133 samples, 3 outputs, 5 inputs) the default 20 leaves fewer rows than
+    coefficients.  Only the default is lowered; a given ``max_delay`` is kept.
+    """
+    while md > 1 and n - md - na // 2 < 2 * (na * p + m * (md + na // 2) + 1):
+        md -= 1
+    return md
 
 
 def advance_terms(terms: Terms, delays: ChannelDelays, data: ChannelData) -> DelaysRemoved:
@@ -310,6 +335,12 @@ class ChosenEstimate:
     channel_delays : tuple of int
     n_samples : int
     refinement : PemRefinement or None
+    focus : {"prediction", "simulation"}
+        ``"simulation"`` once :func:`refit_for_simulation` replaced ``G`` and ``A``.
+    simulation_aic : float
+        ``N ln det S + 2 M_s`` of the refit's in-sample simulation error covariance ``S``
+        (simulated from a zero state, as the model runs), ``M_s = n (p + m) + p m_A``; inf
+        before the refit.
     """
 
     estimate: StateSpaceEstimate
@@ -318,6 +349,8 @@ class ChosenEstimate:
     channel_delays: tuple[int, ...]
     n_samples: int
     refinement: PemRefinement | None
+    focus: str = "prediction"
+    simulation_aic: float = float("inf")
 
     @property
     def order_at_limit(self) -> bool:
@@ -340,6 +373,82 @@ def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
     return ChosenEstimate(estimate=refined.estimate, order=sweep.order,
                           criterion_curve=sweep.curve(), channel_delays=refined.channel_delays,
                           n_samples=refined.n_samples, refinement=refined.refinement)
+
+
+def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
+                      selection: TermSelection) -> StateSpaceEstimate | None:
+    """The CVA estimate minimising the AIC of its simulation error over the stable orders.
+
+    ``AIC_s(n) = N ln det S_n + 2 n (p + m)`` with ``S_n`` the covariance of
+    ``y - y_s`` (the CVA estimate simulated from ``x(0) = 0``); None when no order is
+    stable.  The order that predicts best one step ahead often simulates badly (high
+    orders with poles on or outside the unit circle fit the noise); SIPPY's CVA picks
+    its order the same way.
+    """
+    y, w = advanced.y, selection.w
+    n_t, p = y.shape
+    m = w.shape[1]
+    best, best_val = None, np.inf
+    for est in orders.estimates:
+        if np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
+            continue
+        ys = lti_states(est.Phi, w @ est.G.T) @ est.H.T + w @ est.A.T
+        e = y - ys
+        sign, ld = np.linalg.slogdet(e.T @ e / n_t)
+        if sign <= 0:
+            continue
+        val = n_t * ld + 2.0 * est.order * (p + m)
+        if val < best_val:
+            best, best_val = est, val
+    return best
+
+
+def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
+                         selection: TermSelection, res: CvaResult,
+                         orders: OrderSelection | None = None) -> ChosenEstimate:
+    """``G`` and the feed-through ``A`` re-estimated on the simulation error (focus "simulation").
+
+    Given the chosen ``Phi`` and ``H``, :func:`~._output_error.fit_output_error` on the
+    delay-free data the CVA used; ``K`` kept (``Phi - K H`` is unchanged, so the predictor
+    stays stable) and ``R`` recomputed from the new model's one-step innovations after the
+    burn-in of the order selection (the past lag), as :func:`~._order.select_order` scores.
+    With ``orders``, the order is first re-chosen by the AIC of the simulation error over
+    the stable orders (``_simulation_order``; ``criterion_curve`` stays the one-step curve).
+    An unstable ``Phi`` has no simulation error to minimise: then an
+    :class:`IdentificationWarning` and ``chosen`` unchanged (``focus`` stays "prediction").
+    """
+    est = _simulation_order(orders, advanced, selection) if orders is not None else None
+    if est is not None and est.order != chosen.order:
+        curve = chosen.criterion_curve
+        chosen = ChosenEstimate(estimate=est, order=est.order, criterion_curve=curve,
+                                channel_delays=chosen.channel_delays,
+                                n_samples=chosen.n_samples, refinement=None)
+    est = chosen.estimate
+    if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
+        warnings.warn(
+            f"focus='simulation': the order-{est.order} estimate has an unstable Phi (its "
+            "simulation diverges), so G was not re-estimated on the simulation error; the "
+            "model keeps the prediction-focus estimate", IdentificationWarning, stacklevel=3)
+        return chosen
+    fit = fit_output_error(est.Phi, est.H, advanced.y, selection.w,
+                           feedthrough=selection.feedthrough)
+    new = StateSpaceEstimate(Phi=est.Phi, G=fit.G, H=est.H, A=fit.A, K=est.K, R=est.R,
+                             riccati=est.riccati)
+    nu = one_step_innovations(new, advanced.y, selection.w)[res.past_lag:]
+    r = nu.T @ nu / nu.shape[0]
+    new = StateSpaceEstimate(Phi=est.Phi, G=fit.G, H=est.H, A=fit.A, K=est.K,
+                             R=0.5 * (r + r.T), riccati=est.riccati)
+    # the criterion scores the simulation as the model will run it: from a zero state
+    n_t, p = advanced.y.shape
+    n, m = est.order, selection.w.shape[1]
+    w = selection.w
+    err = advanced.y - (lti_states(est.Phi, w @ fit.G.T) @ est.H.T + w @ fit.A.T)
+    sign, ld = np.linalg.slogdet(err.T @ err / n_t)
+    n_par = n * (p + m) + p * int(np.sum(selection.feedthrough))
+    aic = n_t * ld + 2.0 * n_par if sign > 0 else float("inf")
+    return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
+                          channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
+                          refinement=None, focus="simulation", simulation_aic=float(aic))
 
 
 def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, res: CvaResult,
@@ -366,6 +475,7 @@ def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, 
         "n_samples": chosen.n_samples,
         "riccati_gain": bool(est.riccati),
         "refined": chosen.refinement is not None,
+        "focus": chosen.focus,
     }
     if delay_test is not None:
         info["delay_alpha"] = float(delay_test.alpha)

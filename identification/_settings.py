@@ -9,12 +9,14 @@ import numpy as np
 from ._criteria import check_criterion
 from ._errors import IdentificationError
 
-__all__ = ["DEFAULT_MAX_DELAY", "REFINE_OPTIONS", "IdentifySettings"]
+__all__ = ["DEFAULT_MAX_DELAY", "FOCUS_OPTIONS", "REFINE_OPTIONS", "IdentifySettings"]
 
 #: Largest delay tested by default (samples).
 DEFAULT_MAX_DELAY = 20
 #: The values of ``refine``.
 REFINE_OPTIONS = ("auto", "pem", "none")
+#: The values of ``focus``.
+FOCUS_OPTIONS = ("prediction", "simulation")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -39,6 +41,7 @@ class IdentifySettings:
     selection_budget : int or None
     refine : {"auto", "pem", "none"}
         ``"pem"`` only with one output.
+    focus : {"prediction", "simulation"}
 
     Raises
     ------
@@ -59,6 +62,7 @@ class IdentifySettings:
     correction: str
     selection_budget: int | None
     refine: str
+    focus: str = "prediction"
 
     def __post_init__(self) -> None:
         if not self.output_names:
@@ -74,6 +78,9 @@ class IdentifySettings:
         if self.refine not in REFINE_OPTIONS:
             raise IdentificationError(
                 f"refine must be 'auto', 'pem' or 'none'; got {self.refine!r}")
+        if self.focus not in FOCUS_OPTIONS:
+            raise IdentificationError(
+                f"focus must be 'prediction' or 'simulation'; got {self.focus!r}")
         if self.refine == "pem" and len(self.output_names) > 1:
             raise IdentificationError("refine='pem' needs one output (the prediction-error fit "
                                       f"is for one output); got {len(self.output_names)}")

@@ -40,7 +40,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure as MplFigure
 
 __all__ = ["Figure", "decimate", "criterion_curves", "statistic_nofault", "statistic_fault",
-           "gradient_outliers", "isolation", "channels", "sweep_detection"]
+           "gradient_outliers", "isolation", "channels", "sweep_detection", "qq_plot",
+           "detection_times"]
 
 #: Points per drawn line at most (the envelope of :func:`decimate`): ~2 per pixel column.
 MAX_POINTS = 2000
@@ -1199,3 +1200,135 @@ def sweep_detection(sizes: Any, measured: Any, *, theory_least: Any = None,
     if lines:
         caption += "; lines: the theory of §IX, " + " and ".join(lines)
     return _render(fig, name, caption + ".")
+
+
+# --------------------------------------------------------------------------------------------
+# validation (the Monte Carlo of `enginebench validate`)
+
+
+def qq_plot(panels: Sequence[tuple[str, Any, Any]], *, name: str = "qq",
+            title: str | None = None) -> Figure:
+    """Quantile-quantile plots of a Monte Carlo against its theoretical distribution (§IX:
+    the score statistic's distribution under H0 and under a fault).
+
+    Parameters
+    ----------
+    panels : sequence of (label, observed, theoretical)
+        One panel each, side by side: ``observed`` (k,) the sorted values of the statistic over
+        the replications (e.g. ``W_U`` at a fixed N under H0), ``theoretical`` (k,) the
+        distribution's quantiles at the same plotting positions (chi-square(d) under H0, eq. 12;
+        noncentral chi-square(d, N delta_s) under the fault, eq. 19); ``label`` names both.
+    name : str, optional
+        Slug (default ``"qq"``).
+    title : str, optional
+        Replaces the default title.
+
+    Returns
+    -------
+    Figure
+        A point per replication and the line y = x: points on the line are the theory holding.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure as MplFigure
+
+    if not panels:
+        raise ValueError("panels must hold at least one (label, observed, theoretical)")
+    k = len(panels)
+    fig = MplFigure(figsize=(_WIDTH, 3.6), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, k, squeeze=False)[0]
+    fig.subplots_adjust(left=0.9 / _WIDTH, right=1 - 0.3 / _WIDTH, bottom=0.16, top=0.86,
+                        wspace=0.3)
+    parts = []
+    for ax, (label, obs, theo) in zip(axes, panels):
+        o = np.asarray(obs, dtype=float)
+        q = np.asarray(theo, dtype=float)
+        if o.shape != q.shape or o.ndim != 1:
+            raise ValueError(f"panel {label!r}: observed and theoretical must be 1-D of one "
+                             f"length; got {o.shape} and {q.shape}")
+        ok = np.isfinite(o) & np.isfinite(q)
+        ax.grid(True, **_GRID)
+        ax.set_axisbelow(True)
+        ax.plot(q[ok], o[ok], "o", markersize=3, color=_colour(0), label=f"{ok.sum()} runs")
+        if ok.any():
+            lo = float(min(q[ok].min(), o[ok].min()))
+            hi = float(max(q[ok].max(), o[ok].max()))
+            ax.plot([lo, hi], [lo, hi], "--", color=_THEORY, linewidth=1.2, label="y = x")
+        ax.set_xlabel("theoretical quantile [-]")
+        ax.set_ylabel("Monte Carlo quantile [-]")
+        ax.set_title(label, fontsize=10)
+        _legend(ax, "upper left")
+        parts.append(label)
+    fig.suptitle(title or "W_U at a fixed N against its distribution", fontsize=11)
+    caption = ("Quantile-quantile plots of the score statistic over the noise replications "
+               "against the chi-square theory (eq. 12 under H0; the noncentral chi-square of "
+               f"eq. 19 under the fault): {'; '.join(parts)}.")
+    return _render(fig, name, caption)
+
+
+def detection_times(samples: Any, *, least_n: float | None = None,
+                    mean_path_n: float | None = None, power: float | None = None,
+                    sample_time: float | None = None, name: str = "detection-times",
+                    title: str | None = None) -> Figure:
+    """The distribution of the first-passage detection time over the replications, against
+    the detection-time theory (§IX, eq. 20).
+
+    Parameters
+    ----------
+    samples : (k,) array_like
+        Samples after the onset at which each replication's ``W_U`` first crossed the
+        threshold; NaN for a replication that never did.
+    least_n : float, optional
+        The theory's least N at the power (eq. 20), a vertical line.
+    mean_path_n : float, optional
+        Where the mean path ``N delta_s`` meets the threshold, a vertical line.
+    power : float, optional
+        The power of ``least_n`` (drawn as a horizontal line on the empirical CDF).
+    sample_time : float, optional
+        [s]; a top axis in seconds when given.
+    name, title : str, optional
+
+    Returns
+    -------
+    Figure
+        The empirical CDF of the detection sample, with the theory's marks.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure as MplFigure
+
+    x = np.asarray(samples, dtype=float).ravel()
+    k = x.size
+    det = np.sort(x[np.isfinite(x)])
+    fig = MplFigure(figsize=(_WIDTH, 3.6), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    top = 0.78 if sample_time is not None and sample_time > 0 else 0.88
+    fig.subplots_adjust(left=0.9 / _WIDTH, right=1 - 0.3 / _WIDTH, bottom=0.15, top=top)
+    ax.grid(True, **_GRID)
+    ax.set_axisbelow(True)
+    if det.size:
+        ecdf = np.arange(1, det.size + 1) / max(k, 1)
+        ax.step(det, ecdf, where="post", color=_colour(0), linewidth=1.4,
+                label=f"detected {det.size} of {k}")
+    if least_n is not None and math.isfinite(least_n):
+        ax.axvline(least_n, color=_THEORY, linestyle=":", linewidth=1.4,
+                   label=f"least N (eq. 20) {_g(least_n)}")
+    if mean_path_n is not None and math.isfinite(mean_path_n):
+        ax.axvline(mean_path_n, color="0.2", linestyle="--", linewidth=1.0,
+                   label=f"mean path at threshold {_g(mean_path_n)}")
+    if power is not None and math.isfinite(power):
+        ax.axhline(power, color=_THRESHOLD, linestyle="--", linewidth=1.0,
+                   label=f"power {_g(power)}")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("detection [samples after the onset]")
+    ax.set_ylabel("fraction of runs detected [-]")
+    if sample_time is not None and sample_time > 0:
+        sec = ax.secondary_xaxis("top", functions=(lambda n: n * sample_time,
+                                                   lambda s: s / sample_time))
+        sec.set_xlabel("[s]", fontsize=8)
+    _legend(ax, "lower right")
+    fig.suptitle(title or "Detection times over the noise replications", fontsize=11)
+    caption = (f"Empirical distribution of the first-passage detection sample over {k} "
+               f"replications ({det.size} detected), against the theory's least N at the power "
+               "(eq. 20) and the mean path's crossing of the threshold (eq. 19).")
+    return _render(fig, name, caption)

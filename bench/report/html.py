@@ -15,7 +15,8 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-__all__ = ["fmt", "index_page", "run_page", "dumps", "STYLE", "INDEX_COLUMNS", "NUMBER_ROWS"]
+__all__ = ["fmt", "page", "figure_html", "index_page", "run_page", "dumps", "STYLE",
+           "INDEX_COLUMNS", "NUMBER_ROWS"]
 
 STYLE = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Helvetica,Arial,sans-serif;
@@ -73,13 +74,15 @@ def _cell(value: Any, key: str | None = None, *, num: bool | None = None) -> str
     return f"<td{cls}{attrs}>{_e(fmt(value))}</td>"
 
 
-def _page(title: str, body: str) -> str:
+def page(title: str, body: str) -> str:
+    """A whole self-contained HTML document: ``title``, the inline style sheet, ``body``."""
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{_e(title)}</title><style>{STYLE}</style></head>\n<body>\n{body}\n"
             "</body></html>\n")
 
 
-def _figure(fig: Mapping[str, str]) -> str:
+def figure_html(fig: Mapping[str, str]) -> str:
+    """A figure (name, caption, base64 PNG) as ``<figure>`` with its image inline."""
     return (f'<figure id="fig-{_e(fig["name"])}" data-figure="{_e(fig["name"])}">'
             f'<img alt="{_e(fig["caption"])}" src="data:image/png;base64,{fig["png"]}">'
             f"<figcaption>{_e(fig['caption'])}</figcaption></figure>")
@@ -115,7 +118,7 @@ def index_page(report: Mapping[str, Any]) -> str:
     for g in report["groups"]:
         members = ", ".join(f'<a href="{_e(p)}">{_e(n)}</a>' for n, p in g["members"])
         groups.append(f"<h3>{_e(g['title'])}</h3><p class=\"muted\">{members}</p>"
-                      + "".join(_figure(f) for f in g["figures"]))
+                      + "".join(figure_html(f) for f in g["figures"]))
     body = ["<h1>enginebench report</h1>",
             f'<p data-key="summary">{_e(s["text"])}</p>',
             f'<p class="muted">enginebench {_e(s["version"])}; command: <code>'
@@ -129,7 +132,7 @@ def index_page(report: Mapping[str, Any]) -> str:
             "probability 0.9 (eq. 20, noncentral chi-square with noncentrality N delta_s).</p>"]
     if groups:
         body.append("<h2>Across scenarios</h2>" + "".join(groups))
-    return _page("enginebench report", "\n".join(body))
+    return page("enginebench report", "\n".join(body))
 
 
 # ----------------------------------------------------------------------- run pages
@@ -246,10 +249,10 @@ def run_page(entry: Mapping[str, Any], content: Mapping[str, Any], command: str 
                 f"{_e(fmt(n['fault_descriptions']))}.</p><table id=\"numbers\">{rows}</table>")
     body.append("<h3>Fisher information per sample I_s (fault-free data)</h3>"
                 + _matrix(n["faults"], n["information_per_sample"], "information_per_sample"))
-    body.append("<h2>Figures</h2>" + "".join(_figure(f) for f in content["figures"]))
+    body.append("<h2>Figures</h2>" + "".join(figure_html(f) for f in content["figures"]))
     body.append(_identification(content.get("identification")))
     body.append(_reproducibility(content["reproducibility"], command))
-    return _page(f"{entry['name']} - enginebench", "\n".join(b for b in body if b))
+    return page(f"{entry['name']} - enginebench", "\n".join(b for b in body if b))
 
 
 def dumps(report: Mapping[str, Any]) -> str:

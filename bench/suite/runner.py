@@ -2,7 +2,8 @@
 
 Per run (:class:`Worker.execute`): the scenario's dataset (cached by its simulation fields), the
 baseline's model and fault-free data (the NoFault twin, another scenario, a model file, or a
-recording: ``baseline: {data: PATH}``), the
+recording: ``baseline: {data: PATH}``) and the scenario's data on its plant (``plant:``:
+the built-in engine, a user's engine FMU, or the baseline model as a surrogate), the
 measurements (:func:`bench.suite.measure.measure`, cached by the keys of everything they depend
 on) and the checks (:func:`bench.suite.checks.evaluate`, always re-evaluated).  Outputs go to
 ``out/<run_id>/``: ``summary.json``, ``model.json`` and the data and scores (``.parquet`` when
@@ -189,33 +190,47 @@ class Worker:
         self.cache_dir = Path(cache_dir)
         self._bench: Any = None
         self._cache: Cache | None = None
+        self._benches: dict[str, tuple[Any, Cache]] = {}
 
     # ---------------------------------------------------------- resources
-    def _open(self) -> tuple[Any, Cache]:
-        if self._bench is None:
+    def _open(self, plant: Any = None, source: str | Path | None = None) -> tuple[Any, Cache]:
+        """The open bench and the cache of ``plant`` (a scenario's ``plant:``; the built-in
+        engine for ``None``, ``engine`` and ``surrogate``), opened on first use and kept."""
+        from ..cosim import Bench
+
+        key, engine_map = _plant_key(plant, source)
+        if key not in self._benches:
             import fmus
 
-            from ..cosim import Bench
+            ecu = fmus.ensure_fmu("ecu")
+            if key == "engine":
+                engine = fmus.ensure_fmu("engine")
+            else:
+                from ..validate import check_engine_fmu
 
-            engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
-            bench = Bench(engine, ecu)
+                engine = Path(key)
+                check_engine_fmu(engine, engine_map)
+            bench = Bench(engine, ecu, engine_map=engine_map)
             bench.__enter__()
-            self._bench = bench
-            self._cache = Cache(self.cache_dir, {"engine": fmus.sha256_of(engine),
-                                                 "ecu": fmus.sha256_of(ecu)})
-        assert self._cache is not None
-        return self._bench, self._cache
+            cache = Cache(self.cache_dir, {"engine": fmus.sha256_of(engine),
+                                           "ecu": fmus.sha256_of(ecu),
+                                           **({"engine_map": engine_map} if engine_map else {})})
+            self._benches[key] = (bench, cache)
+        bench, cache = self._benches[key]
+        self._bench, self._cache = bench, cache
+        return bench, cache
 
     def close(self) -> None:
-        if self._bench is not None:
-            bench, self._bench = self._bench, None
+        benches, self._benches = self._benches, {}
+        self._bench = self._cache = None
+        for bench, _ in benches.values():
             bench.__exit__(None, None, None)
 
     # --------------------------------------------------------------- steps
     def _dataset(self, scenario: Any) -> _LazyData:
         """The scenario's dataset, read from the cache (or simulated) only when asked for: a
         warm run whose measurement and outputs are cached never reads its data."""
-        bench, cache = self._open()
+        bench, cache = self._open(scenario.sections.get("plant"), scenario.source)
         key = cache.dataset_key(scenario)
 
         def load() -> tuple[Dataset, bool]:
@@ -268,7 +283,12 @@ class Worker:
         model, nofault, keys, hits = self._baseline(run)
         check_fault_channels(run, tuple(model.output_names), tuple(model.input_channels),
                              what="the baseline model")
-        data = self._dataset(run.scenario)
+        plant = run.scenario.sections.get("plant")
+        if plant is not None and plant.kind == "surrogate":
+            nofault, data = _surrogate_data(run, model, nofault, keys["model"])
+            keys = {**keys, "nofault": nofault.key}
+        else:
+            data = self._dataset(run.scenario)
         mkey = digest({"what": "measurement", "data": data.key, **keys, "monitor": run.monitor,
                        "faults": run.scenario.faults, "version": __version__,
                        "format": MEASUREMENT_FORMAT})
@@ -345,6 +365,40 @@ class _LazyData:
         return self.present if self.loaded_hit is None else self.loaded_hit
 
 
+def _surrogate_data(run: Run, model: Any, engine_nofault: _LazyData,
+                    model_key: str) -> tuple[_LazyData, _LazyData]:
+    """``plant: surrogate``: the NoFault twin and the scenario simulated by the baseline model
+    from the inputs of the baseline's engine run, with the scenario's noise seed (not cached:
+    a simulation of the model takes a fraction of a second)."""
+    from ..seeds import derive_seeds
+    from ..validate import SurrogatePlant
+
+    seed = derive_seeds(run.scenario.seed).noise_seed
+    box: list[Any] = []
+
+    def plant() -> Any:
+        if not box:
+            box.append(SurrogatePlant(model, engine_nofault.get()))
+        return box[0]
+
+    def lazy(scenario: Any) -> _LazyData:
+        key = digest({"what": "surrogate", "model": model_key, "inputs": engine_nofault.key,
+                      "faults": scenario.faults, "injection": scenario.injection,
+                      "seed": seed, "version": __version__})
+        return _LazyData(key=key, present=False,
+                         load=lambda: (plant().run(scenario, noise_seed=seed), False))
+
+    return lazy(replace(run.scenario, faults=())), lazy(run.scenario)
+
+
+def _plant_key(plant: Any, source: str | Path | None) -> tuple[str, dict[str, str] | None]:
+    """``('engine', None)`` for the built-in engine, else the user FMU's path and its map."""
+    if plant is None or plant.kind != "fmu":
+        return "engine", None
+    base = Path(source).parent if source and not str(source).startswith("<") else Path(".")
+    return str((base / plant.fmu).resolve()), dict(plant.map or {}) or None
+
+
 def _identify(run: Run, data: Dataset) -> Any:
     """The baseline model: identification with the scenario's options (constant inputs out)."""
     import warnings
@@ -370,7 +424,8 @@ def _identify(run: Run, data: Dataset) -> Any:
                            input_names=inputs, basis=spec.basis, criterion=spec.criterion,
                            delays=spec.delays, max_order=spec.max_order,
                            past_lag=spec.past_lag, alpha=spec.alpha,
-                           sample_time=run.scenario.sample_time, refine=spec.refine, **budget)
+                           sample_time=run.scenario.sample_time, refine=spec.refine,
+                           focus=spec.focus, **budget)
     except IdentificationError as exc:
         raise run.error(f"identifying the baseline: {exc}", "identify") from None
     return res.model

@@ -19,6 +19,11 @@ these declarations:
     the checks that make the scenario pass or fail.
 ``tags``
     labels for selecting scenarios (``--tags ci``).
+``plant``
+    what is simulated: ``engine`` (the built-in engine + ECU FMUs, the default), ``surrogate``
+    (the baseline model itself, driven by the inputs of the baseline's engine run: the
+    linear-Gaussian theory holds exactly) or ``{kind: fmu, fmu: PATH, map: {...}}`` (an engine
+    FMU of one's own with the interface of fmus/INTERFACE.md, ``map`` renaming its variables).
 
 ``extends:`` and ``sweep:`` are structural and handled before validation (:mod:`bench.suite.load`).
 """
@@ -29,9 +34,9 @@ import math
 from dataclasses import dataclass
 
 from ..scenario import NAME_PATTERN, NAME_PATTERN_TEXT, SCENARIO_SCHEMA
-from ..schema import Field, FieldCheckError, Section
+from ..schema import Choice, Field, FieldCheckError, Section
 
-__all__ = ["Baseline", "IdentifySpec", "MonitorFaultSpec", "ThresholdRule", "MonitorSpec",
+__all__ = ["PlantSpec", "PLANT_CHOICE", "Baseline", "IdentifySpec", "MonitorFaultSpec", "ThresholdRule", "MonitorSpec",
            "DetectWithin", "ChannelMean", "Expectations", "SUITE_SCHEMA", "SUITE_SECTIONS",
            "DEFAULT_INPUTS", "STRUCTURAL_KEYS"]
 
@@ -122,6 +127,7 @@ class IdentifySpec:
     alpha: float = 0.01
     refine: str = "auto"
     selection_budget: int | None = None
+    focus: str = "prediction"
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -169,6 +175,10 @@ IDENTIFY_SECTION = Section(
               description="prediction-error refinement (one output)"),
         Field(name="selection_budget", type="int", default=None, minimum=1,
               description="most subset regressions of `basis: auto` (absent: the package's)"),
+        Field(name="focus", type="str", default="prediction",
+              choices=("prediction", "simulation"),
+              description="G fitted for the one-step predictor (the monitor's) or on the "
+                          "simulation error"),
     ))
 
 
@@ -422,6 +432,44 @@ EXPECT_SECTION = Section(
                           "[samples]"),
     ))
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlantSpec:
+    """What the bench simulates (``plant:``): ``engine``, ``surrogate`` or ``fmu``.
+
+    ``fmu`` is the engine FMU's path (relative to the scenario file), ``map`` renames its
+    variables: ``{interface name: the FMU's name}`` (fmus/INTERFACE.md's names).
+    """
+
+    kind: str = "engine"
+    fmu: str | None = None
+    map: dict | None = None
+
+
+def _plant(kind: str):  # a Choice option's factory
+    def make(**values: object) -> PlantSpec:
+        return PlantSpec(kind=kind, **values)  # type: ignore[arg-type]
+    return make
+
+
+PLANT_CHOICE = Choice(
+    name="plant", options={
+        "engine": Section(name="plant engine", factory=_plant("engine"), fields=(),
+                          description="The built-in engine and ECU FMUs."),
+        "surrogate": Section(
+            name="plant surrogate", factory=_plant("surrogate"), fields=(),
+            description="The baseline model simulated with Gaussian innovations of its "
+                        "covariance, driven by the inputs recorded in the baseline's engine run "
+                        "(the linear-Gaussian theory holds exactly)."),
+        "fmu": Section(
+            name="plant fmu", factory=_plant("fmu"), description="An engine FMU of one's own "
+            "(FMI 2.0 co-simulation) with the ECU FMU in the loop.",
+            fields=(Field(name="fmu", type="str", description="the engine FMU (.fmu), relative "
+                          "to the scenario file"),
+                    Field(name="map", type="str_map", default=None,
+                          description="{interface name: FMU variable name} for the variables "
+                                      "named otherwise than fmus/INTERFACE.md"))),
+    }, description="`engine` (the default), `surrogate` or `{kind: fmu, fmu: PATH, map: {...}}`.")
+
 #: The sections a scenario file may have beyond the simulation's.
 SUITE_SECTIONS: tuple[Field, ...] = (
     Field(name="baseline", type="mapping", schema=BASELINE_SECTION, default=None,
@@ -434,6 +482,9 @@ SUITE_SECTIONS: tuple[Field, ...] = (
           description="checks that make the scenario pass or fail"),
     Field(name="tags", type="str_list", default=(), pattern=NAME_PATTERN,
           pattern_text=NAME_PATTERN_TEXT, description="labels for `--tags` and `pytest -m`"),
+    Field(name="plant", type="mapping", schema=PLANT_CHOICE, default=PlantSpec(),
+          description="what is simulated: `engine`, `surrogate` (the baseline model) or an "
+                      "engine FMU of one's own"),
 )
 
 #: The whole scenario file: the simulation and the virtual test.

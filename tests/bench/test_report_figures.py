@@ -463,3 +463,30 @@ def test_public_surface_is_documented():
                 assert f"{p} :" in doc or f", {p}" in doc or f"{p}," in doc, (nm, p)
             if nm != "decimate":
                 assert any(s in doc for s in ("Fig. ", "§")), nm
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+
+
+def test_qq_plot_panels_and_bad_shapes():
+    import scipy.stats
+
+    rng = np.random.default_rng(2)
+    obs = np.sort(scipy.stats.chi2(1).rvs(100, random_state=rng))
+    q = scipy.stats.chi2(1).ppf((np.arange(1, 101) - 0.5) / 100)
+    fig = F.qq_plot([("H0: W_U vs chi2(1)", obs, q), ("fault", obs + 3, q + 3)])
+    _check(fig, "qq")
+    assert "H0: W_U vs chi2(1); fault" in fig.caption and "eq. 19" in fig.caption
+    with pytest.raises(ValueError, match="one length"):
+        F.qq_plot([("x", obs, q[:-1])])
+    with pytest.raises(ValueError, match="at least one"):
+        F.qq_plot([])
+
+
+def test_detection_times_with_misses_and_theory():
+    x = np.r_[np.arange(40.0), [np.nan] * 5]
+    fig = F.detection_times(x, least_n=30, mean_path_n=12.5, power=0.9, sample_time=H)
+    _check(fig, "detection-times")
+    assert "45 replications (40 detected)" in fig.caption
+    _check(F.detection_times([np.nan, np.nan]), "detection-times")  # nothing detected

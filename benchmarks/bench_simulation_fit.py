@@ -1,0 +1,201 @@
+"""Simulation and one-step fit on the shared DaISy plants against SLICOT n4sid and SIPPY CVA (#13).
+
+Run:  python benchmarks/bench_simulation_fit.py [--sets dryer2,steamgen] [--skip-peers]
+
+Each set of ``../shared/data/daisy`` (column layouts in its README): the first two thirds
+identify, the last third validates; fit % = 100 (1 - |y - yhat| / |y - mean y|) on the
+validation third (:func:`identification.fit_percent`), the simulation from a zero state
+(``predict --horizon inf``), the one-step prediction from a zero state.
+
+* enginebench: ``identify(basis="linear", delays="auto")`` with ``focus="prediction"`` and
+  ``focus="simulation"``: the simulation fit, the one-step fit, the order, identification
+  seconds;
+* SLICOT n4sid through Octave ``control`` (``n4sid(dat, 's', s, 'tol', -1)``: s = 20 block
+  rows, or n4sid's largest on a short record; the order at the largest gap of the singular
+  values, confirmed "yes"; given up after ``N4SID_TIMEOUT`` s), simulated with the
+  measured-input part ``(A, B, C, D)``;
+* SIPPY CVA (``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])``).
+
+The peers get the identification data less its means and are simulated from a zero state on
+the validation data less the same means (the centring enginebench does itself).  A peer that
+is not installed is skipped with a line saying so.  Writes the table to
+``benchmarks/bench_simulation_fit.out.txt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from identification import fit_percent, identify  # noqa: E402
+
+DAISY = ROOT.parent / "shared" / "data" / "daisy"
+OUT = Path(__file__).with_suffix(".out.txt")
+#: Seconds Octave's n4sid may take on one set.
+N4SID_TIMEOUT = 180
+
+#: name -> (input columns, output columns), from shared/data/README.md
+SETS = {
+    "dryer2": ([1, 2, 3], [4, 5, 6]),
+    "steamgen": ([1, 2, 3, 4], [5, 6, 7, 8]),
+    "glassfurnace": ([1, 2, 3], [4, 5, 6, 7, 8, 9]),
+    "CD_player_arm": ([0, 1], [2, 3]),
+    "powerplant": ([1, 2, 3, 4, 5], [6, 7, 8]),
+}
+
+
+def load(name: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(u, y, n_train)`` of a shared set; the first two thirds identify."""
+    data = np.loadtxt(DAISY / f"{name}.dat")
+    uc, yc = SETS[name]
+    return data[:, uc], data[:, yc], 2 * data.shape[0] // 3
+
+
+def enginebench_fit(name: str, focus: str) -> dict:
+    """Simulation and one-step fit of ``identify(..., focus=focus)`` on the validation third."""
+    u, y, nt = load(name)
+    ins = [f"u{i + 1}" for i in range(u.shape[1])]
+    outs = [f"y{i + 1}" for i in range(y.shape[1])]
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(y[:nt], u[:nt], output_names=outs, input_names=ins, basis="linear",
+                       delays="auto", focus=focus)
+    seconds = time.perf_counter() - t0
+    yv, uv = y[nt:], u[nt:]
+    return {"sim": fit_percent(yv, res.model.predict(yv, uv, horizon=math.inf)),
+            "one": fit_percent(yv, res.model.predict(yv, uv, horizon=1)),
+            "order": res.order, "seconds": seconds, "delays": list(res.delays.values())}
+
+
+def _simulate(a, b, c, d, u):
+    x = np.zeros(a.shape[0])
+    out = np.empty((u.shape[0], c.shape[0]))
+    for t in range(u.shape[0]):
+        out[t] = c @ x + d @ u[t]
+        x = a @ x + b @ u[t]
+    return out
+
+
+def _centred(name: str):
+    u, y, nt = load(name)
+    um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
+    return u[:nt] - um, y[:nt] - ym, u[nt:] - um, y[nt:] - ym
+
+
+def sippy_fit(name: str) -> dict:
+    from sippy_unipi.OLSims_methods import select_order_SIM
+
+    ui, yi, uv, yv = _centred(name)
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a, b, c, d, *_ = select_order_SIM(yi.T.copy(), ui.T.copy(), f=20, weights="CVA",
+                                          method="AIC", orders=[1, 19])
+    seconds = time.perf_counter() - t0
+    return {"sim": fit_percent(yv, _simulate(a, b, c, d, uv)), "order": a.shape[0],
+            "seconds": seconds}
+
+
+def n4sid_fit(name: str) -> dict:
+    ui, yi, uv, yv = _centred(name)
+    p, m = yi.shape[1], ui.shape[1]
+    # 20 block rows (SIPPY's f), fewer where the record is too short for them (n4sid's own
+    # default, (N + 1) / (2 (m + p + 1)), is the most it allows)
+    s = min(20, (yi.shape[0] + 1) // (2 * (m + p + 1)))
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        np.savetxt(t / "y.txt", yi)
+        np.savetxt(t / "u.txt", ui)
+        (t / "run.m").write_text(
+            "pkg load control\n"
+            "y = load('y.txt'); u = load('u.txt');\n"
+            f"sys = n4sid(iddata(y, u, 1), 's', {s}, 'tol', -1);\n"
+            "[a, b, c, d] = ssdata(sys);\n"
+            "save('-ascii', 'a.txt', 'a'); save('-ascii', 'b.txt', 'b');\n"
+            "save('-ascii', 'c.txt', 'c'); save('-ascii', 'd.txt', 'd');\n")
+        t0 = time.perf_counter()
+        # the order is confirmed interactively by SLICOT's IB01OY: answer "yes"
+        try:
+            subprocess.run(["octave", "--no-gui", "--quiet", "run.m"], input="yes\n", cwd=tmp,
+                           capture_output=True, text=True, timeout=N4SID_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise RuntimeError(f"n4sid did not finish in {N4SID_TIMEOUT} s") from None
+        seconds = time.perf_counter() - t0
+        if not (t / "a.txt").exists():
+            raise RuntimeError("n4sid gave no model")
+        a = np.atleast_2d(np.loadtxt(t / "a.txt"))
+        n = a.shape[0]
+        b = np.loadtxt(t / "b.txt").reshape(n, -1)[:, :m]
+        c = np.loadtxt(t / "c.txt").reshape(p, n)
+        d = np.loadtxt(t / "d.txt").reshape(p, -1)[:, :m]
+    return {"sim": fit_percent(yv, _simulate(a.reshape(n, n), b, c, d, uv)), "order": n,
+            "seconds": seconds}
+
+
+def _fmt(v) -> str:
+    # a diverging simulation (an unstable model) prints as its order of magnitude
+    return " / ".join(f"{x:.1f}" if abs(x) < 1e4 else f"{x:.1e}" for x in np.atleast_1d(v))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sets", default=",".join(SETS))
+    ap.add_argument("--skip-peers", action="store_true")
+    args = ap.parse_args()
+    if not DAISY.is_dir():
+        print("the shared DaISy data (../shared/data/daisy) are not present; nothing to do")
+        return 0
+    peers = []
+    if not args.skip_peers:
+        try:
+            import sippy_unipi  # noqa: F401
+            peers.append(("SIPPY CVA", sippy_fit))
+        except ImportError:
+            print("sippy_unipi is not installed (pip install 'enginebench[compare]'); "
+                  "SIPPY skipped")
+        if shutil.which("octave"):
+            peers.append(("SLICOT n4sid", n4sid_fit))
+        else:
+            print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
+    lines = ["set        focus       sim fit % per output (order, s)            one-step fit %"]
+    for name in args.sets.split(","):
+        for focus in ("prediction", "simulation"):
+            try:
+                r = enginebench_fit(name, focus)
+                lines.append(f"{name:<14} enginebench {focus:<10} sim {_fmt(r['sim'])} "
+                             f"(n = {r['order']}, delays {r['delays']}, {r['seconds']:.2f} s) | "
+                             f"one-step {_fmt(r['one'])}")
+            except Exception as exc:  # report and go on: the table says which set failed
+                lines.append(f"{name:<14} enginebench {focus:<10} FAILED: "
+                             f"{type(exc).__name__}: {exc}")
+            print(lines[-1], flush=True)
+        for label, fn in peers:
+            try:
+                r = fn(name)
+                lines.append(f"{name:<14} {label:<22} sim {_fmt(r['sim'])} "
+                             f"(n = {r['order']}, {r['seconds']:.2f} s)")
+            except Exception as exc:
+                lines.append(f"{name:<14} {label:<22} FAILED: {type(exc).__name__}: {exc}")
+            print(lines[-1], flush=True)
+    OUT.write_text("python benchmarks/bench_simulation_fit.py\n" + "\n".join(lines) + "\n")
+    print(f"wrote {OUT.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

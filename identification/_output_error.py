@@ -1,0 +1,201 @@
+"""The deterministic part re-estimated on the simulation error (focus "simulation").
+
+CVA (Larimore §III) gives the state basis, and with it ``Phi`` and ``H``; its ``G`` (and the
+feed-through columns of ``A``) come from a regression on the CVA states, which
+serves the one-step predictor.  Given ``Phi`` and ``H`` the noise-free simulation
+
+    y_s(t) = H Phi^t x0 + sum_{k<t} H Phi^(t-1-k) G w(k) + A_f w_f(t)
+
+is *linear* in ``(G, A_f, x0)``, so the parameters that minimise the simulation
+(output) error ``sum_t |W (y(t) - y_s(t))|^2`` are one least-squares problem
+(the approach of SLICOT's IB01BD and MATLAB's ``n4sidOptions('Focus',
+'simulation')``).  ``W = diag(1 / std(y_i))`` weights each output by its spread,
+so the criterion is the one the fit percentages measure, output by output.
+``x0`` is a nuisance parameter (the state at the first identification sample):
+estimated so that the start-up transient does not bias ``G``, never stored in the
+model.  This goes beyond the paper, whose model serves the one-step predictor of the
+score statistic (§V-VI); :func:`identification.identify` uses it for ``focus="simulation"``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from ._errors import IdentificationError
+from ._filter import lti_states
+
+__all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error"]
+
+# Largest condition number of Phi's eigenvector matrix for the modal route.
+_MAX_MODAL_CONDITION = 1e8
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OutputErrorFit:
+    """Least-squares ``(G, A_f, x0)`` on the simulation error given ``Phi``, ``H``; immutable.
+
+    Attributes
+    ----------
+    G : (n, m) ndarray
+    A : (p, m) ndarray
+        Zero outside the feed-through columns.
+    x0 : (n,) ndarray
+        Initial state of the identification data (zeros when not estimated).
+    weights : (p,) ndarray
+        The output weights ``1 / std(y_i)`` of the criterion.
+    error_covariance : (p, p) ndarray
+        ``(1/N) sum e(t) e(t)^T`` of the unweighted simulation error.
+    """
+
+    G: np.ndarray
+    A: np.ndarray
+    x0: np.ndarray
+    weights: np.ndarray
+    error_covariance: np.ndarray
+
+    def summary(self) -> str:
+        sd = np.sqrt(np.diag(self.error_covariance))
+        return (f"output-error fit: G {self.G.shape}, simulation error s.d. "
+                f"{np.array2string(sd, precision=4)}")
+
+
+def simulation_regressors(phi: np.ndarray, h: np.ndarray, w: np.ndarray, *,
+                          feedthrough: np.ndarray | None = None,
+                          initial_state: bool = True) -> np.ndarray:
+    """The regression matrix of the simulation in ``(vec G, A_f, x0)``.
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+    h : (p, n) ndarray
+    w : (N, m) ndarray
+        Model inputs.
+    feedthrough : (m,) bool ndarray, optional
+        Inputs with an estimated direct term (none by default).
+    initial_state : bool
+        Add the ``n`` columns of ``x0``.
+
+    Returns
+    -------
+    (N, p, n m + p m_f + n) ndarray
+        Column ``i + n j`` is ``H s_ij(t)``, the output of ``x(t+1) = Phi x(t)
+        + e_i w_j(t)`` from ``x(0) = 0`` (the coefficient of ``G[i, j]``); then
+        for each output ``r`` and feed-through input ``f`` (``r`` fastest) the
+        column ``e_r w_f(t)``; then column ``H Phi^t e_i`` for ``x0[i]``.
+        ``y_s = X @ theta`` with ``theta = [G.ravel('F'), A[:, f].ravel('F'), x0]``.
+    """
+    phi = np.asarray(phi, dtype=float)
+    h = np.asarray(h, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n, p = phi.shape[0], h.shape[0]
+    n_t, m = w.shape
+    fa = (np.zeros(m, bool) if feedthrough is None else np.asarray(feedthrough, bool))
+    fidx = np.flatnonzero(fa)
+    n_cols = n * m + p * fidx.size + (n if initial_state else 0)
+    x = np.empty((n_t, p, n_cols))
+    c = n * m
+    vals, vecs = np.linalg.eig(phi) if n else (np.zeros(0), np.zeros((0, 0)))
+    if n and np.linalg.cond(vecs) < _MAX_MODAL_CONDITION:
+        # Phi = V diag(lam) V^-1: H Phi^k e_i = sum_l (H V)_l lam_l^k (V^-1)_li, so every
+        # column of input j comes from the n one-pole filters 1 / (z - lam_l) of w_j
+        hv = h @ vecs
+        vinv = np.linalg.inv(vecs)
+        for j in range(m):
+            f = np.empty((n_t, n), dtype=complex)
+            for l_ in range(n):
+                f[:, l_] = scipy.signal.lfilter([0.0, 1.0], [1.0, -vals[l_]], w[:, j])
+            x[:, :, n * j: n * (j + 1)] = np.matmul(hv, f[:, :, None] * vinv[None]).real
+        if initial_state:
+            powers = vals[None, :] ** np.arange(n_t)[:, None]
+            x[:, :, n * m + p * fidx.size:] = np.matmul(hv, powers[:, :, None] * vinv[None]).real
+    else:
+        # the direct route (an ill-conditioned eigenbasis): one state filter per column
+        drive = np.zeros((n_t, n))
+        for j in range(m):
+            for i in range(n):
+                drive[:, i] = w[:, j]
+                x[:, :, i + n * j] = lti_states(phi, drive) @ h.T
+                drive[:, i] = 0.0
+        if initial_state:
+            zero = np.zeros((n_t, n))
+            for i in range(n):
+                x[:, :, n * m + p * fidx.size + i] = lti_states(phi, zero, np.eye(n)[i]) @ h.T
+    for f_ in fidx:
+        for r in range(p):
+            x[:, :, c] = 0.0
+            x[:, r, c] = w[:, f_]
+            c += 1
+    return x
+
+
+def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarray, *,
+                     feedthrough: np.ndarray | None = None,
+                     initial_state: bool = True) -> OutputErrorFit:
+    """``(G, A_f, x0)`` minimising the weighted simulation error given ``Phi`` and ``H``.
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+        Stable (spectral radius < 1), else the simulation regressors blow up.
+    h : (p, n) ndarray
+    y : (N, p) ndarray
+        Outputs, mean removed.
+    w : (N, m) ndarray
+        Model inputs.
+    feedthrough : (m,) bool ndarray, optional
+    initial_state : bool
+        Estimate ``x0`` (else ``x0 = 0``).
+
+    Returns
+    -------
+    OutputErrorFit
+
+    Raises
+    ------
+    IdentificationError
+        ``Phi`` not stable, or shapes that disagree.
+
+    Notes
+    -----
+    With ``X`` from :func:`simulation_regressors` and ``W = diag(1/std(y_i))``,
+
+        theta = argmin sum_t |W (y(t) - X(t) theta)|^2,
+
+    solved by least squares (``scipy.linalg.lstsq``, QR with column pivoting; a rank
+    deficient ``X`` gets a basic solution).  The cost is ``n m`` state filters of ``N`` samples.
+    """
+    phi = np.asarray(phi, dtype=float)
+    h = np.asarray(h, dtype=float)
+    y = np.asarray(y, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n, p = phi.shape[0], h.shape[0]
+    if y.ndim != 2 or y.shape[1] != p or w.ndim != 2 or w.shape[0] != y.shape[0]:
+        raise IdentificationError(
+            f"y must have shape (N, {p}) and w (N, m) with the same N; got {y.shape} and "
+            f"{w.shape}")
+    if n and np.max(np.abs(np.linalg.eigvals(phi))) >= 1.0:
+        raise IdentificationError("Phi is not stable: the simulation error is not defined "
+                                  "on long records")
+    m = w.shape[1]
+    fa = np.zeros(m, bool) if feedthrough is None else np.asarray(feedthrough, bool)
+    fidx = np.flatnonzero(fa)
+    sd = y.std(axis=0)
+    wt = 1.0 / np.where(sd > 0, sd, 1.0)
+    x = simulation_regressors(phi, h, w, feedthrough=fa, initial_state=initial_state)
+    xw = (x * wt[None, :, None]).reshape(-1, x.shape[2])
+    yw = (y * wt).reshape(-1)
+    # QR with column pivoting (LAPACK gelsy): the SVD route is 3-4x slower on these tall X
+    theta = scipy.linalg.lstsq(xw, yw, lapack_driver="gelsy", check_finite=False)[0]
+    g = theta[: n * m].reshape(m, n).T
+    a = np.zeros((p, m))
+    c = n * m
+    if fidx.size:
+        a[:, fidx] = theta[c: c + p * fidx.size].reshape(fidx.size, p).T
+    c += p * fidx.size
+    x0 = theta[c:] if initial_state else np.zeros(n)
+    err = y - x @ theta
+    return OutputErrorFit(G=g, A=a, x0=x0, weights=wt, error_covariance=err.T @ err / y.shape[0])

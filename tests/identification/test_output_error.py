@@ -1,0 +1,136 @@
+"""The least-squares re-estimate of G, A and x0 on the simulation error (focus "simulation").
+
+Oracles: the regression matrix against one built by brute force (each column simulated by
+an explicit loop ``x(t+1) = Phi x(t) + e_i w_j(t)``), the estimate against ``lstsq`` on that
+brute-force matrix, recovery of the true ``G``, ``A`` and ``x0`` on noise-free data of the
+3-state truth system of ``tests/support/systems.py``, and the ``focus`` option end to end.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from systems import inputs, linear_model, simulate_truth
+
+from identification import IdentificationError, fit_percent, identify
+from identification._output_error import fit_output_error, simulation_regressors
+
+
+def _brute_force_regressors(phi, h, w, feedthrough):
+    """Columns ``[G (i fastest), A_f (output fastest), x0]`` by explicit loops."""
+    n_t, m = w.shape
+    n, p = phi.shape[0], h.shape[0]
+    cols = []
+    for j in range(m):
+        for i in range(n):
+            out = np.zeros((n_t, p))
+            x = np.zeros(n)
+            for t in range(n_t):
+                out[t] = h @ x
+                x = phi @ x
+                x[i] += w[t, j]
+            cols.append(out)
+    for f in np.flatnonzero(feedthrough):
+        for r in range(p):
+            out = np.zeros((n_t, p))
+            out[:, r] = w[:, f]
+            cols.append(out)
+    for i in range(n):
+        out = np.zeros((n_t, p))
+        x = np.eye(n)[i]
+        for t in range(n_t):
+            out[t] = h @ x
+            x = phi @ x
+        cols.append(out)
+    return np.stack(cols, axis=2)
+
+
+def _random_system(rng, n, p):
+    phi = rng.standard_normal((n, n))
+    phi *= 0.9 / np.max(np.abs(np.linalg.eigvals(phi)))
+    return phi, rng.standard_normal((p, n))
+
+
+@pytest.mark.parametrize("n, p, m", [(3, 1, 2), (5, 2, 3)])
+def test_regressors_equal_brute_force(n, p, m):
+    rng = np.random.default_rng(n + p + m)
+    phi, h = _random_system(rng, n, p)
+    w = rng.standard_normal((300, m))
+    fa = np.zeros(m, bool)
+    fa[0] = True
+    x = simulation_regressors(phi, h, w, feedthrough=fa)
+    np.testing.assert_allclose(x, _brute_force_regressors(phi, h, w, fa), atol=1e-11)
+
+
+def test_estimate_is_the_least_squares_solution_of_the_explicit_regression():
+    rng = np.random.default_rng(7)
+    phi, h = _random_system(rng, 4, 2)
+    w = rng.standard_normal((400, 3))
+    y = rng.standard_normal((400, 2)) * np.array([1.0, 5.0])  # unequal scales: the weights
+    fa = np.array([False, True, False])
+    fit = fit_output_error(phi, h, y, w, feedthrough=fa)
+    xb = _brute_force_regressors(phi, h, w, fa)
+    wt = 1.0 / y.std(axis=0)
+    theta = np.linalg.lstsq((xb * wt[None, :, None]).reshape(-1, xb.shape[2]),
+                            (y * wt).reshape(-1), rcond=None)[0]
+    np.testing.assert_allclose(fit.G.ravel(order="F"), theta[:12], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fit.A[:, 1], theta[12:14], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fit.A[:, [0, 2]], 0.0)
+    np.testing.assert_allclose(fit.x0, theta[14:], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fit.weights, wt)
+
+
+def test_noise_free_data_give_back_the_true_g_a_and_x0():
+    truth = linear_model()
+    rng = np.random.default_rng(11)
+    u = inputs(600, rng)
+    w = truth.model_inputs(u)
+    x0 = np.array([0.5, -1.0, 0.3])
+    fa = np.any(truth.A != 0, axis=0)
+    # noise-free simulation from x0 of the deterministic part
+    from identification import lti_states
+    y = lti_states(truth.Phi, w @ truth.G.T, x0) @ truth.H.T + w @ truth.A.T
+    fit = fit_output_error(truth.Phi, truth.H, y, w, feedthrough=fa)
+    np.testing.assert_allclose(fit.G, truth.G, atol=1e-9)
+    np.testing.assert_allclose(fit.A, truth.A, atol=1e-9)
+    np.testing.assert_allclose(fit.x0, x0, atol=1e-9)
+    assert fit.error_covariance[0, 0] < 1e-18
+
+
+def test_unstable_phi_and_bad_shapes_raise():
+    w = np.ones((50, 1))
+    with pytest.raises(IdentificationError, match="not stable"):
+        fit_output_error(np.array([[1.01]]), np.array([[1.0]]), np.ones((50, 1)), w)
+    with pytest.raises(IdentificationError, match="y must have shape"):
+        fit_output_error(np.array([[0.5]]), np.array([[1.0]]), np.ones((40, 1)), w)
+
+
+def test_focus_simulation_on_the_truth_system_keeps_the_acceptance():
+    """Order, delays and Markov parameters of the truth system are not lost by the focus."""
+    case = simulate_truth(20_000, rng=5)
+    names = [f"u{j}" for j in range(case.u.shape[1])]
+    pred = identify(case.y, case.u, output_names=["y"], input_names=names)
+    sim = identify(case.y, case.u, output_names=["y"], input_names=names, focus="simulation")
+    assert sim.model.info["focus"] == "simulation"
+    assert pred.model.info["focus"] == "prediction"
+    assert sim.delays == pred.delays
+    assert sim.order == case.model.n_states
+    n_lags = 60
+    ht = case.model.impulse_response(n_lags)
+    err = np.linalg.norm(sim.model.impulse_response(n_lags) - ht) / np.linalg.norm(ht)
+    err_pred = np.linalg.norm(pred.model.impulse_response(n_lags) - ht) / np.linalg.norm(ht)
+    assert err < max(1.5 * err_pred, 0.05), (err, err_pred)
+    # held-out simulation fit no worse than the prediction focus's (to 0.5 points)
+    val = simulate_truth(5000, rng=6)
+    fs = fit_percent(val.y, sim.model.predict(val.y, val.u, horizon=math.inf))
+    fp = fit_percent(val.y, pred.model.predict(val.y, val.u, horizon=math.inf))
+    assert np.all(fs >= fp - 0.5), (fs, fp)
+
+
+def test_focus_is_checked():
+    rng = np.random.default_rng(0)
+    with pytest.raises(IdentificationError, match="focus must be"):
+        identify(rng.standard_normal((500, 1)), rng.standard_normal((500, 1)),
+                 output_names=["y"], input_names=["u"], focus="sim")

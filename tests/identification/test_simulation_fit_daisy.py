@@ -1,0 +1,103 @@
+"""Simulation fit on the shared DaISy plants against the better of SLICOT n4sid and SIPPY CVA (#13).
+
+Split and score as ``benchmarks/bench_simulation_fit.py``: the first two thirds identify
+(``identify(basis="linear", delays="auto", focus="simulation")``), the last third validates;
+fit % = 100 (1 - |y - yhat| / |y - mean y|) of the simulation from a zero state
+(``predict --horizon inf``).  The data live in ``../shared/data/daisy`` beside the checkout;
+a user's clone has no shared folder, so these tests skip when it is absent.
+
+Peer figures (PEERS): per output the better of the two simulation fits printed by
+``python benchmarks/bench_simulation_fit.py`` on 2026-12-16 (SIPPY sippy-unipi 1.0.1
+``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])``; SLICOT n4sid
+through GNU Octave 7.3.0, control 3.4.0, ``n4sid(dat, 's', min(20, default), 'tol', -1)``;
+both on the identification data less its means, simulated from a zero state), rounded to
+0.1 as printed.  steamgen: n4sid did not finish in 180 s there, so SIPPY's figure.  An
+output where enginebench falls short is an ``xfail`` (strict: it fails once the
+shortfall is gone, so the mark goes with it) with the measured figure in its reason.
+Each identification takes under 2 s (steamgen, the largest, about 1 s on the 2-core machine).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from identification import fit_percent, identify
+
+DAISY = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "daisy"
+
+pytestmark = pytest.mark.skipif(not DAISY.is_dir(), reason=f"real plant data not present ({DAISY})")
+
+#: name -> (input columns, output columns), from shared/data/README.md
+LAYOUT = {
+    "dryer2": ([1, 2, 3], [4, 5, 6]),
+    "steamgen": ([1, 2, 3, 4], [5, 6, 7, 8]),
+    "glassfurnace": ([1, 2, 3], [4, 5, 6, 7, 8, 9]),
+    "CD_player_arm": ([0, 1], [2, 3]),
+    "powerplant": ([1, 2, 3, 4, 5], [6, 7, 8]),
+}
+
+#: name -> per output (better peer's simulation fit %, which peer)
+PEERS = {
+    "dryer2": [(-90.9, "SIPPY n=4"), (-103.4, "SIPPY n=4"), (-60.9, "n4sid n=1")],
+    "steamgen": [(80.2, "SIPPY n=10"), (49.4, "SIPPY n=10"), (81.6, "SIPPY n=10"),
+                 (86.4, "SIPPY n=10")],
+    "glassfurnace": [(35.0, "n4sid n=2"), (36.0, "n4sid n=2"), (36.8, "n4sid n=2"),
+                     (55.1, "n4sid n=2"), (61.9, "SIPPY n=7"), (44.6, "SIPPY n=7")],
+    "CD_player_arm": [(63.0, "SIPPY n=5"), (77.2, "n4sid n=13")],
+    "powerplant": [(-25.5, "n4sid n=3"), (-169.1, "n4sid n=3"), (28.8, "SIPPY n=9")],
+}
+
+#: (name, output index) -> enginebench's measured figure where it falls short
+SHORT = {
+    ("dryer2", 2): -67.2,
+    ("steamgen", 0): 79.3,
+    ("steamgen", 1): 49.0,
+    ("glassfurnace", 1): 35.2,
+    ("CD_player_arm", 1): 63.5,
+    ("powerplant", 1): -222.9,
+}
+
+_cache: dict[str, tuple[np.ndarray, float]] = {}
+
+
+def _simulation_fit(name: str) -> tuple[np.ndarray, float]:
+    """Validation simulation fit per output and identification seconds (computed once)."""
+    if name not in _cache:
+        import time
+
+        data = np.loadtxt(DAISY / f"{name}.dat")
+        uc, yc = LAYOUT[name]
+        u, y = data[:, uc], data[:, yc]
+        nt = 2 * data.shape[0] // 3
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(len(yc))],
+                           input_names=[f"u{i + 1}" for i in range(len(uc))], basis="linear",
+                           delays="auto", focus="simulation")
+        seconds = time.perf_counter() - t0
+        assert res.model.info["focus"] == "simulation"
+        sim = fit_percent(y[nt:], res.model.predict(y[nt:], u[nt:], horizon=math.inf))
+        _cache[name] = (np.atleast_1d(sim), seconds)
+    return _cache[name]
+
+
+def _cases():
+    for name, peers in PEERS.items():
+        for i, (figure, who) in enumerate(peers):
+            marks = []
+            if (name, i) in SHORT:
+                marks.append(pytest.mark.xfail(
+                    strict=True, reason=f"enginebench {SHORT[name, i]} < {figure} ({who})"))
+            yield pytest.param(name, i, figure, marks=marks, id=f"{name}-y{i + 1}")
+
+
+@pytest.mark.parametrize("name, output, peer", list(_cases()))
+def test_simulation_fit_at_or_above_the_better_peer(name, output, peer):
+    sim, _ = _simulation_fit(name)
+    assert sim[output] >= peer, (name, output, sim)

@@ -22,7 +22,7 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -70,6 +70,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--basis", default="quadratic",
                    choices=["linear", "quadratic", "cubic", "cross", "auto"],
                    help="input basis (default quadratic, the paper's baseline)")
+    p.add_argument("--terms", default=None, metavar="TERM,TERM,...",
+                   help="extra basis terms over the inputs, added to --basis: expressions with "
+                   "+ - * / ^ numbers, log, exp, sqrt, e.g. 'maf/fpw,log(maf)'")
     p.add_argument("--criterion", default="aic", choices=["aic", "bic"],
                    help="information criterion for the state order, the past lag and the "
                    "--basis auto term selection (default aic)")
@@ -129,7 +132,8 @@ def _capped_note(res: IdentificationResult) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``identify`` with parsed ``args``."""
-    from identification import IdentificationError, IdentificationWarning, fit_percent, identify
+    from identification import (IdentificationError, IdentificationWarning, fit_percent, identify,
+                                make_basis)
 
     model_path = check_model_path(Path(args.model_path), ModelCommandError)
     outputs = split_names(args.outputs, "--output", ModelCommandError)
@@ -164,7 +168,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
-            res = identify(data, output_names=outputs, input_names=inputs, basis=args.basis,
+            basis: Any = args.basis
+            if args.terms:
+                basis = make_basis(args.basis, inputs,
+                                   extra_terms=[t.strip() for t in args.terms.split(",")])
+            res = identify(data, output_names=outputs, input_names=inputs, basis=basis,
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
                            sample_time=sample_time_of(ds), refine=args.refine,

@@ -373,15 +373,26 @@ def parse_monomial(name: str, channels: Sequence[str]) -> MonomialTerm:
 BASIS_KINDS = ("linear", "quadratic", "cubic", "cross", "auto")
 
 
-def make_basis(kind: str | Basis, channels: Sequence[str]) -> Basis:
-    """The candidate basis of a named kind.
+def make_basis(kind: str | Basis, channels: Sequence[str], *,
+               extra_terms: Sequence[str] = ()) -> Basis:
+    """The candidate basis of a named kind, with ``extra_terms`` appended.
 
     ``linear``: the channels; ``quadratic``: and their squares; ``cubic``: and
     their cubes; ``cross``: quadratic, cubic and the pairwise products (the
     paper's richest model of Fig. 1); ``auto``: the ``cross`` candidates, to
     be thinned by subset selection.  A given :class:`Basis` is returned as it
-    is, once its channels are checked to be ``channels``.
+    is, once its channels are checked to be ``channels``.  ``extra_terms`` are term texts
+    (:func:`parse_term`: ``maf/fpw``, ``log(maf)``, ``TPS*rpm``) added after the kind's terms;
+    not with ``auto``, whose selection is over the ``cross`` candidates.
     """
+    if extra_terms:
+        if kind == "auto":
+            raise IdentificationError("extra basis terms cannot be added to basis 'auto' (its "
+                                      "selection is over the cross candidates); give a named "
+                                      "basis, e.g. quadratic")
+        base = make_basis(kind, channels)
+        return Basis(base.channels, base.terms + tuple(parse_term(t, base.channels)
+                                                       for t in extra_terms))
     if isinstance(kind, Basis):
         if tuple(kind.channels) != tuple(channels):
             raise IdentificationError(

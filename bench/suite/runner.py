@@ -417,11 +417,19 @@ def _identify(run: Run, data: Dataset) -> Any:
         raise run.error("the baseline's data do not vary (a constant operating point?): "
                         "nothing to identify", "identify")
     budget = {} if spec.selection_budget is None else {"selection_budget": spec.selection_budget}
+    basis: Any = spec.basis
+    if spec.terms:
+        from identification import make_basis
+
+        try:
+            basis = make_basis(spec.basis, inputs, extra_terms=spec.terms)
+        except IdentificationError as exc:
+            raise run.error(str(exc), "identify.terms") from None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentificationWarning)
             res = identify({c: data.column(c) for c in outputs + inputs}, output_names=outputs,
-                           input_names=inputs, basis=spec.basis, criterion=spec.criterion,
+                           input_names=inputs, basis=basis, criterion=spec.criterion,
                            delays=spec.delays, max_order=spec.max_order,
                            past_lag=spec.past_lag, alpha=spec.alpha,
                            sample_time=run.scenario.sample_time, refine=spec.refine,

@@ -128,6 +128,7 @@ class IdentifySpec:
     refine: str = "auto"
     selection_budget: int | None = None
     focus: str = "prediction"
+    terms: tuple[str, ...] = ()
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -179,6 +180,9 @@ IDENTIFY_SECTION = Section(
               choices=("prediction", "simulation"),
               description="G fitted for the one-step predictor (the monitor's) or on the "
                           "simulation error"),
+        Field(name="terms", type="str_list", default=(),
+              description="extra basis terms over the inputs, e.g. `[maf/fpw, log(maf)]` "
+                          "(+ - * / ^ numbers, log, exp, sqrt)"),
     ))
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ._fmu import C_DIR, ExportError, FmuVariable, c_array, c_string, model_identifier, pack_fmu
-from ._fmu import variables_macro
+from ._fmu import glue_sources, variables_macro
 
 __all__ = ["build_model_fmu", "model_fmu_variables"]
 
@@ -257,8 +257,7 @@ def build_model_fmu(model, path: str | os.PathLike[str], *, identifier: str | No
         raise ExportError(f"identifier must be a C identifier; got {ident!r}")
     variables = model_fmu_variables(model)
     sources = {
-        "glue.c": (C_DIR / "glue.c").read_bytes(),
-        "glue.h": (C_DIR / "glue.h").read_bytes(),
+        **glue_sources(),
         "model.c": (C_DIR / "model.c").read_bytes(),
         "prng.h": _prng_h(),
         "config.h": _config_h(model, ident, variables).encode(),

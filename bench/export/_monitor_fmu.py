@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ._fmu import C_DIR, ExportError, FmuVariable, c_array, c_string, model_identifier, pack_fmu
-from ._fmu import variables_macro
+from ._fmu import glue_sources, variables_macro
 from ._model_fmu import _check_model
 
 __all__ = ["build_monitor_fmu", "monitor_fmu_variables"]
@@ -212,8 +212,7 @@ def build_monitor_fmu(model, faults: Sequence, path: str | os.PathLike[str], *,
 
     kernel = (Path(monitoring.__file__).resolve().parent / "_stream_kernel.c").read_bytes()
     sources = {
-        "glue.c": (C_DIR / "glue.c").read_bytes(),
-        "glue.h": (C_DIR / "glue.h").read_bytes(),
+        **glue_sources(),
         "monitor.c": (C_DIR / "monitor.c").read_bytes(),
         "stream_kernel.c": kernel,
         "config.h": config.encode(),

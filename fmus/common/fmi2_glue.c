@@ -47,6 +47,25 @@ void glue_free(const Instance *comp, void *p)
     if (p != NULL) comp->cb->freeMemory(p);
 }
 
+/* An FMU whose outputs depend directly on its inputs (the models exported by bench/export:
+ * A w(t)) defines GLUE_REFRESH_OUTPUTS in its fmu_guid.h and provides model_refresh(): every
+ * fmi2Get* then first recomputes the outputs when an input or parameter was set or a step was
+ * taken since the last recomputation.  The engine and ECU read their outputs from memory. */
+#ifdef GLUE_REFRESH_OUTPUTS
+static void refresh(Instance *comp)
+{
+    if (comp->dirty && (comp->state & (ST_InitializationMode | ST_StepComplete))) {
+        model_refresh(comp);
+        comp->dirty = 0;
+    }
+}
+#define MARK_DIRTY(comp) ((comp)->dirty = 1)
+#define REFRESH(comp) refresh(comp)
+#else
+#define MARK_DIRTY(comp) ((void)(comp))
+#define REFRESH(comp) ((void)(comp))
+#endif
+
 #define ERR(comp, ...) (glue_log((comp), fmi2Error, "logStatusError", __VA_ARGS__), fmi2Error)
 
 static int state_ok(Instance *comp, const char *fn, int mask)
@@ -177,6 +196,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     comp->stopTime = 0.0;
     comp->stopTimeDefined = 0;
     model_reset(comp);
+    MARK_DIRTY(comp);
     comp->state = ST_Instantiated;
     return comp;
 }
@@ -230,6 +250,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return s;
     }
     comp->state = ST_StepComplete;
+    MARK_DIRTY(comp);
     return s;
 }
 
@@ -251,6 +272,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     comp->startTime = 0.0;
     comp->stopTime = 0.0;
     comp->stopTimeDefined = 0;
+    MARK_DIRTY(comp);
     comp->state = ST_Instantiated;
     return fmi2OK;
 }
@@ -272,6 +294,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (!state_ok(comp, "fmi2GetReal", GET_STATES)) return fmi2Error;
     CHECK_ARRAYS("fmi2GetReal");
+    REFRESH(comp);
     for (i = 0; i < nvr; i++) {
         const VarInfo *v = find_var(comp, vr[i], VT_Real, "fmi2GetReal");
         if (v == NULL) return fmi2Error;
@@ -286,6 +309,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     if (!state_ok(comp, "fmi2GetInteger", GET_STATES)) return fmi2Error;
     CHECK_ARRAYS("fmi2GetInteger");
+    REFRESH(comp);
     for (i = 0; i < nvr; i++) {
         const VarInfo *v = find_var(comp, vr[i], VT_Integer, "fmi2GetInteger");
         if (v == NULL) return fmi2Error;
@@ -300,6 +324,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     if (!state_ok(comp, "fmi2GetBoolean", GET_STATES)) return fmi2Error;
     CHECK_ARRAYS("fmi2GetBoolean");
+    REFRESH(comp);
     for (i = 0; i < nvr; i++) {
         const VarInfo *v = find_var(comp, vr[i], VT_Boolean, "fmi2GetBoolean");
         if (v == NULL) return fmi2Error;
@@ -331,6 +356,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!isfinite(value[i]))
             return ERR(comp, "fmi2SetReal: %s = %g is not finite", v->name, value[i]);
         *(double *)var_ptr(comp, v) = value[i];
+        MARK_DIRTY(comp);
     }
     return fmi2OK;
 }
@@ -345,6 +371,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
         const VarInfo *v = find_var(comp, vr[i], VT_Integer, "fmi2SetInteger");
         if (v == NULL || !may_set(comp, v, "fmi2SetInteger")) return fmi2Error;
         *(fmi2Integer *)var_ptr(comp, v) = value[i];
+        MARK_DIRTY(comp);
     }
     return fmi2OK;
 }
@@ -359,6 +386,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         const VarInfo *v = find_var(comp, vr[i], VT_Boolean, "fmi2SetBoolean");
         if (v == NULL || !may_set(comp, v, "fmi2SetBoolean")) return fmi2Error;
         *(fmi2Boolean *)var_ptr(comp, v) = value[i] ? fmi2True : fmi2False;
+        MARK_DIRTY(comp);
     }
     return fmi2OK;
 }
@@ -459,6 +487,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return ERR(comp, "fmi2DoStep: currentCommunicationPoint %.12g does not match the FMU time %.12g",
                    currentCommunicationPoint, comp->time);
     s = model_do_step(comp, communicationStepSize);
+    MARK_DIRTY(comp);
     if (s > fmi2Warning) {
         /* A rejected step size leaves the state untouched: the master may retry. */
         if (s == fmi2Discard) return s;

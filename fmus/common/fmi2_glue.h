@@ -49,6 +49,7 @@ typedef struct Instance {
     void *model;         /* model data block (size model_data_size()) */
     const VarInfo **by_vr; /* value reference -> variable (NULL where unused) */
     fmi2ValueReference n_vr; /* length of by_vr (max value reference + 1) */
+    int dirty;           /* GLUE_REFRESH_OUTPUTS: inputs set or a step taken since model_refresh */
 } Instance;
 
 /* --- provided by each FMU's model.c ------------------------------------------------ */
@@ -63,6 +64,10 @@ fmi2Status model_exit_initialization(Instance *comp);
 fmi2Status model_do_step(Instance *comp, double h);
 /* Release memory owned by the model data (ring buffers). */
 void model_free(Instance *comp);
+/* Only where fmu_guid.h defines GLUE_REFRESH_OUTPUTS (outputs with direct feedthrough, the
+ * FMUs of bench/export): recompute the outputs from the state and the current inputs; the glue
+ * calls it before an fmi2Get* that follows a set or a step. */
+void model_refresh(Instance *comp);
 
 /* --- provided by the glue, for model.c -------------------------------------------- */
 void glue_log(const Instance *comp, fmi2Status status, const char *category, const char *fmt, ...)

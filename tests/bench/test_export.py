@@ -177,7 +177,7 @@ def test_fmus_validate(built):
     with zipfile.ZipFile(built["model"]) as z:
         names = set(z.namelist())
     assert {"modelDescription.xml", "binaries/linux64/surrogate.so", "sources/model.c",
-            "sources/config.h", "sources/glue.c", "sources/prng.h", "sources/fmu_guid.h"} <= names
+            "sources/config.h", "sources/fmi2_glue.c", "sources/prng.h", "sources/fmu_guid.h"} <= names
 
 
 def test_model_fmu_variables(model, model_slave):

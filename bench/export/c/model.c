@@ -17,7 +17,7 @@
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
-#include "glue.h"
+#include "fmi2_glue.h"
 #include "config.h"
 #include "prng.h"
 

@@ -259,6 +259,7 @@ def build_model_fmu(model, path: str | os.PathLike[str], *, identifier: str | No
     sources = {
         **glue_sources(),
         "model.c": (C_DIR / "model.c").read_bytes(),
+        "model_data.h": (C_DIR / "model_data.h").read_bytes(),
         "prng.h": _prng_h(),
         "config.h": _config_h(model, ident, variables).encode(),
     }

@@ -214,6 +214,7 @@ def build_monitor_fmu(model, faults: Sequence, path: str | os.PathLike[str], *,
     sources = {
         **glue_sources(),
         "monitor.c": (C_DIR / "monitor.c").read_bytes(),
+        "model_data.h": (C_DIR / "model_data.h").read_bytes(),
         "stream_kernel.c": kernel,
         "config.h": config.encode(),
     }

@@ -309,3 +309,34 @@ def test_headless_chromium_renders_the_figures(report: Report, tmp_path: Path) -
         assert img.shape[0] >= 2000 and img.shape[1] >= 1100
         blue = np.all(np.abs(img - np.array([0x1F, 0x77, 0xB4]) / 255) < 0.08, axis=-1)
         assert blue.sum() > 200, f"{page}: no figure drawn ({blue.sum()} blue pixels)"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_chromium() is None, reason="headless Chromium is not installed "
+                    "(apt-get install chromium)")
+def test_headless_chromium_renders_the_clog_recorded_page(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]
+                                                          ) -> None:
+    """The issue's screenshots: the index and the paper's clog-recorded scenario page of
+    ``enginebench run scenarios/paper/clog_recorded.yaml --report DIR``, rendered."""
+    import numpy as np
+    from matplotlib.image import imread
+
+    scenario = Path(__file__).resolve().parents[2] / "scenarios" / "paper" / "clog_recorded.yaml"
+    rep = tmp_path / "report"
+    assert main(["run", str(scenario), "--out", str(tmp_path / "out"), "--report", str(rep),
+                 "--jobs", "1"]) == 0, capsys.readouterr().err
+    page = parse((rep / "clog_recorded.html").read_text(encoding="utf-8"))
+    assert {"criterion", "statistic-nofault", "statistic-fault", "gradient-outliers",
+            "channels"} <= set(page.figures)
+    for name in ("index.html", "clog_recorded.html"):
+        shot = tmp_path / f"{name}.png"
+        subprocess.run([_chromium(), "--headless", "--no-sandbox", "--disable-gpu",
+                        "--hide-scrollbars", f"--screenshot={shot}", "--window-size=1200,4000",
+                        (rep / name).as_uri()], check=True, capture_output=True, timeout=120)
+        img = imread(shot)[..., :3]
+        # the index of one scenario has its table (the verdict in the PASS green, #0a7a2f);
+        # the page its figures (matplotlib's blue, #1f77b4)
+        colour = (0x0A, 0x7A, 0x2F) if name == "index.html" else (0x1F, 0x77, 0xB4)
+        hits = np.all(np.abs(img - np.array(colour) / 255) < 0.08, axis=-1).sum()
+        assert hits > (20 if name == "index.html" else 2000), f"{name}: {hits} pixels"

@@ -1,5 +1,6 @@
 """``enginebench run PATH... [-k PATTERN] [--tags ci] [--jobs N] [--out DIR] [--junit FILE]
-[--json FILE] [--report DIR] [--no-cache] [--progress]``: scenario files as virtual tests.
+[--json FILE] [--report DIR] [--executor local|dask] [--scheduler ADDR] [--no-cache] [--progress]``:
+scenario files as virtual tests.
 
 Per scenario (per sweep point): simulate, identify the baseline (or reuse it from the cache),
 monitor, check the ``expect:`` section; one line each as it finishes (in the order given), the
@@ -55,6 +56,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--junit", type=Path, metavar="FILE", help="also write JUnit XML")
     p.add_argument("--json", dest="json_path", type=Path, metavar="FILE",
                    help="also write the whole summary as JSON")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="where the runs go: local worker processes (default) or dask.distributed "
+                   "(a LocalCluster of --jobs workers on 127.0.0.1, or --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="a dask scheduler (tcp://host:8786) for --executor dask; its workers must "
+                   "see the scenario files and --out at the same paths")
     p.add_argument("--report", type=Path, metavar="DIR", default=None,
                    help="also write the HTML report: DIR/index.html (the suite table), a page per "
                    "scenario with the paper's figures, DIR/report.json with every number shown")
@@ -82,7 +89,8 @@ def _load(paths: list[str], pattern: str | None, tags: list[str] | None) -> list
 
 
 def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | None,
-             json_path: Path | None, progress: bool = False, report: Path | None = None) -> int:
+             json_path: Path | None, progress: bool = False, report: Path | None = None,
+             executor: str = "local", scheduler: str | None = None) -> int:
     from .suite.checks import check_applicable
     from .suite.junit import write_junit
     from .suite.runner import check_unique, prepare_out, run_suite
@@ -90,6 +98,10 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
     for r in runs:
         check_applicable(r)  # every input error before anything runs
     check_unique(runs)
+    if executor != "local" or scheduler is not None:
+        from .distributed import preflight
+
+        preflight(executor, scheduler, jobs)  # dask missing, an unreachable scheduler
     files = [p for p in (junit, json_path) if p is not None]
     inside = [p for p in files if p.resolve().is_relative_to(out.resolve())]
     for p in files:
@@ -112,7 +124,8 @@ def _execute(runs: list, out: Path, jobs: int, *, no_cache: bool, junit: Path | 
 
     try:
         suite = run_suite(runs, out_dir=out, cache_dir=tmp_cache, jobs=jobs, on_result=show,
-                          progress=progress, report=report is not None)
+                          progress=progress, report=report is not None, executor=executor,
+                          scheduler=scheduler)
         if report is not None:
             from .suite.runner import DEFAULT_CACHE
             from .report.write import write_report
@@ -147,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
     runs = _load(args.paths, args.pattern, tags)
     jobs = args.jobs or (os.cpu_count() or 1)
     return _execute(runs, args.out, jobs, no_cache=args.no_cache, junit=args.junit,
-                    json_path=args.json_path, progress=args.progress, report=args.report)
+                    json_path=args.json_path, progress=args.progress, report=args.report,
+                    executor=args.executor, scheduler=args.scheduler)
 
 
 def default_suite() -> int:

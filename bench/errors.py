@@ -63,6 +63,11 @@ class FmiStatusError(BenchError, RuntimeError):
         self.instance = instance
         self.detail = detail
 
+    def __reduce__(self) -> tuple:
+        # the constructor's arguments, not the message: the error comes back whole from a
+        # worker process (a pool or dask), whatever pickling helpers are loaded
+        return (type(self), (self.function, self.status, self.time, self.instance, self.detail))
+
 
 class OutputError(BenchError, OSError):
     """An output path that cannot be written."""

@@ -489,22 +489,84 @@ def _close_worker() -> None:
         worker.close()
 
 
+# one Worker per (outputs, cache, options) in a dask worker process, kept between tasks so that
+# its FMU instances are reused; closed by _close_dask_workers at the end of the suite
+_DASK_WORKERS: dict[tuple[str, str, bool, bool], Worker] = {}
+
+
+def _execute_on_dask(out_dir: str, cache_dir: str, progress: bool, report: bool, source: str,
+                     index: int) -> RunResult:
+    key = (out_dir, cache_dir, progress, report)
+    worker = _DASK_WORKERS.get(key)
+    if worker is None:
+        from threadpoolctl import threadpool_limits
+
+        from ..threads import THREAD_VARIABLES, thread_count
+
+        n = thread_count()
+        os.environ.update({name: str(n) for name in THREAD_VARIABLES})
+        threadpool_limits(limits=n)
+        worker = _DASK_WORKERS[key] = Worker(Path(out_dir), Path(cache_dir), progress=progress,
+                                             report=report)
+    return _raise_portable(lambda: worker.execute(load_runs(source)[index]))
+
+
+def _close_dask_workers() -> int:
+    workers = list(_DASK_WORKERS.values())
+    _DASK_WORKERS.clear()
+    for w in workers:
+        w.close()
+    return len(workers)
+
+
+def _run_on_dask(runs: Sequence[Run], out: Path, cache: Path, jobs: int, scheduler: str | None,
+                 progress: bool, report: bool, results: list, deliver: Callable[[], None]
+                 ) -> None:
+    """The runs as dask tasks (a LocalCluster on 127.0.0.1, or ``scheduler``), in input order.
+    The workers must see the scenario files and the output directory at the same paths."""
+    from ..distributed import connect
+
+    client, cluster = connect(scheduler, jobs)
+    try:
+        futures = [client.submit(_execute_on_dask, str(out), str(cache), progress, report,
+                                 str(r.source), _index_in_file(r), pure=False,
+                                 key=f"enginebench-run-{i}-{r.run_id}")
+                   for i, r in enumerate(runs)]
+        try:
+            for i, f in enumerate(futures):
+                results[i] = f.result()  # the first error in input order propagates
+                deliver()
+        except BaseException:
+            client.cancel(futures)
+            raise
+        finally:
+            client.run(_close_dask_workers)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def _execute_in_worker(source: str, index: int) -> RunResult:
     # a Run holds read-only mappings that do not pickle: the worker loads it again
     assert _WORKER is not None
-    try:
-        return _WORKER.execute(load_runs(source)[index])
-    except Exception as exc:
-        raise _portable(exc) from None
+    worker = _WORKER
+    return _raise_portable(lambda: worker.execute(load_runs(source)[index]))
 
 
 def _portable(exc: Exception) -> Exception:
     """``exc`` if it survives pickling (the way back from a pool process), else a plain
     :class:`BenchError` with its message (a user error) or a RuntimeError with its traceback.
 
-    An exception whose ``__init__`` takes other arguments than its message (FmiStatusError)
-    fails to unpickle in the parent, which then reports a broken pool instead of the error.
+    An exception whose ``__init__`` takes other arguments than its message and that does not
+    say how to rebuild it (``__reduce__``, as FmiStatusError does) fails to unpickle in the
+    parent, which then reports a broken pool instead of the error.  The result carries no
+    chained exceptions: a pickler that keeps them (dask's, through tblib) would otherwise fail
+    on the chain.  Raise it outside the ``except`` block (:func:`_raise_portable`).
     """
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    exc.__cause__ = exc.__context__ = None
+    exc.__suppress_context__ = False
     try:
         pickle.loads(pickle.dumps(exc))
         return exc
@@ -512,8 +574,16 @@ def _portable(exc: Exception) -> Exception:
         pass
     if isinstance(exc, (BenchError, FmuBuildError)):
         return BenchError(str(exc))
-    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
     return RuntimeError(f"{type(exc).__name__} in a worker process: {exc}\n{text}")
+
+
+def _raise_portable(call: Callable[[], RunResult]) -> RunResult:
+    """``call()``, with an exception raised as :func:`_portable` makes it, unchained."""
+    try:
+        return call()
+    except Exception as exc:
+        err = _portable(exc)
+    raise err
 
 
 def _index_in_file(run: Run) -> int:
@@ -542,7 +612,8 @@ def prepare_out(out: Path) -> None:
 
 def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path | None = None,
               jobs: int = 1, on_result: Callable[[RunResult], None] | None = None,
-              progress: bool = False, report: bool = False) -> SuiteResult:
+              progress: bool = False, report: bool = False, executor: str = "local",
+              scheduler: str | None = None) -> SuiteResult:
     """Run ``runs`` and return their results in the same order.
 
     Parameters
@@ -562,6 +633,12 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
     report : bool
         Each result carries its report content (figures and numbers, cached):
         :func:`bench.report.write.write_report` writes the pages.
+    executor : {'local', 'dask'}
+        A local process pool (``jobs`` processes; 1: this process) or dask.distributed (a
+        LocalCluster of ``jobs`` workers on 127.0.0.1, or ``scheduler``): the same results in
+        the same order either way.
+    scheduler : str, optional
+        A dask scheduler address (``tcp://host:8786``).
 
     Raises
     ------
@@ -586,7 +663,13 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
                 on_result(results[shown])  # type: ignore[arg-type]
             shown += 1
 
-    if jobs == 1 or len(runs) <= 1:
+    if executor != "local" or scheduler is not None:
+        from ..distributed import preflight
+
+        preflight(executor, scheduler, jobs)
+    if executor == "dask":
+        _run_on_dask(runs, out, cache, jobs, scheduler, progress, report, results, deliver)
+    elif jobs == 1 or len(runs) <= 1:
         worker = Worker(out, cache, progress=progress, report=report)
         try:
             for i, r in enumerate(runs):

@@ -369,10 +369,17 @@ def test_worker_errors_survive_the_way_back(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setattr(runner_module, "load_runs", lambda source: [None])
     fmi = FmiStatusError("fmi2DoStep", 3, 1.5, "engine")
     scen = ScenarioError("bad", path="a.yaml", line=3, field="monitor.faults")
-    for exc, kind in ((fmi, BenchError), (scen, ScenarioError), (KeyError("x"), KeyError)):
+    class Unpicklable(BenchError):  # a local class: pickle cannot find it on the way back
+        def __init__(self, a: str, b: str) -> None:
+            super().__init__(f"{a} {b}")
+
+    odd = Unpicklable("no", "way")
+    for exc, kind in ((fmi, FmiStatusError), (scen, ScenarioError), (KeyError("x"), KeyError),
+                      (odd, BenchError)):
         monkeypatch.setattr(runner_module, "_WORKER", Failing(exc))
         with pytest.raises(Exception) as info:
             runner_module._execute_in_worker("a.yaml", 0)
+        assert info.value.__context__ is None  # nothing chained for a pickler to choke on
         back = pickle.loads(pickle.dumps(info.value))
         assert type(back) is kind and str(back) == str(exc)
 

@@ -153,9 +153,9 @@ def test_a_model_file_that_is_not_a_model(surrogate_file: Path, tmp_path: Path, 
 def test_an_unreachable_scheduler(surrogate_file: Path, tmp_path: Path, capsys,
                                   monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("dask.distributed")
-    import bench.validate._executors as ex
+    import bench.distributed as dist
 
-    monkeypatch.setattr(ex, "SCHEDULER_TIMEOUT", 1.0)
+    monkeypatch.setattr(dist, "SCHEDULER_TIMEOUT", 1.0)
     out = tmp_path / "out"
     assert main(["validate", str(surrogate_file), "--runs", "2", "--executor", "dask",
                  "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]) == 2

@@ -53,7 +53,8 @@ from ._monitor import Detection, MonitorResult, OutlierReport, check_information
 from ._score import Evaluation, FaultModel
 from ._startup import PAPER_BURN_IN, startup_samples, state_spread
 from ._stats import glr_statistic, huber_kappa, projected_statistics, quad_inv, window_statistic
-from ._streaming import StreamingMonitor
+from ._streaming import (STREAM_FAULT_KINDS, StreamingMonitor, StreamKernelLayout,
+                         stream_kernel_layout)
 from ._theory import DetectionTime, detection_sample_size, noncentrality
 
 __all__ = [
@@ -64,6 +65,9 @@ __all__ = [
     "PAPER_BURN_IN",
     "PAPER_FACTOR",
     "STATISTICS",
+    "STREAM_FAULT_KINDS",
+    "StreamKernelLayout",
+    "stream_kernel_layout",
     "alarm_episodes",
     "assess_onset",
     "block_calibration_test",

@@ -19,6 +19,7 @@ import ctypes
 import math
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,12 +31,86 @@ from ._faults import Fault, check_faults
 from ._startup import startup_samples
 from ._stats import quad_inv
 
-__all__ = ["StreamingMonitor"]
+__all__ = ["StreamingMonitor", "StreamKernelLayout", "stream_kernel_layout",
+           "STREAM_FAULT_KINDS"]
 
 _SRC = Path(__file__).with_name("_stream_kernel.c")
 _VP = ctypes.c_void_p
 _FUNCTIONS = {"eb_stream_run": (ctypes.c_int, [_VP, _VP, _VP, ctypes.c_long, _VP, _VP, _VP])}
 _KIND_CODE = {"output_bias": 0, "input_gain": 1, "input_bias": 2}
+#: The fault kinds the C kernel covers (with monomial bases).
+STREAM_FAULT_KINDS = tuple(_KIND_CODE)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StreamKernelLayout:
+    """The arguments of the C kernel ``eb_stream_run`` (``_stream_kernel.c``) for one model.
+
+    Attributes
+    ----------
+    ip : (k,) intc ndarray
+        Sizes, burn-in, window, the basis's monomials (offsets, channels, powers), the delay
+        blocks, fault kinds and channels.
+    dp : (m,) float ndarray
+        ``Phi - K H``, ``G - K A``, ``K``, ``H``, ``A``, ``L^-1`` (``R = L L'``) and the offsets
+        and scales.
+    n_state : int
+        Length of the kernel's state vector.
+    n_out : int
+        Values it writes per sample (``2 + p + d + d^2``).
+    u_offset : int
+        Where the cumulative score ``U`` starts in the state (the information follows).
+    """
+
+    ip: np.ndarray
+    dp: np.ndarray
+    n_state: int
+    n_out: int
+    u_offset: int
+
+
+def stream_kernel_layout(model: InnovationsModel, faults: Sequence[Fault], burn_in: int,
+                         window: int | None = None) -> StreamKernelLayout:
+    """Pack a monomial-basis model and ``faults`` (kinds :data:`STREAM_FAULT_KINDS`) for the C
+    kernel: what :class:`StreamingMonitor` runs and the exported monitor FMU compiles in.
+
+    Parameters
+    ----------
+    model : InnovationsModel
+        With monomial basis terms only.
+    faults : sequence of Fault
+    burn_in : int
+        Samples before the statistic is scored (eq. 11's sums start after it).
+    window : int, optional
+        Length of the sliding-window statistic (none: the cumulative one only).
+
+    Returns
+    -------
+    StreamKernelLayout
+    """
+    m = model
+    n, p, nt, nc, d = m.n_states, m.n_outputs, m.n_inputs, len(m.input_channels), len(faults)
+    ring = m.max_delay + 1
+    L = window or 0
+    col = {c: i for i, c in enumerate(m.input_channels)}
+    off, chs, pws = [0], [], []
+    for t in m.basis.terms:
+        for c, pw in t.powers:
+            chs.append(col[c])
+            pws.append(pw)
+        off.append(len(chs))
+    kinds = [_KIND_CODE[f.kind] for f in faults]
+    idx = [m.output_names.index(f.channel) if f.kind == "output_bias" else col[f.channel]
+           for f in faults]
+    ip = np.array([n, p, nt, nc, d, ring, int(burn_in), L] + off + chs + pws
+                  + list(m.input_delays) + kinds + idx, dtype=np.intc)
+    linv = np.linalg.inv(np.linalg.cholesky(m.R))
+    dp = np.concatenate([a.ravel() for a in (
+        m.Phi - m.K @ m.H, m.G - m.K @ m.A, m.K, m.H, m.A, linv, m.output_offset,
+        m.term_offset, m.term_scale)]).astype(float)
+    u_offset = 1 + n + d * n + ring * nt + ring * d * nt
+    return StreamKernelLayout(ip=ip, dp=dp, n_state=u_offset + d + d * d + (L + 1) * (d + d * d),
+                              n_out=2 + p + d + d * d, u_offset=u_offset)
 
 
 class StreamingMonitor:
@@ -137,28 +212,11 @@ class StreamingMonitor:
     # ------------------------------------------------------------ C engine
     def _setup_c(self, lib: ctypes.CDLL) -> None:
         m = self.model
-        n, p, nt, nc, d = m.n_states, m.n_outputs, m.n_inputs, len(m.input_channels), self.n_params
-        ring = m.max_delay + 1
-        L = self.window or 0
-        col = {c: i for i, c in enumerate(m.input_channels)}
-        off, chs, pws = [0], [], []
-        for t in m.basis.terms:
-            for c, pw in t.powers:
-                chs.append(col[c])
-                pws.append(pw)
-            off.append(len(chs))
-        kinds = [_KIND_CODE[f.kind] for f in self.faults]
-        idx = [m.output_names.index(f.channel) if f.kind == "output_bias" else col[f.channel]
-               for f in self.faults]
-        self._ip = np.array([n, p, nt, nc, d, ring, self.burn_in, L] + off + chs + pws
-                            + list(m.input_delays) + kinds + idx, dtype=np.intc)
-        linv = np.linalg.inv(np.linalg.cholesky(m.R))
-        self._dp = np.concatenate([a.ravel() for a in (
-            m.Phi - m.K @ m.H, m.G - m.K @ m.A, m.K, m.H, m.A, linv, m.output_offset,
-            m.term_offset, m.term_scale)]).astype(float)
-        self._st = np.zeros(1 + n + d * n + ring * nt + ring * d * nt + d + d * d
-                            + (L + 1) * (d + d * d))
-        self._nout = 2 + p + d + d * d
+        p, nc = m.n_outputs, len(m.input_channels)
+        layout = stream_kernel_layout(m, self.faults, self.burn_in, self.window)
+        self._ip, self._dp = layout.ip, layout.dp
+        self._st = np.zeros(layout.n_state)
+        self._nout = layout.n_out
         self._yarr = (ctypes.c_double * p)()
         self._uarr = (ctypes.c_double * nc)()
         self._ybuf = np.frombuffer(self._yarr, dtype=float)
@@ -171,7 +229,7 @@ class StreamingMonitor:
         self._call1 = self._args + (ctypes.c_long(1), vp(ctypes.addressof(self._yarr)),
                                     vp(ctypes.addressof(self._uarr)), vp(self._obuf.ctypes.data))
         self._p1 = p == 1
-        self._u_off = 1 + n + d * n + ring * nt + ring * d * nt
+        self._u_off = layout.u_offset
 
     # ------------------------------------------------------------ updating
     def update(self, y: Sequence[float] | np.ndarray | float,

@@ -174,13 +174,16 @@ class Section:
 class Choice:
     """A mapping whose ``key`` entry (default ``kind``) selects the section for the rest.
 
-    A plain string is accepted as shorthand for ``{kind: <string>}``.
+    A plain string is accepted as shorthand for ``{kind: <string>}``, and a mapping without
+    the key for the option ``implied_by`` names for one of its keys (``{fmu: PATH}`` for
+    ``{kind: fmu, fmu: PATH}``).
     """
 
     name: str
     options: Mapping[str, Section]
     key: str = "kind"
     description: str = ""
+    implied_by: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -324,8 +327,11 @@ class _Walker:
                                 schema.options[kind], field_path)
         items = self.mapping_items(node, field_path, f"{schema.name} with a '{schema.key}' key")
         if schema.key not in items:
-            raise self.fail(f"missing key '{schema.key}' (one of: {options})", node,
-                            _join(field_path, schema.key))
+            implied = sorted({schema.implied_by[k] for k in items if k in schema.implied_by})
+            if len(implied) != 1:
+                raise self.fail(f"missing key '{schema.key}' (one of: {options})", node,
+                                _join(field_path, schema.key))
+            return self.section(node, schema.options[implied[0]], field_path)
         key_node, kind_node = items[schema.key]
         kind = kind_node.value if isinstance(kind_node, yaml.ScalarNode) else None
         if kind not in schema.options:

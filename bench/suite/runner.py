@@ -600,6 +600,26 @@ def check_unique(runs: Sequence[Run]) -> None:
                             "their outputs would collide; give each its own name")
 
 
+def check_plants(runs: Sequence[Run]) -> None:
+    """Check every user engine FMU that ``runs`` name (``plant: {fmu: PATH}``) before anything
+    runs: a missing file, a model that is not FMI 2.0 co-simulation or a missing interface
+    variable is one :class:`ScenarioError` at ``plant.fmu`` with the scenario file and line
+    (the first failing run in the input order; each FMU is read once)."""
+    from ..validate import check_engine_fmu
+
+    seen: set[tuple[str, str]] = set()
+    for r in runs:
+        plant = r.scenario.sections.get("plant")
+        key, engine_map = _plant_key(plant, r.scenario.source)
+        if key == "engine" or (key, repr(engine_map)) in seen:
+            continue
+        seen.add((key, repr(engine_map)))
+        try:
+            check_engine_fmu(key, engine_map)
+        except BenchError as exc:
+            raise r.error(str(exc), "plant.fmu") from None
+
+
 def prepare_out(out: Path) -> None:
     """Create the output directory (and its parents) and check that files can be made there."""
     try:
@@ -651,6 +671,7 @@ def run_suite(runs: Sequence[Run], *, out_dir: str | Path, cache_dir: str | Path
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / DEFAULT_CACHE
     check_unique(runs)
+    check_plants(runs)
     prepare_out(out)
     t0 = time.perf_counter()
     results: list[RunResult | None] = [None] * len(runs)

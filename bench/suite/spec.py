@@ -472,7 +472,9 @@ PLANT_CHOICE = Choice(
                     Field(name="map", type="str_map", default=None,
                           description="{interface name: FMU variable name} for the variables "
                                       "named otherwise than fmus/INTERFACE.md"))),
-    }, description="`engine` (the default), `surrogate` or `{kind: fmu, fmu: PATH, map: {...}}`.")
+    }, implied_by={"fmu": "fmu"},
+    description="`engine` (the default), `surrogate` or `{fmu: PATH, map: {...}}` (short for "
+                "`{kind: fmu, ...}`).")
 
 #: The sections a scenario file may have beyond the simulation's.
 SUITE_SECTIONS: tuple[Field, ...] = (

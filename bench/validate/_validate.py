@@ -177,6 +177,7 @@ def validate(path: str | Path, *, runs: int, jobs: int = 1, executor: str = "loc
     from ..faults import monitor_fault
     from ..suite.checks import check_applicable
     from ..suite.load import load_runs
+    from ..suite.runner import check_plants
     from ..suite.measure import POWER, _score, monitor_faults
     from ..suite.spec import PlantSpec
     from ..suite.cache import digest
@@ -192,6 +193,7 @@ def validate(path: str | Path, *, runs: int, jobs: int = 1, executor: str = "loc
                          f"{len(all_runs)} (validate one point: its own file)")
     run = all_runs[0]
     check_applicable(run)
+    check_plants([run])
     given = _load_model(model_path, run.scenario.sample_time) if model_path is not None else None
     preflight(executor, scheduler, jobs)
     from ._plant import SURROGATE_BACKENDS

@@ -506,3 +506,22 @@ def test_null_removes_an_inherited_optional_value(tmp_path):
     (run,) = load_runs(tmp_path / "child.yaml")
     assert run.expect.theta_hat is None and run.expect.h0_max_below is None
     assert run.expect.alarm is False
+
+
+@pytest.mark.parametrize("plant, kind, fmu", [
+    ("surrogate", "surrogate", None),
+    ("{kind: fmu, fmu: e.fmu}", "fmu", "e.fmu"),
+    ("{fmu: e.fmu, map: {afr: AFR}}", "fmu", "e.fmu"),  # the shorthand without kind
+])
+def test_plant_forms(tmp_path: Path, plant: str, kind: str, fmu: str | None) -> None:
+    write(tmp_path, {"p.yaml": f"name: p\n{SHORT}faults: []\nplant: {plant}\n"})
+    (run,) = load_runs(tmp_path / "p.yaml")
+    spec = run.scenario.sections["plant"]
+    assert (spec.kind, spec.fmu) == (kind, fmu)
+
+
+def test_plant_without_kind_or_fmu(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    write(tmp_path, {"p.yaml": f"name: p\n{SHORT}faults: []\nplant: {{map: {{afr: AFR}}}}\n"})
+    m = run_error(capsys, tmp_path / "out", str(tmp_path / "p.yaml"))
+    line = line_of((tmp_path / "p.yaml").read_text(), "plant:")
+    assert_at(m, tmp_path / "p.yaml", line, "plant.kind", "missing key 'kind'")

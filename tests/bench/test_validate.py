@@ -202,7 +202,7 @@ def test_a_user_fmu_with_a_map_runs_a_scenario(tmp_path: Path, bench, capsys) ->
     mapping = ", ".join(f"{k}: {v}" for k, v in RENAMES.items())
     body = f"{SHORT}faults: []\n"
     (tmp_path / "mine.yaml").write_text(
-        f"name: mine\n{body}plant: {{kind: fmu, fmu: my_engine.fmu, map: {{{mapping}}}}}\n",
+        f"name: mine\n{body}plant: {{fmu: my_engine.fmu, map: {{{mapping}}}}}\n",
         encoding="utf-8")
     assert main(["run", str(tmp_path / "mine.yaml"), "--jobs", "1", "--out",
                  str(tmp_path / "out")]) == 0
@@ -219,14 +219,20 @@ def test_a_user_fmu_lacking_a_variable(tmp_path: Path, capsys) -> None:
     with pytest.raises(BenchError, match=r"missing input TPS, output afr, parameter seed"):
         check_engine_fmu(fmu)
     check_engine_fmu(fmu, RENAMES)  # the map makes it whole
+    # a good scenario first: the bad FMU of the second is refused before the first runs
+    (tmp_path / "good.yaml").write_text(f"name: good\n{SHORT}faults: []\n", encoding="utf-8")
     (tmp_path / "bad.yaml").write_text(
         f"name: bad\n{SHORT}faults: []\nplant: {{kind: fmu, fmu: my_engine.fmu}}\n",
         encoding="utf-8")
-    assert main(["run", str(tmp_path / "bad.yaml"), "--jobs", "1", "--out",
-                 str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert "my_engine.fmu" in err and "missing input TPS" in err
-    assert len(err.strip().splitlines()) == 1
+    for command in (["run", str(tmp_path / "good.yaml")], ["validate", "--runs", "2"]):
+        assert main([*command, str(tmp_path / "bad.yaml"), "--jobs", "1", "--out",
+                     str(tmp_path / command[0])]) == 2
+        err = capsys.readouterr().err
+        line = 1 + f"{SHORT}faults: []\n".count("\n") + 1  # the plant line
+        assert f"bad.yaml:{line}:" in err and "field 'plant.fmu'" in err, err
+        assert "my_engine.fmu" in err and "missing input TPS" in err
+        assert len(err.strip().splitlines()) == 1
+        assert not (tmp_path / command[0] / "good").exists()
 
 
 def test_not_an_fmu(tmp_path: Path) -> None:

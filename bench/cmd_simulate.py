@@ -1,14 +1,19 @@
-"""``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N] [--json]``: write one dataset.
+"""``enginebench simulate SCENARIO.yaml -o OUT [--progress] [--seed N] [--json] [--monitor-fmu FMU]``.
 
 The file is read as a whole scenario file (``extends:``, test sections; a ``sweep:`` must give
 one run): the dataset is what ``enginebench run`` would simulate for it.  Without ``-o`` it goes
 to ``enginebench-out/<name>.csv``; ``-o run.mf4`` writes ASAM MDF4 (needs asammdf) with each
 channel's unit from the FMUs' model descriptions and the metadata in the header comment.
+``--monitor-fmu monitor.fmu`` (from ``enginebench export MODEL --monitor``) steps that FMU in
+the master loop beside the engine and ECU and records its outputs (``W_U``, ``W_U[<fault>]``,
+``alarm``, ``valid``) as channels (:class:`bench.monitor_tap.MonitorTap`); ``--monitor-set
+threshold=30`` sets its parameters.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
@@ -60,15 +65,38 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="progress bar on a terminal, a line every 10 s otherwise")
     p.add_argument("--json", action="store_true",
                    help="print what was written as JSON instead of the 'wrote' line")
+    p.add_argument("--monitor-fmu", metavar="FMU", type=Path, default=None,
+                   help="a monitor FMU (enginebench export MODEL --monitor) stepped every sample "
+                        "in the loop; its outputs are recorded as channels")
+    p.add_argument("--monitor-set", metavar="NAME=VALUE", action="append", default=[],
+                   type=_parameter, help="a parameter of the monitor FMU (threshold=30, "
+                                         "burn_in=200); repeatable")
     p.set_defaults(run=run)
     return p
 
 
+def _parameter(text: str) -> tuple[str, float | int]:
+    """``NAME=VALUE`` of ``--monitor-set`` (an int when it reads as one, else a float)."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE; got {text!r}")
+    try:
+        number: float | int = int(value)
+    except ValueError:
+        try:
+            number = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name.strip()}: expected a number; got "
+                                             f"{value!r}") from None
+    return name.strip(), number
+
+
 def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
-              as_json: bool = False) -> int:
+              as_json: bool = False, monitor_fmu: Path | None = None,
+              monitor_parameters: dict[str, float | int] | None = None) -> int:
     import fmus
 
-    from .cosim import CHANNELS, channel_units, simulate
+    from .cosim import CHANNELS, Bench, channel_units
 
     default = output is None
     if output is None:
@@ -83,8 +111,17 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
         engine, ecu = fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")
     except FmuBuildError as exc:
         raise FmuBuildError(f"cannot build the FMUs: {exc}") from None  # the same class, context added
-    data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
-                    command=shlex.join(["enginebench", *sys.argv[1:]]))
+    command = shlex.join(["enginebench", *sys.argv[1:]])
+    with contextlib.ExitStack() as stack:
+        tap = None
+        if monitor_fmu is not None:
+            from .monitor_tap import MonitorTap
+
+            if not monitor_fmu.is_file():
+                raise OutputError(f"--monitor-fmu {monitor_fmu}: no such file")
+            tap = stack.enter_context(MonitorTap(monitor_fmu, monitor_parameters))
+        bench = stack.enter_context(Bench(engine, ecu))
+        data = bench.run(scenario, progress=progress, command=command, monitor=tap)
     if default:
         try:
             output.parent.mkdir(parents=True, exist_ok=True)
@@ -92,7 +129,8 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
             raise OutputError(f"{output.parent}: cannot create the output directory: "
                               f"{exc.strerror or exc}") from None
     # MDF4 channels carry their units (the FMUs' modelDescription); CSV and Parquet have none
-    units = channel_units(engine, ecu, data.channels) if output.suffix.lower() == ".mf4" else None
+    units = (channel_units(engine, ecu, data.channels) if output.suffix.lower() == ".mf4"
+             else None)
     data.write(output, units=units)
     if as_json:
         print(json.dumps({"output": str(output), "samples": data.n_samples,
@@ -116,7 +154,11 @@ def run(args: argparse.Namespace) -> int:
                             "writes one dataset: run them with 'enginebench run'",
                             path=str(args.scenario), field="sweep")
     scenario = runs[0].scenario
+    if args.monitor_set and args.monitor_fmu is None:
+        raise OutputError("--monitor-set sets parameters of the --monitor-fmu; no --monitor-fmu "
+                          "was given")
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     return _simulate(scenario, Path(args.output) if args.output else None, args.progress,
-                     as_json=args.json)
+                     as_json=args.json, monitor_fmu=args.monitor_fmu,
+                     monitor_parameters=dict(args.monitor_set))

@@ -22,6 +22,7 @@ import os
 import shlex
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -156,7 +157,7 @@ class Bench:
 
     def run(self, scenario: Scenario, *, progress: bool = False,
             extra_channels: tuple[str, ...] = (), command: str | None = None,
-            noise_seed: int | None = None) -> Dataset:
+            noise_seed: int | None = None, monitor: Any = None) -> Dataset:
         """Simulate ``scenario`` and return its dataset.
 
         Parameters
@@ -174,11 +175,16 @@ class Bench:
             The engine FMU's sensor-noise ``seed`` instead of the one derived from the scenario
             seed; the excitation (every other stream) stays the scenario's.  The Monte Carlo of
             ``enginebench validate`` varies only this (:func:`bench.validate.replication_noise_seed`).
+        monitor : bench.monitor_tap.MonitorTap, optional
+            An open monitor FMU stepped every sample inside the master loop on the sample just
+            made (after the loop, on the recorded rows, when a ``recorded`` fault is injected);
+            its outputs (``W_U``, ``W_U[<fault>]``, ``alarm``, ``valid``) become channels.
 
         Returns
         -------
         Dataset
-            Channels :data:`CHANNELS` + ``extra_channels``, shape ``(scenario.samples, n)``.
+            Channels :data:`CHANNELS` + ``extra_channels`` (+ the monitor's outputs), shape
+            ``(scenario.samples, n)``.
 
         Raises
         ------
@@ -275,19 +281,31 @@ class Bench:
         e = init_engine({"fpw": float(buf[0, col["A:fpw"]]), "SA": float(buf[0, col["A:SA"]])})
         c = init_ecu()
 
+        names = CHANNELS + tuple(extra_channels)
+        sources = {name: col[_SOURCE.get(name) or (f"A:{name}" if f"A:{name}" in col
+                                                   else f"B:{name}")] for name in names[1:]}
+        recorded = scenario.injection == "recorded" and bool(scenario.faults)
+        tap_step = None
+        if monitor is not None and not recorded:  # in the loop, on the buffer's rows
+            tap_step = monitor.start(sources, base, row, n, h)
         _loop(e, c, engine.check, ecu.check, (e_in, e_out), (c_in, c_out), lay, base, row, n,
-              h, progress)
+              h, progress, tap_step)
         engine.terminate(stop)
         ecu.terminate(stop)
 
-        names = CHANNELS + tuple(extra_channels)
         data = np.empty((n, len(names)))
         data[:, 0] = np.arange(n) * h
         for j, name in enumerate(names[1:], start=1):
-            key = _SOURCE.get(name) or (f"A:{name}" if f"A:{name}" in col else f"B:{name}")
-            data[:, j] = buf[:, col[key]]
-        if scenario.injection == "recorded" and scenario.faults:
+            data[:, j] = buf[:, sources[name]]
+        if recorded:
             data = apply_recorded(scenario.faults, names, data)
+        if monitor is not None:
+            if recorded:  # the fault is in the recording: the monitor reads the recorded rows
+                taps = monitor.run_over(data, {c: j for j, c in enumerate(names)}, h)
+            else:
+                taps = monitor.finish()
+            names = names + monitor.channels
+            data = np.column_stack([data, taps])
         meta = {"scenario_name": scenario.name, "scenario_text": scenario.text,
                 "scenario_source": scenario.source, "seed": scenario.seed,
                 "noise_seed": int(noise_seed), "sample_time": h, "samples": n,
@@ -297,6 +315,10 @@ class Bench:
                 "ecu_parameters": ecu_params,
                 "package_version": __version__,
                 "command": command if command is not None else shlex.join(sys.argv)}
+        if monitor is not None:
+            meta["monitor_fmu"] = {**monitor.metadata(),
+                                   "stepped": "after the loop, on the recorded rows" if recorded
+                                   else "in the master loop"}
         return Dataset(channels=names, data=data, metadata=meta)
 
 
@@ -351,8 +373,11 @@ class _PlainProgress:
 
 def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
           ecu_vrs: tuple[Any, Any], lay: _Layout, base: int, row: int, n: int, h: float,
-          progress: bool) -> None:
-    """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress report."""
+          progress: bool, tap: Callable[[int], None] | None = None) -> None:
+    """Steps 0 .. n-2 of the master (module docstring), in chunks for the progress report.
+
+    ``tap(k)`` (a :class:`bench.monitor_tap.MonitorTap` step) runs on each sample ``k`` once it
+    is complete: at the start of step ``k`` for ``k < n - 1``, after the loop for the last."""
     e_set, e_step, e_get, ec = e.set_real, e.do_step, e.get_real, e.component
     c_set, c_step, c_get, cc = c.set_real, c.do_step, c.get_real, c.component
     e_in, e_out = (_addr(a) for a in eng_vrs)
@@ -379,6 +404,8 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
                 # fmi2Warning go to Slave.check, which raises FmiStatusError.
                 t = k * h
                 nxt = a + row
+                if tap is not None:
+                    tap(k)
                 s = e_set(ec, e_in, ne_in, a)
                 if s > warn:
                     echeck(s, "fmi2SetReal", t)
@@ -400,6 +427,8 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
                 a = nxt
             if bar is not None:
                 bar.update(min(chunk, steps - start))
+        if tap is not None:
+            tap(n - 1)
     finally:
         if bar is not None:
             bar.close()

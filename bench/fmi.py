@@ -63,6 +63,23 @@ def _logger() -> Any:
     return _LOGGER
 
 
+def _reclaim_logger() -> None:
+    """Make the native proxy call :func:`_route_log` again.
+
+    The proxy keeps the Python logger of the LAST ``addLoggerProxy`` call of the process, and
+    FMPy's own instances (``fmpy.simulate_fmu``, ``FMU2Slave.instantiate``) install theirs: the
+    messages of every :class:`Slave` instantiated before would then go to FMPy's logger and an
+    error's detail ("step size must be an integer multiple ...") would be lost.  Installing ours
+    through a scratch callbacks struct before each run restores the routing (our instances'
+    structs already point at the proxy)."""
+    from fmpy.fmi2 import fmi2CallbackFunctions
+    from fmpy.logging import addLoggerProxy
+
+    scratch = fmi2CallbackFunctions()
+    scratch.logger = _logger()
+    addLoggerProxy(ctypes.byref(scratch))
+
+
 def sha256(path: str | Path) -> str:
     """Hex SHA-256 of a file (the FMU provenance stored in dataset metadata)."""
     h = hashlib.sha256()
@@ -88,7 +105,8 @@ class Variable:
 class RawApi:
     """Direct function pointers of one instance, taking integer addresses.
 
-    ``set_real(component, vr_address, n, values_address)``, ``get_real(...)`` likewise, and
+    ``set_real(component, vr_address, n, values_address)``, ``get_real(...)`` and
+    ``get_boolean(...)`` (into ``fmi2Boolean``, a C int, values) likewise, and
     ``do_step(component, t, h, 1)``; each returns the FMI status: anything above
     :data:`FMI2_WARNING` must go to :meth:`Slave.check`.
     """
@@ -97,6 +115,7 @@ class RawApi:
     set_real: Any
     get_real: Any
     do_step: Any
+    get_boolean: Any = None
 
 
 class Slave:
@@ -149,6 +168,10 @@ class Slave:
         except Exception as exc:  # FMPy raises bare Exception / zipfile errors
             self._cleanup_dir()
             raise BenchError(f"{self.name}: cannot read FMU {self.fmu}: {exc}") from None
+        if md.fmiVersion != "2.0":
+            self._cleanup_dir()
+            raise BenchError(f"{self.name}: {self.fmu} is an FMI {md.fmiVersion} FMU; the bench "
+                             "drives FMI 2.0 co-simulation FMUs")
         if md.coSimulation is None:
             self._cleanup_dir()
             raise BenchError(f"{self.name}: {self.fmu} is not a co-simulation FMU")
@@ -241,6 +264,7 @@ class Slave:
     def setup(self, start_time: float, stop_time: float) -> None:
         """Reset if a run happened before, then ``fmi2SetupExperiment``."""
         self._require("instantiated", "terminated", "initialization", "stepping", "error")
+        _reclaim_logger()
         c = self._fmu.component
         if self._state in ("initialization", "stepping"):
             self._call("fmi2Terminate", start_time, c)
@@ -331,4 +355,5 @@ class Slave:
 
         return RawApi(component=int(self._fmu.component), set_real=retype(_SET_GET, "fmi2SetReal"),
                       get_real=retype(_SET_GET, "fmi2GetReal"),
-                      do_step=retype(_DO_STEP, "fmi2DoStep"))
+                      do_step=retype(_DO_STEP, "fmi2DoStep"),
+                      get_boolean=retype(_SET_GET, "fmi2GetBoolean"))

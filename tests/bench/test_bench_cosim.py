@@ -304,3 +304,24 @@ def test_extreme_throttle_stays_finite(bench: Bench, scenario) -> None:
     assert d.column("map")[(t > 12.0) & (t < 15.0)].mean() > 90.0  # WOT: near ambient
     cut = t[d.column("fpw") == 0.0]
     assert cut.size > 0 and cut.min() >= 15.0 and cut.max() < 16.0
+
+
+def test_error_detail_survives_another_logger(bench: Bench, scenario) -> None:
+    """FMPy's native logger proxy keeps the Python logger of the last ``addLoggerProxy`` call in
+    the process: code that instantiates an FMU with its own logger through FMPy after the bench
+    opened its FMUs (as tests/bench/test_export.py does) must not take the bench's FMU messages
+    away (bench.fmi._reclaim_logger)."""
+    import ctypes
+
+    from fmpy import fmi2
+    from fmpy.logging import addLoggerProxy
+
+    good = scenario(POINT, duration=3.0)
+    bench.run(good)
+    elsewhere: list[bytes] = []
+    cb = fmi2.fmi2CallbackFunctions()
+    cb.logger = fmi2.fmi2CallbackLoggerTYPE(lambda c, i, s, cat, msg: elsewhere.append(msg))
+    addLoggerProxy(ctypes.byref(cb))  # someone else's logger is now the proxy's
+    with pytest.raises(FmiStatusError) as info:
+        bench.run(dataclasses.replace(good, sample_time=0.0105))
+    assert "integer multiple" in info.value.detail and not elsewhere

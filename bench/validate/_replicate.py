@@ -166,6 +166,52 @@ def _num(x: Any) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
+def exact_shift(model: Any, faults: tuple, nofault: Any, data: Any, run: Any, r0: Any,
+                k0: int, i1: int) -> dict[str, float | None]:
+    """The fault's exact effect on the score, from a fault record and its NoFault twin.
+
+    With the same noise in both records, ``Delta e_t = e_t(fault) - e_t(NoFault)`` is the
+    fault's deterministic effect on the whitened innovations, and where ``de_t`` does not
+    depend on the noise (a linear-Gaussian plant: the surrogate) the score at the fault record's
+    ``theta0`` is ``U = -sum de_t' (e0_t + Delta e_t)`` with ``e0_t ~ N(0, I)``: ``U ~ N(m,
+    I_tot)``, ``m = -sum de_t' Delta e_t``, so ``W_U = U' I_tot^-1 U`` is *exactly*
+    ``ncx2(d, m' I_tot^-1 m)`` (eqs. 6-11) -- whatever the fault does to the likelihood, where
+    ``N delta_s`` (eq. 19) is its first-order expansion at ``theta0``.  Returns that
+    noncentrality at sample ``i1`` (sums over the scored samples through ``i1``) and
+    ``delta_exact``, the least-squares slope per sample of the exact path ``lambda(t) = m(t)'
+    I(t)^-1 m(t)`` (``E W_U(t) = d + lambda(t)``) over the fault's samples ``k0..``, fitted as
+    the measured slope of ``W_U`` is (``delta_s`` for a fault linear in theta with a constant
+    information per sample); ``benchmarks/engine_monitoring_replication.py`` computes the same
+    shift over a whole record.
+    """
+    from monitoring import FaultModel
+
+    from ..suite.measure import _model_data, _slope
+
+    fm = FaultModel(model, faults, burn_in=int(r0.burn_in))
+    y0, u0 = _model_data(model, nofault, run, "replication's fault-free")
+    y1, u1 = _model_data(model, data, run, "replication's")
+    ev0, ev1 = fm.evaluate(y0, u0), fm.evaluate(y1, u1)
+    used = ev1.used
+    shift = -np.einsum("tap,tp->ta", ev1.de, ev1.e - ev0.e)  # (n, d) mean score per sample
+    info = np.einsum("tap,tbp->tab", ev1.de, ev1.de)
+    out: dict[str, float | None] = {"noncentrality": None, "delta": None}
+    m = np.cumsum(np.where(used[:, None], shift, 0.0), axis=0)
+    i_cum = np.cumsum(np.where(used[:, None, None], info, 0.0), axis=0)
+    lam = np.full(used.size, np.nan)
+    ok = used.copy()
+    ok[:k0] = False
+    try:
+        sol = np.linalg.solve(i_cum[ok], m[ok][:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        return out
+    lam[ok] = np.einsum("ta,ta->t", m[ok], sol)
+    if i1 < lam.size:
+        out["noncentrality"] = _num(lam[i1])
+    out["delta"] = _slope(lam, k0)
+    return out
+
+
 def replicate(job: Job, replication: int) -> dict[str, Any]:
     """The numbers of replication ``replication`` (>= 1) of ``job`` (see the module docstring)."""
     from threadpoolctl import threadpool_limits
@@ -201,6 +247,11 @@ def replicate(job: Job, replication: int) -> dict[str, Any]:
     if k0 is None:
         return out
     i1 = k0 + job.n_fixed - 1
+    if replication == 1 and i1 < w1.size:
+        # once: on the surrogate it is the same in every replication (de depends on the inputs
+        # only, Delta e is deterministic); on the engine it is replication 1's
+        with threadpool_limits(limits=1):
+            out["exact"] = exact_shift(model, faults, nofault, data, run, r0, k0, i1)
     out["fault_fixed"] = _num(w1[i1]) if i1 < w1.size else None
     out["fault_fixed_n_total"] = int(r1.n_used[i1]) if i1 < w1.size else None
     if job.least_n is not None and k0 + job.least_n - 1 < w1.size:

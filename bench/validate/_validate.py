@@ -88,6 +88,16 @@ class ValidationResult:
             lines.append(f"  fault: W_U({f['n']}) vs ncx2({s['df']}, {_f(f['noncentrality'])}): "
                          f"KS {_f(f['ks_statistic'])} p {_f(f['ks_pvalue'])}; mean "
                          f"{_f(f['mean'])} (theory {_f(f['theory_mean'])})")
+            fx = s.get("fault_exact")
+            if fx is not None:
+                lines.append(f"  fault: W_U({fx['n']}) vs ncx2({s['df']}, "
+                             f"{_f(fx['noncentrality'])}) of the exact mean shift: KS "
+                             f"{_f(fx['ks_statistic'])} p {_f(fx['ks_pvalue'])}")
+                if "detection" in fx:
+                    dx = fx["detection"]
+                    lines.append(f"  detection at the least N against that law's power "
+                                 f"{_f(fx['power_at_least_n'])}: {_f(dx['rate'])} +- "
+                                 f"{_f(dx['mc_se'])} (z {_f(dx['z'])})")
             d = s["detection"]
             lines.append(f"  detection at the least N {d['least_n']}: {_f(d['probability'])} "
                          f"+- {_f(d['mc_se'])} (power {_f(d['achieved_power'])}, z "
@@ -96,6 +106,11 @@ class ValidationResult:
             sl = s["slope"]
             lines.append(f"  slope / delta_s {_f(sl['ratio_mean'])} +- {_f(sl['ratio_sd'])} "
                          f"(delta_s {_f(sl['delta_s'])})")
+            if sl.get("delta_exact"):
+                lines.append(f"  slope / delta_exact {_f(sl['ratio_exact_mean'])} +- "
+                             f"{_f(sl['ratio_exact_sd'])} (delta_exact of the exact mean shift "
+                             f"{_f(sl['delta_exact'])}; delta_s / delta_exact "
+                             f"{_f(sl['delta_s_over_exact'])})")
             r = s["rule"]
             lines.append(f"  rule {r['factor']:g} x H0 max: threshold {_f(r['threshold']['mean'])}"
                          f" +- {_f(r['threshold']['sd'])}; N = threshold / slope "
@@ -318,11 +333,26 @@ def _summarise(reps: list[dict], *, d: int, h: float, alpha: float, delta_s: flo
                     "distribution": f"ncx2({d}, {lam:.6g})",
                     **_ks([r.get("fault_fixed") for r in reps], dist),
                     "theory_mean": d + lam, "theory_var": 2 * (d + 2 * lam)}
+    exact = next((r["exact"] for r in reps if r.get("exact")), None)
+    lam_x = None if exact is None else exact["noncentrality"]
+    if lam_x is not None:
+        dist_x = scipy.stats.ncx2(d, lam_x) if lam_x > 0 else scipy.stats.chi2(d)
+        out["fault_exact"] = {
+            "n": n_fixed, "noncentrality": lam_x, "distribution": f"ncx2({d}, {lam_x:.6g})",
+            "delta_exact": exact["delta"], "from": "replication 1's fault record and its twin",
+            **_ks([r.get("fault_fixed") for r in reps], dist_x),
+            "theory_mean": d + lam_x, "theory_var": 2 * (d + 2 * lam_x)}
     at_least = [r.get("fault_at_least_n") for r in reps]
     got = [v for v in at_least if v is not None]
     det = _rate(sum(v > h for v in got), len(got), achieved if achieved is not None else 0.5)
     first = [r.get("detection_samples") for r in reps]
     detected = [x for x in first if x is not None]
+    if lam_x is not None and least is not None and n_fixed == least and got:
+        # the power at the least N under the exact mean shift's noncentrality (W_U there is
+        # the fixed-N value, whose exact law is out["fault_exact"]'s)
+        p_x = float(dist_x.sf(h))
+        out["fault_exact"]["power_at_least_n"] = p_x
+        out["fault_exact"]["detection"] = _rate(det["count"], det["n"], p_x)
     out["detection"] = {
         "least_n": least, "target_power": 0.9, "achieved_power": achieved,
         "mean_path_n": mean_path, "probability": det["rate"], "count": det["count"],
@@ -336,6 +366,12 @@ def _summarise(reps: list[dict], *, d: int, h: float, alpha: float, delta_s: flo
     out["slope"] = {"delta_s": delta_s, "mean": sp["mean"], "sd": sp["sd"],
                     "se": None if sp["sd"] is None else sp["sd"] / math.sqrt(sp["n"]),
                     "ratio_mean": rp["mean"], "ratio_sd": rp["sd"], "ratio": rp}
+    dx = None if exact is None else exact["delta"]
+    if dx:
+        rx = _spread([None if s is None else s / dx for s in slopes])
+        out["slope"].update({"delta_exact": dx, "ratio_exact_mean": rx["mean"],
+                             "ratio_exact_sd": rx["sd"],
+                             "delta_s_over_exact": delta_s / dx})
     pred = [r.get("rule_predicted_samples") for r in reps]
     actual = [r.get("rule_detection_samples") for r in reps]
     ratio = [None if p is None or a is None else a / p for p, a in zip(pred, actual)]

@@ -36,6 +36,11 @@ ROWS = (
     ("fault.ks_pvalue", "fault: KS p-value"),
     ("fault.mean", "fault: mean of W_U(N)"),
     ("fault.theory_mean", "fault: theoretical mean d + N delta_s"),
+    ("fault_exact.distribution", "fault distribution of the exact mean shift"),
+    ("fault_exact.ks_statistic", "fault: KS statistic against it"),
+    ("fault_exact.ks_pvalue", "fault: KS p-value against it"),
+    ("fault_exact.power_at_least_n", "its power at the least N"),
+    ("fault_exact.detection.z", "z of the detection probability against it"),
     ("detection.least_n", "least N at the power (eq. 20) [samples]"),
     ("detection.achieved_power", "its power"),
     ("detection.probability", "detection probability at the least N"),
@@ -46,6 +51,9 @@ ROWS = (
     ("slope.delta_s", "delta_s per sample (eq. 19)"),
     ("slope.ratio_mean", "measured slope / delta_s, mean"),
     ("slope.ratio_sd", "its spread (s.d.)"),
+    ("slope.delta_exact", "delta_exact: slope of the exact mean shift's noncentrality"),
+    ("slope.ratio_exact_mean", "measured slope / delta_exact, mean"),
+    ("slope.delta_s_over_exact", "delta_s / delta_exact"),
     ("rule.factor", "the paper's rule: K x the NoFault maximum"),
     ("rule.threshold.mean", "rule threshold, mean"),
     ("rule.predicted_samples.mean", "N = threshold / slope, mean [samples]"),
@@ -87,6 +95,12 @@ def validation_figures(result: Mapping[str, Any]) -> list[Any]:
             dist = scipy.stats.ncx2(d, lam) if lam > 0 else scipy.stats.chi2(d)
             panels.append((f"fault: W_U({fault['n']}) vs {fault['distribution']}", fv,
                            dist.ppf(_plotting_positions(fv.size))))
+            exact = result.get("fault_exact")
+            if exact is not None and not np.isclose(exact["noncentrality"], lam, rtol=1e-6):
+                lx = float(exact["noncentrality"])
+                dx = scipy.stats.ncx2(d, lx) if lx > 0 else scipy.stats.chi2(d)
+                panels.append((f"fault: W_U({fault['n']}) vs {exact['distribution']} (exact "
+                               "mean shift)", fv, dx.ppf(_plotting_positions(fv.size))))
     if panels:
         out.append(F.qq_plot(panels))
     det = result.get("detection")

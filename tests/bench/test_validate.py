@@ -86,8 +86,34 @@ def test_surrogate_monte_carlo_agrees_with_the_theory(surrogate_file: Path, cach
     assert det["least_n"] == s["fault"]["n"]  # the default fixed N
     assert abs(det["probability"] - det["achieved_power"]) <= 4 * det["mc_se"]
     assert 0.85 < s["slope"]["ratio_mean"] < 1.15
+    # the bias is linear in theta: the exact mean shift's noncentrality is N delta_s
+    fx = s["fault_exact"]
+    assert fx["noncentrality"] == pytest.approx(s["fault"]["noncentrality"], rel=1e-9)
+    assert s["slope"]["delta_exact"] == pytest.approx(s["slope"]["delta_s"], rel=1e-9)
     qq = s["h0"]["qq"]
     assert len(qq["theoretical"]) == len(qq["empirical"]) == 40
+
+
+def test_surrogate_clog_follows_its_exact_mean_shift(tmp_path: Path, cache: Path) -> None:
+    """A clog through a quadratic basis: (gamma fpw)^2 makes the log-likelihood non-quadratic,
+    so W_U(N) is not ncx2(d, N delta_s) (eq. 19 is a first-order expansion), but on the
+    surrogate it is exactly ncx2(d, m' I^-1 m) of the fault's exact mean shift of the score.
+    Measured (40 replications): KS p 2e-4 against N delta_s, 0.48 against the exact law;
+    slope / delta_exact 0.997 +- 0.018, delta_s / delta_exact 0.89."""
+    p = tmp_path / "clog_surrogate.yaml"
+    p.write_text(
+        f"name: clog_surrogate\n{SHORT}faults:\n  - {{kind: injector_clog, gamma: 0.95, "
+        "onset: 0.0}\ninjection: recorded\nidentify: {basis: quadratic}\nmonitor:\n"
+        "  faults: [{name: clog, kind: input_gain, channel: fpw}]\n  burn_in: 500\n"
+        "plant: surrogate\n", encoding="utf-8")
+    s = validate(p, runs=40, cache_dir=cache).summary_numbers
+    fx = s["fault_exact"]
+    assert fx["ks_pvalue"] > 0.01
+    assert s["fault"]["ks_pvalue"] < fx["ks_pvalue"]
+    assert 0.95 < s["slope"]["ratio_exact_mean"] < 1.05
+    assert abs(s["slope"]["delta_s_over_exact"] - 1) > 0.05  # the expansion is off here
+    if "detection" in fx:
+        assert abs(fx["detection"]["z"]) < 4
 
 
 def test_replications_are_deterministic_and_seeded(surrogate_file: Path, cache: Path) -> None:

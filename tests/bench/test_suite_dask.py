@@ -28,11 +28,15 @@ def _strip(suite) -> list[dict]:
 
 @pytest.mark.slow
 def test_a_sweep_on_dask_equals_the_local_pool(tmp_path: Path) -> None:
+    """The 64-run sweep of issue #10 (16 clog sizes x 4 onsets, one shared baseline)."""
     pytest.importorskip("dask.distributed")
     p = tmp_path / "sweep.yaml"
+    gammas = ", ".join(f"{g:.3f}" for g in [0.6 + 0.025 * i for i in range(16)])
     p.write_text(f"name: clog\n{SHORT}{CLOG}monitor:\n  threshold: {{h0_max_factor: 2.0}}\n"
-                 "sweep:\n  faults[0].gamma: [0.6, 0.7, 0.8, 0.9]\n", encoding="utf-8")
+                 f"sweep:\n  faults[0].gamma: [{gammas}]\n  faults[0].onset: [100, 150, 200, 250]\n",
+                 encoding="utf-8")
     runs = load_runs(p)
+    assert len(runs) == 64
     local = run_suite(runs, out_dir=tmp_path / "local", cache_dir=tmp_path / "cache-local",
                       jobs=2)
     dask = run_suite(runs, out_dir=tmp_path / "dask", cache_dir=tmp_path / "cache-dask",

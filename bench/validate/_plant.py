@@ -72,6 +72,9 @@ def check_engine_fmu(path: str | Path, mapping: Mapping[str, str] | None = None)
     path, mapping = Path(path), dict(mapping or {})
     if not path.is_file():
         raise BenchError(f"{path}: no such FMU")
+    version = _fmi_version(path)
+    if version is not None and version != "2.0":
+        raise BenchError(f"{path}: FMI {version}; the bench drives FMI 2.0 co-simulation FMUs")
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions for a bad archive or XML
@@ -106,6 +109,19 @@ def check_engine_fmu(path: str | Path, mapping: Mapping[str, str] | None = None)
                                        "; ".join(wrong)]))
         raise BenchError(f"{path}: not the engine interface of fmus/INTERFACE.md: {what} "
                          "(plant.map: {interface name: FMU name})")
+
+
+def _fmi_version(path: Path) -> str | None:
+    """The ``fmiVersion`` attribute of the archive's modelDescription.xml (read before FMPy,
+    whose FMI 2.0 reader fails on other versions' XML), or None when it cannot be read."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion")
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return None
 
 
 @dataclass(slots=True)

@@ -200,24 +200,31 @@ def test_a_sweep_is_refused(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------ a user's engine FMU
-def _renamed_engine(tmp_path: Path, renames: dict[str, str]) -> Path:
-    """The built-in engine FMU with variables renamed in its modelDescription (same binary:
-    the FMU looks variables up by value reference)."""
+def _edited_engine(tmp_path: Path, edits: dict[str, str], name: str = "my_engine.fmu") -> Path:
+    """The built-in engine FMU with its modelDescription's text edited (``{old: new}``, each
+    present), the binary unchanged."""
     import fmus
 
     src = fmus.ensure_fmu("engine")
-    dst = tmp_path / "my_engine.fmu"
+    dst = tmp_path / name
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
                 text = data.decode("utf-8")
-                for old, new in renames.items():
-                    assert f'name="{old}"' in text
-                    text = text.replace(f'name="{old}"', f'name="{new}"')
+                for old, new in edits.items():
+                    assert old in text, old
+                    text = text.replace(old, new)
                 data = text.encode("utf-8")
             zout.writestr(item, data)
     return dst
+
+
+def _renamed_engine(tmp_path: Path, renames: dict[str, str]) -> Path:
+    """The built-in engine FMU with variables renamed in its modelDescription (same binary:
+    the FMU looks variables up by value reference)."""
+    return _edited_engine(tmp_path, {f'name="{old}"': f'name="{new}"'
+                                     for old, new in renames.items()})
 
 
 RENAMES = {"afr": "AFR_meas", "TPS": "throttle", "seed": "noise_seed"}
@@ -259,6 +266,25 @@ def test_a_user_fmu_lacking_a_variable(tmp_path: Path, capsys) -> None:
         assert "my_engine.fmu" in err and "missing input TPS" in err
         assert len(err.strip().splitlines()) == 1
         assert not (tmp_path / command[0] / "good").exists()
+
+
+@pytest.mark.parametrize("edits, message", [
+    ({'fmiVersion="2.0"': 'fmiVersion="1.0"'}, "FMI 1.0"),
+    ({"<CoSimulation": "<ModelExchange", "</CoSimulation>": "</ModelExchange>"},
+     "model-exchange FMU; the bench needs co-simulation"),
+])
+def test_an_fmu_that_is_not_fmi2_co_simulation(tmp_path: Path, capsys, edits: dict,
+                                               message: str) -> None:
+    fmu = _edited_engine(tmp_path, edits)
+    with pytest.raises(BenchError, match=message):
+        check_engine_fmu(fmu)
+    (tmp_path / "s.yaml").write_text(f"name: s\n{SHORT}faults: []\nplant: {{fmu: my_engine.fmu}}\n",
+                                     encoding="utf-8")
+    assert main(["validate", str(tmp_path / "s.yaml"), "--runs", "2", "--out",
+                 str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out" / "validate").exists()
 
 
 def test_not_an_fmu(tmp_path: Path) -> None:

@@ -21,6 +21,12 @@ delay is the oracle's, so these are upper bounds for an estimated schedule):
   8 measured inputs, each delayed   stage 1 with every input delayed by t_d(t) (rounded)
     by the variable delay
   9 ratio of measured air and fuel  maf / (fpw_eff rpm) delayed by t_d(t), linear
+ 10 oracle cylinder air and fuel    mdot_cyl, mdot_fuel_cyl, each delayed; quadratic (stage 3
+                                    with the delay: what a polynomial of air and fuel gives)
+ 11 oracle air, injected fuel       mdot_cyl, mdot_fuel_inj delayed; quadratic (the wall film
+                                    left to the model)
+ 12 measured air, oracle fuel       maf, mdot_fuel_cyl delayed; quadratic (the manifold
+                                    filling left to the model)
 
 For each: the AIC order, the delays, the innovation s.d., the s.d. of the afr simulation error on
 held-out data (the same scenario with another seed: other excitation and noise; after 20 s) and
@@ -46,7 +52,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-TRUTH = ("transport_delay", "fpw_eff", "lambda_cyl", "mdot_fuel_cyl", "mdot_cyl")
+TRUTH = ("transport_delay", "fpw_eff", "lambda_cyl", "mdot_fuel_cyl", "mdot_cyl",
+         "mdot_fuel_inj")
 MEASURED = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 
 
@@ -67,6 +74,8 @@ def channels(ds, h: float) -> dict[str, np.ndarray]:
     c["afr_cyl_del_i"] = delayed(c["afr_cyl"], c["transport_delay"], h, interpolate=True)
     for name in MEASURED:
         c[f"{name}_del"] = delayed(c[name], c["transport_delay"], h, interpolate=False)
+    for name in ("mdot_cyl", "mdot_fuel_cyl", "mdot_fuel_inj"):
+        c[f"{name}_del"] = delayed(c[name], c["transport_delay"], h, interpolate=False)
     c["ratio_meas_del"] = delayed(c["maf"] / (c["fpw_eff"] * c["rpm"]), c["transport_delay"], h,
                                   interpolate=False)
     return c
@@ -82,6 +91,9 @@ STAGES = [
     ("7 + delay interpolated", ["afr_cyl_del_i"], "linear", []),
     ("8 measured, variable delay", [f"{c}_del" for c in MEASURED], "quadratic", []),
     ("9 maf/(fpw_eff rpm), var. delay", ["ratio_meas_del"], "linear", []),
+    ("10 cyl. air, fuel, var. delay", ["mdot_cyl_del", "mdot_fuel_cyl_del"], "quadratic", []),
+    ("11 cyl. air, injected fuel, del.", ["mdot_cyl_del", "mdot_fuel_inj_del"], "quadratic", []),
+    ("12 maf, cyl. fuel, var. delay", ["maf_del", "mdot_fuel_cyl_del"], "quadratic", []),
 ]
 
 

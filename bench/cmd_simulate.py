@@ -96,7 +96,7 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
               monitor_parameters: dict[str, float | int] | None = None) -> int:
     import fmus
 
-    from .cosim import CHANNELS, Bench, channel_units
+    from .cosim import CHANNELS, channel_units, simulate
 
     default = output is None
     if output is None:
@@ -120,8 +120,8 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
             if not monitor_fmu.is_file():
                 raise OutputError(f"--monitor-fmu {monitor_fmu}: no such file")
             tap = stack.enter_context(MonitorTap(monitor_fmu, monitor_parameters))
-        bench = stack.enter_context(Bench(engine, ecu))
-        data = bench.run(scenario, progress=progress, command=command, monitor=tap)
+        data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
+                        command=command, **({"monitor": tap} if tap is not None else {}))
     if default:
         try:
             output.parent.mkdir(parents=True, exist_ok=True)

@@ -436,11 +436,12 @@ def _loop(e: Any, c: Any, echeck: Any, ccheck: Any, eng_vrs: tuple[Any, Any],
 
 def simulate(scenario: Scenario, *, engine_fmu: str | Path, ecu_fmu: str | Path,
              progress: bool = False, extra_channels: tuple[str, ...] = (),
-             command: str | None = None) -> Dataset:
-    """Open a :class:`Bench`, run ``scenario`` once and close (see :meth:`Bench.run`)."""
+             command: str | None = None, monitor: Any = None) -> Dataset:
+    """Open a :class:`Bench`, run ``scenario`` once and close (see :meth:`Bench.run`;
+    ``monitor``: an open :class:`bench.monitor_tap.MonitorTap` stepped in the loop)."""
     with Bench(engine_fmu, ecu_fmu) as bench:
         return bench.run(scenario, progress=progress, extra_channels=extra_channels,
-                         command=command)
+                         command=command, monitor=monitor)
 
 
 def channel_units(engine_fmu: str | Path, ecu_fmu: str | Path,

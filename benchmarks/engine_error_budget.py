@@ -2,7 +2,7 @@
 
 The baseline model's afr simulation error (``predict --horizon inf``) is 4.4 x the sensor noise
 (issue #11's goal: at most 2 x). This script identifies afr from ever more of the engine's own
-ground-truth channels (the oracle: the FMU's extra outputs, engine-model.md sections 1.3-1.7),
+ground-truth channels (the oracle: the FMU's extra outputs, fmus/MODEL.md sections 1.3-1.7),
 each stage removing one piece of the physics from what the model must learn:
 
   1 measured inputs (today)         TPS, VIgnition, fpw, maf, map, rpm, SA; quadratic

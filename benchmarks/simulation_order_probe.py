@@ -9,6 +9,10 @@ rest of the pipeline unchanged: delays, past lag, the G/D/x0 re-estimate on the 
 error). Orders whose every output reaches the better peer (the figures recorded in
 ``tests/identification/test_simulation_fit_daisy.py``) are marked ``*``.
 
+Then the order an inner hold-out would pick: each order identified on the first three quarters
+of the identification data, scored by ``ln det`` of its simulation error's covariance on the
+last quarter, the best refitted on all of it and validated as above (``holdout``).
+
 It forces the order by replacing the private ``identification._pipeline._simulation_order``
 (identify has no fixed-order option); a probe, not an API.
 
@@ -82,6 +86,30 @@ def main() -> None:
                 got, fits = run(n)
                 if got == n:
                     print(row(f"n={n}", fits))
+            ni = 3 * nt // 4
+            scores = {}
+            for n in range(1, args.max_order + 1):
+                force["n"] = n
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        res = identify(y[:ni], u[:ni],
+                                       output_names=[f"y{i + 1}" for i in range(len(yc))],
+                                       input_names=[f"u{i + 1}" for i in range(len(uc))],
+                                       basis="linear", delays="auto", focus="simulation")
+                except Exception:  # an order the shorter record cannot carry
+                    continue
+                if res.order != n:
+                    continue
+                e = y[ni:nt] - res.model.predict(y[ni:nt], u[ni:nt], horizon=np.inf)
+                sign, ld = np.linalg.slogdet(e.T @ e / e.shape[0])
+                if sign > 0 and np.isfinite(ld):
+                    scores[n] = ld
+            if scores:
+                pick = min(scores, key=scores.get)
+                print(row(f"holdout n={pick}", run(pick)[1]))
+            else:
+                print("  holdout      no order simulates the held-out quarter")
             print(flush=True)
     finally:
         pipeline._simulation_order = chosen_by_aic

@@ -64,14 +64,18 @@ def main() -> None:
             nt = 2 * data.shape[0] // 3
             peers = np.array([p for p, _ in PEERS[name]])
 
-            def run(n: int | None) -> tuple[int, np.ndarray]:
+            def fit(n: int | None, upto: int):
+                """identify on the first ``upto`` samples with the order forced to ``n``."""
                 force["n"] = n
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    res = identify(y[:nt], u[:nt],
-                                   output_names=[f"y{i + 1}" for i in range(len(yc))],
-                                   input_names=[f"u{i + 1}" for i in range(len(uc))],
-                                   basis="linear", delays="auto", focus="simulation")
+                    return identify(y[:upto], u[:upto],
+                                    output_names=[f"y{i + 1}" for i in range(len(yc))],
+                                    input_names=[f"u{i + 1}" for i in range(len(uc))],
+                                    basis="linear", delays="auto", focus="simulation")
+
+            def run(n: int | None) -> tuple[int, np.ndarray]:
+                res = fit(n, nt)
                 ys = res.model.predict(y[nt:], u[nt:], horizon=np.inf)
                 return res.order, np.asarray(fit_percent(y[nt:], ys))
 
@@ -89,14 +93,8 @@ def main() -> None:
             ni = 3 * nt // 4
             scores = {}
             for n in range(1, args.max_order + 1):
-                force["n"] = n
                 try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        res = identify(y[:ni], u[:ni],
-                                       output_names=[f"y{i + 1}" for i in range(len(yc))],
-                                       input_names=[f"u{i + 1}" for i in range(len(uc))],
-                                       basis="linear", delays="auto", focus="simulation")
+                    res = fit(n, ni)
                 except Exception:  # an order the shorter record cannot carry
                     continue
                 if res.order != n:

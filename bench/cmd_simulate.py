@@ -121,7 +121,7 @@ def _simulate(scenario: Scenario, output: Path | None, progress: bool, *,
                 raise OutputError(f"--monitor-fmu {monitor_fmu}: no such file")
             tap = stack.enter_context(MonitorTap(monitor_fmu, monitor_parameters))
         data = simulate(scenario, engine_fmu=engine, ecu_fmu=ecu, progress=progress,
-                        command=command, **({"monitor": tap} if tap is not None else {}))
+                        command=command, monitor=tap)
     if default:
         try:
             output.parent.mkdir(parents=True, exist_ok=True)

@@ -63,6 +63,11 @@ class MonitorTap:
         self.real_outputs: tuple[str, ...] = ()
         self.boolean_outputs: tuple[str, ...] = ()
         self.sha256 = ""
+        # a run's output buffers, the ctypes arrays its calls use, its length and step
+        self._real = np.zeros((0, 0))
+        self._bool = np.zeros((0, 0), dtype=np.int32)
+        self._keep: Any = None
+        self._n, self._h = 0, 0.0
 
     # ---------------------------------------------------------------- lifecycle
     def __enter__(self) -> MonitorTap:

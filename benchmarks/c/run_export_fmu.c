@@ -11,29 +11,19 @@
  *   feedthrough (the model FMU): set the inputs of sample k, read its outputs, doStep;
  *   step (the monitor FMU): set the inputs of sample k, doStep, read the outputs.
  * Prints "<samples> samples, <us> us per sample" on stderr (process CPU time).
- * tests/bench/test_export.py compiles it and compares its output with Python's.
+ * tests/bench/test_export.py compiles it and compares its output with Python's:
+ *   gcc -std=c99 -O2 -D_POSIX_C_SOURCE=200809L -I<fmpy>/c-code -Ifmus/master \
+ *       benchmarks/c/run_export_fmu.c -o run_export_fmu -ldl
  */
 #include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include "fmi2Functions.h"
+#include "fmi2_master.h" /* fmus/master: logger, LOAD, CHECK */
 
 #define MAXV 256
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    va_list ap;
-    (void)env;
-    fprintf(stderr, "[%s] %d %s: ", name ? name : "?", (int)status, category ? category : "");
-    va_start(ap, message);
-    vfprintf(stderr, message, ap);
-    va_end(ap);
-    fputc('\n', stderr);
-}
 
 static int parse_vrs(const char *s, fmi2ValueReference *vr)
 {
@@ -46,17 +36,6 @@ static int parse_vrs(const char *s, fmi2ValueReference *vr)
     }
     return n;
 }
-
-#define LOAD(var, sym)                                                              \
-    do {                                                                            \
-        *(void **)(&var) = dlsym(lib, sym);                                         \
-        if (!var) { fprintf(stderr, "missing symbol %s\n", sym); return 2; }       \
-    } while (0)
-#define CHECK(call)                                                                 \
-    do {                                                                            \
-        fmi2Status s_ = (call);                                                     \
-        if (s_ > fmi2Warning) { fprintf(stderr, "%s failed: %d\n", #call, (int)s_); return 3; } \
-    } while (0)
 
 int main(int argc, char **argv)
 {

@@ -94,7 +94,8 @@ def driver(tmp_path_factory) -> Path:
     assert gcc is not None, "gcc builds the FMUs and the driver"
     out = tmp_path_factory.mktemp("driver") / "run_export_fmu"
     subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-D_POSIX_C_SOURCE=200809L",
-                    f"-I{FMI_INCLUDE}", str(DRIVER), "-o", str(out), "-ldl"], check=True,
+                    f"-I{FMI_INCLUDE}", f"-I{DRIVER.parents[2] / 'fmus' / 'master'}", str(DRIVER),
+                    "-o", str(out), "-ldl"], check=True,
                    capture_output=True, text=True)
     return out
 

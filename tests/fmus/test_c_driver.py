@@ -32,8 +32,10 @@ def driver(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
     assert gcc is not None, "gcc is required to build the FMUs and the driver"
     out = tmp_path_factory.mktemp("driver") / "driver"
     include = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
-    subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{include}", str(DRIVER),
-                    "-o", str(out), "-ldl"], check=True, capture_output=True, text=True)
+    master = pathlib.Path(__file__).resolve().parents[2] / "fmus" / "master"  # fmi2_master.h
+    subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{include}",
+                    f"-I{master}", str(DRIVER), "-o", str(out), "-ldl"], check=True,
+                   capture_output=True, text=True)
     return out
 
 

@@ -11,23 +11,11 @@
  *        references are looked up from a small table that mirrors engine/variables.h.
  */
 #include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    va_list ap;
-    (void)env;
-    fprintf(stderr, "[%s] %d %s: ", name ? name : "?", (int)status, category ? category : "");
-    va_start(ap, message);
-    vfprintf(stderr, message, ap);
-    va_end(ap);
-    fputc('\n', stderr);
-}
+#include "fmi2_master.h" /* fmus/master: logger, LOAD, CHECK */
 
 static void *alloc(size_t n, size_t size) { return calloc(n, size); }
 
@@ -43,18 +31,6 @@ static const struct named OUTS[] = {
     {"Tcool", 106}, {"Texh", 107}, {"fpw_eff", 108}, {"transport_delay", 109}, {"m_film", 110},
 };
 #define NOUT (sizeof OUTS / sizeof OUTS[0])
-
-#define LOAD(var, sym)                                                                \
-    do {                                                                              \
-        *(void **)(&var) = dlsym(lib, sym);                                           \
-        if (!var) { fprintf(stderr, "missing symbol %s\n", sym); return 2; }         \
-    } while (0)
-
-#define CHECK(call)                                                                   \
-    do {                                                                              \
-        fmi2Status s_ = (call);                                                       \
-        if (s_ > fmi2Warning) { fprintf(stderr, "%s failed: %d\n", #call, (int)s_); return 3; } \
-    } while (0)
 
 int main(int argc, char **argv)
 {

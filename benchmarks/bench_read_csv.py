@@ -39,6 +39,19 @@ def write_files(folder: Path, seed: int = 0) -> tuple[np.ndarray, Path, Path]:
     return data, comma, semi
 
 
+def timed_reads(path: Path, repeat: int, label: str, exact) -> None:
+    """Read ``path`` with ``read_recording`` ``repeat`` times and print one line: best and
+    median seconds, whether ``exact(ds)`` holds (the values bit for bit), the sample time."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ds = read_recording(path)
+        times.append(time.perf_counter() - t0)
+    print(f"  {label:<14} best {min(times) * 1e3:.0f} ms, median "
+          f"{statistics.median(times) * 1e3:.0f} ms over {repeat} runs; "
+          f"bit-identical: {bool(exact(ds))}; sample time {ds.metadata.get('sample_time')} s")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -47,15 +60,7 @@ def main() -> int:
         data, comma, semi = write_files(Path(tmp))
         print(f"read_recording: {N} x {K} plain CSV ({comma.stat().st_size / 1e6:.1f} MB)")
         for path in (comma, semi):
-            times = []
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                ds = read_recording(path)
-                times.append(time.perf_counter() - t0)
-            exact = bool(np.array_equal(ds.data, data))
-            print(f"  {path.name:<14} best {min(times) * 1e3:.0f} ms, median "
-                  f"{statistics.median(times) * 1e3:.0f} ms over {args.repeat} runs; "
-                  f"bit-identical: {exact}; sample time {ds.metadata['sample_time']} s")
+            timed_reads(path, args.repeat, path.name, lambda ds: np.array_equal(ds.data, data))
     return 0
 
 

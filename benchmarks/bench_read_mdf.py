@@ -13,18 +13,19 @@ command pays it once per process.  Target: under 1 s per read.
 from __future__ import annotations
 
 import argparse
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.dataset import Dataset, read_recording  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench.dataset import Dataset  # noqa: E402
+from bench_read_csv import timed_reads  # noqa: E402  (the timing and its line)
 
 N, K = 117_230, 17
 
@@ -76,18 +77,15 @@ def main(argv: list[str] | None = None) -> int:
         data, files = write_files(Path(tmp))
         print(f"read_recording: {N} x {K} MDF4 ({files['logger.mf4'].stat().st_size / 1e6:.1f} "
               "MB as one group)")
+        order = [f"ch{i}" for i in range(1, K)]
+
+        def exact(ds: Dataset) -> bool:
+            cols = [ds.channels.index(c) for c in order]
+            return (np.array_equal(ds.data[:, cols], data[:, 1:])
+                    and np.array_equal(ds.column("time"), data[:, 0]))
+
         for label, path in files.items():
-            times = []
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                ds = read_recording(path)
-                times.append(time.perf_counter() - t0)
-            order = [ds.channels.index(f"ch{i}") for i in range(1, K)]
-            exact = bool(np.array_equal(ds.data[:, order], data[:, 1:])) and \
-                bool(np.array_equal(ds.column("time"), data[:, 0]))
-            print(f"  {label:<14} best {min(times) * 1e3:.0f} ms, median "
-                  f"{statistics.median(times) * 1e3:.0f} ms over {args.repeat} runs; "
-                  f"bit-identical: {exact}; sample time {ds.metadata.get('sample_time')} s")
+            timed_reads(path, args.repeat, label, exact)
     return 0
 
 

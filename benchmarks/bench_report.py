@@ -21,40 +21,23 @@ Run:  python benchmarks/bench_report.py [--jobs N] [--warm-repeats K] [--scenari
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import platform
 import shutil
 import statistics
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_suite import ROOT, enginebench_run, summary_of  # noqa: E402
+from bench_suite import catalogue_setup, enginebench_run, summary_of  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    ap.add_argument("--warm-repeats", type=int, default=3,
-                    help="warm runs of each kind (default 3; the median is the figure)")
-    ap.add_argument("--scenarios", default=str(ROOT / "scenarios"),
-                    help="the catalogue directory (default scenarios/)")
-    ap.add_argument("--keep", type=Path, default=None,
-                    help="keep the output directory under DIR (default: a temporary one)")
-    args = ap.parse_args(argv)
-    scen = str(Path(args.scenarios).resolve())
-    base = Path(tempfile.mkdtemp(prefix="bench_report-")) if args.keep is None else args.keep
-    base.mkdir(parents=True, exist_ok=True)
+    args, scen, base = catalogue_setup(
+        argv, __doc__.splitlines()[0], "bench_report-",
+        "warm runs of each kind (default 3; the median is the figure)")
     out, rep = base / "catalogue", base / "catalogue" / "report"
     shutil.rmtree(out, ignore_errors=True)
-    print(f"machine: {os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable; python "
-          f"{platform.python_version()}; --jobs {args.jobs}")
-    shown = Path(scen).relative_to(ROOT) if Path(scen).is_relative_to(ROOT) else scen
-    print(f"catalogue: {shown}")
-    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
     k = max(1, args.warm_repeats)
     try:
         rows = [("cold, no report", *enginebench_run([scen], out, args.jobs, [], base))]

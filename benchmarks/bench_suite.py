@@ -64,11 +64,14 @@ def summary_of(lines: list[str]) -> str:
     return next((ln for ln in lines if SUMMARY.match(ln)), "(no summary line)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def catalogue_setup(argv: list[str] | None, description: str, prefix: str, warm_help: str
+                    ) -> tuple[argparse.Namespace, str, Path]:
+    """The catalogue benchmarks' arguments (``--jobs``, ``--warm-repeats``, ``--scenarios``,
+    ``--keep``), parsed; the catalogue's absolute path; the output base directory (made); and
+    the machine, catalogue and load-average lines printed."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    ap.add_argument("--warm-repeats", type=int, default=3,
-                    help="warm runs on the cold run's cache (default 3; the median is the figure)")
+    ap.add_argument("--warm-repeats", type=int, default=3, help=warm_help)
     ap.add_argument("--scenarios", default=str(ROOT / "scenarios"),
                     help="the catalogue directory (default scenarios/)")
     ap.add_argument("--keep", type=Path, default=None,
@@ -76,16 +79,23 @@ def main(argv: list[str] | None = None) -> int:
                          "removed)")
     args = ap.parse_args(argv)
     scen = str(Path(args.scenarios).resolve())
-    base = Path(tempfile.mkdtemp(prefix="bench_suite-")) if args.keep is None else args.keep
+    base = Path(tempfile.mkdtemp(prefix=prefix)) if args.keep is None else args.keep
     base.mkdir(parents=True, exist_ok=True)
-    cold_out, ci_out = base / "catalogue", base / "ci"
-    for d in (cold_out, ci_out):
-        shutil.rmtree(d, ignore_errors=True)
     print(f"machine: {os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable; python "
           f"{platform.python_version()}; --jobs {args.jobs}")
     shown = Path(scen).relative_to(ROOT) if Path(scen).is_relative_to(ROOT) else scen
     print(f"catalogue: {shown}")  # repository-relative: no machine path in the saved output
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
+    return args, scen, base
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, scen, base = catalogue_setup(
+        argv, __doc__.splitlines()[0], "bench_suite-",
+        "warm runs on the cold run's cache (default 3; the median is the figure)")
+    cold_out, ci_out = base / "catalogue", base / "ci"
+    for d in (cold_out, ci_out):
+        shutil.rmtree(d, ignore_errors=True)
     status = 0
     try:
         cold, rc1, lines1 = enginebench_run([scen], cold_out, args.jobs, [], base)

@@ -30,6 +30,8 @@ from ._narx_design import NarxDesign, narx_design
 from ._narx import NarxResult, fit_narx
 from ._cva import CvaResult, cva
 from ._identify import SELECTION_BUDGET, identify
+from ._schedule import DelaySchedule, fractional_delay
+from ._schedule_fit import ScheduleEstimate, ScheduleSpec, estimate_schedule
 from ._results import IdentificationResult, PemRefinement
 from ._pem import (CommonDenominatorFit, FedBackDelay, PemOrderSweep, fed_back_delay,
                    fit_common_denominator, sweep_orders)
@@ -85,6 +87,11 @@ __all__ = [
     "sweep_orders",
     "SELECTION_BUDGET",
     "identify",
+    "DelaySchedule",
+    "fractional_delay",
+    "ScheduleEstimate",
+    "ScheduleSpec",
+    "estimate_schedule",
     "make_basis",
     "OrderSelection",
     "StateSpaceEstimate",

@@ -29,7 +29,9 @@ from ._order import select_order
 from ._pipeline import (advance_terms, build_model, canonical_variates, choose_delays,
                         choose_estimate, detect_fed_back_inputs, expand_basis, refine_estimate,
                         refit_for_simulation, select_terms, wants_refinement)
+from ._pipeline import schedule_delays
 from ._results import IdentificationResult
+from ._schedule_fit import schedule_spec
 from ._settings import IdentifySettings
 
 __all__ = ["SELECTION_BUDGET", "identify"]
@@ -47,7 +49,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
              max_delay: int | None = None, narx_lags: int = 8, max_past_lag: int = 60,
              correction: str = "predictor",
              selection_budget: int | None = SELECTION_BUDGET,
-             refine: str = "auto", focus: str = "prediction") -> IdentificationResult:
+             refine: str = "auto", focus: str = "prediction",
+             delay_schedule: Any = None) -> IdentificationResult:
     """Identify an innovations model with delay blocks from input-output data (§II-III).
 
     Parameters
@@ -144,6 +147,18 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         kept.  ``model.info["focus"]`` records the focus used.  The monitor
         scores the one-step predictor: give it a ``"prediction"`` model (a
         direct term under output feedback biases the predictor).
+    delay_schedule : mapping or ScheduleSpec, optional
+        A variable delay on some inputs (:mod:`identification._schedule`):
+        ``{"inputs": [...] or "all", "features": ["120/rpm", "1/maf"],
+        "max_delay": 60}`` gives ``v(t) = c' f(u(t))`` samples, the ECU's
+        transport-delay table as a linear form in the features.  The
+        coefficients are estimated by maximum likelihood on the NARX
+        (:func:`~identification._schedule_fit.estimate_schedule`: standard
+        errors, the LR test against a constant delay), every term that reads a
+        scheduled input is read at ``t - v(t)`` (between samples), and the
+        delays above (tests or given) are then those left on the advanced
+        channels; the model carries the schedule (``model.delay_schedule``,
+        ``model.info["delay_schedule"]``).
 
     Returns
     -------
@@ -176,11 +191,17 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         max_delay=max_delay, narx_lags=narx_lags, max_past_lag=max_past_lag,
         correction=correction, selection_budget=selection_budget, refine=refine,
         focus=focus)
+    spec = schedule_spec(delay_schedule, settings.input_names)
     data = read_channels(y, u, settings.output_names, settings.input_names)
     timings: dict[str, float] = {}
     terms = expand_basis(data, basis)
     feedback = detect_fed_back_inputs(data, terms, settings)
     timings["basis"] = time.perf_counter() - t_start
+    schedule = None
+    if spec is not None:
+        t0 = time.perf_counter()
+        data, terms, schedule = schedule_delays(data, terms, spec, settings)
+        timings["schedule"] = time.perf_counter() - t0
     if settings.focus == "simulation" and isinstance(delays, str) and delays == "auto":
         # two structures: delays tested from lag 1 (no direct term, the predictor's) and
         # from lag 0 (direct terms, as n4sid's D); the in-sample simulation AIC picks one
@@ -193,7 +214,8 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     else:
         chan, advanced, selection, res, orders, chosen = _structure_pass(
             delays, data, terms, feedback, settings, timings, None)
-    model = build_model(chosen, terms, selection, res, data, settings, delay_test=chan.test)
+    model = build_model(chosen, terms, selection, res, data, settings, delay_test=chan.test,
+                        schedule=schedule)
     timings["total"] = time.perf_counter() - t_start
     return IdentificationResult(
         model=model, order=chosen.order, delays=dict(zip(data.input_names, chosen.channel_delays)),
@@ -204,7 +226,7 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         order_at_limit=chosen.order_at_limit,
         past_lag_at_limit=(past_lag is None and len(res.arx_aic) > 1
                            and res.past_lag == res.arx_aic[-1][0]),
-        refinement=chosen.refinement)
+        refinement=chosen.refinement, schedule=schedule)
 
 
 def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,

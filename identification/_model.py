@@ -34,11 +34,16 @@ import numpy as np
 from ._basis import Basis, MonomialTerm
 from ._errors import DataError, IdentificationError, ModelFileError
 from ._filter import lti_states, markov_parameters
+from ._schedule import DelaySchedule, fractional_delay, scheduled_terms
 
 __all__ = ["InnovationsModel", "MODEL_FORMAT", "MODEL_VERSION"]
 
 MODEL_FORMAT = "enginebench.innovations-model"
+#: The version written for a model without a delay schedule (readers since the first take it).
 MODEL_VERSION = 1
+#: The version written for a model with a delay schedule: a reader that knows only version 1
+#: refuses it instead of running it with constant delays.
+MODEL_VERSION_SCHEDULED = 2
 
 
 def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
@@ -97,6 +102,10 @@ class InnovationsModel:
     info : dict
         Free provenance (AIC curve, past lag, selection details); saved with
         the model, never used for computation.
+    delay_schedule : DelaySchedule or None
+        The variable part ``v(t)`` of the delay of the terms that read a
+        scheduled input (:mod:`identification._schedule`): such a term is read
+        at ``t - input_delays[j] - v(t)``, between samples.
     """
 
     Phi: np.ndarray
@@ -113,6 +122,7 @@ class InnovationsModel:
     output_offset: np.ndarray
     sample_time: float = 1.0
     info: Mapping[str, Any] = field(default_factory=dict)
+    delay_schedule: DelaySchedule | None = None
 
     def __post_init__(self) -> None:
         phi = np.asarray(self.Phi, dtype=float)
@@ -148,6 +158,16 @@ class InnovationsModel:
         if not (math.isfinite(self.sample_time) and self.sample_time > 0):
             raise IdentificationError(f"sample_time must be positive; got {self.sample_time}")
         set_(self, "info", dict(self.info))
+        sch = self.delay_schedule
+        if sch is not None:
+            if not isinstance(sch, DelaySchedule):
+                raise IdentificationError(
+                    f"delay_schedule must be a DelaySchedule; got {type(sch).__name__}")
+            unknown = [c for c in (*sch.inputs, *sch.channels) if c not in self.input_channels]
+            if unknown:
+                raise IdentificationError(
+                    f"delay_schedule reads channel(s) {sorted(set(unknown))} that are not among "
+                    f"the input channels {list(self.input_channels)}")
 
     # ------------------------------------------------------------ dimensions
     @property
@@ -169,8 +189,34 @@ class InnovationsModel:
         return self.basis.channels
 
     @property
+    def scheduled_terms(self) -> tuple[int, ...]:
+        """Indices of the terms behind a scheduled (variable) delay; empty without a schedule."""
+        return scheduled_terms(self.basis, self.delay_schedule)
+
+    @property
     def max_delay(self) -> int:
-        return max(self.input_delays, default=0)
+        """The most samples any term is read back: its fixed block, plus
+        ``floor(v_max) + 1`` for a scheduled term."""
+        reach = self.delay_schedule.reach if self.delay_schedule is not None else 0
+        sched = set(self.scheduled_terms)
+        return max((d + (reach if j in sched else 0) for j, d in enumerate(self.input_delays)),
+                   default=0)
+
+    def variable_delay(self, u: np.ndarray) -> np.ndarray | None:
+        """The schedule's ``v(t)`` on raw channels ``u`` (samples), or None without one.
+
+        Parameters
+        ----------
+        u : (n_samples, n_channels) ndarray
+
+        Returns
+        -------
+        (n_samples,) ndarray or None
+        """
+        if self.delay_schedule is None:
+            return None
+        return self.delay_schedule.variable_delay(np.asarray(u, dtype=float),
+                                                  self.input_channels)
 
     # ------------------------------------------------------------------ data
     def check_data(self, y: np.ndarray | None, u: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
@@ -204,7 +250,8 @@ class InnovationsModel:
         """Standardise basis-term values: ``(terms - term_offset) / term_scale``."""
         return (terms - self.term_offset) / self.term_scale
 
-    def delay(self, z: np.ndarray, terms: Sequence[int] | None = None) -> np.ndarray:
+    def delay(self, z: np.ndarray, terms: Sequence[int] | None = None, *,
+              u: np.ndarray | None = None) -> np.ndarray:
         """Apply the input delay blocks: ``w_j(t) = z_j(t - d_j)``, zero before the start.
 
         Parameters
@@ -215,6 +262,9 @@ class InnovationsModel:
         terms : sequence of int, optional
             The indices of the terms on the last axis of ``z`` (``k`` of them);
             all ``m`` terms in order by default.
+        u : (n_samples, n_channels) array_like, optional
+            The raw channels, needed when a term of ``terms`` is scheduled: it is
+            read at ``t - d_j - v(t)`` (:mod:`identification._schedule`).
 
         Returns
         -------
@@ -227,9 +277,20 @@ class InnovationsModel:
                             f"term); got {z.shape}")
         w = np.zeros_like(z)
         n = z.shape[0]
+        sched = set(self.scheduled_terms)
+        v = None
+        if sched.intersection(idx):
+            if u is None:
+                raise DataError("the model has a delay schedule: delay() needs the raw "
+                                "channels u to read the scheduled terms")
+            v = self.variable_delay(u)
+            if v.shape[0] != n:
+                raise DataError(f"u has {v.shape[0]} samples but z has {n}")
         for k, j in enumerate(idx):
             d = self.input_delays[j]
-            if d < n:
+            if j in sched:
+                w[..., k] = fractional_delay(z[..., k], d, v)
+            elif d < n:
                 w[d:, ..., k] = z[: n - d, ..., k]
         return w
 
@@ -254,10 +315,24 @@ class InnovationsModel:
         Built term by term into the channel-first buffer (contiguous reads and
         writes, the delay folded into where each term is written).  Monomial
         terms are formed here by repeated multiplication (the values of
-        :meth:`Basis.evaluate` to rounding); other terms through the basis.
+        :meth:`Basis.evaluate` to rounding); other terms through the basis.  A
+        scheduled term is read at ``s - v(s)``, ``s = t - d_j``, between samples
+        (:func:`~identification._schedule.fractional_delay`).
         """
         if not checked:
             _, u = self.check_data(None, u)
+        wt = self._fixed_inputs(u)
+        sched = self.scheduled_terms
+        if sched:
+            v = self.variable_delay(u)
+            vals = self.basis.select(list(sched)).evaluate(u)
+            for k, j in enumerate(sched):
+                zj = (vals[:, k] - self.term_offset[j]) / self.term_scale[j]
+                wt[j] = fractional_delay(zj, self.input_delays[j], v)
+        return wt.T
+
+    def _fixed_inputs(self, u: np.ndarray) -> np.ndarray:
+        """The model inputs with the fixed delay blocks only, channel first ``(m, n_samples)``."""
         n = u.shape[0]
         wt = np.empty((self.n_inputs, n))
         terms = self.basis.terms
@@ -284,14 +359,14 @@ class InnovationsModel:
                         dst -= self.term_offset[j]
                 if self.term_scale[j] != 1.0:
                     dst *= 1.0 / self.term_scale[j]
-            return wt.T
+            return wt
         values = self.basis.evaluate(u)
         for j, dl in enumerate(self.input_delays):
             dl = min(dl, n)
             wt[j, :dl] = 0.0
             np.subtract(values[:n - dl, j], self.term_offset[j], out=wt[j, dl:])
             wt[j, dl:] /= self.term_scale[j]
-        return wt.T
+        return wt
 
     # ------------------------------------------------------------- filtering
     def predictor_states(self, y: np.ndarray, w: np.ndarray,
@@ -440,6 +515,8 @@ class InnovationsModel:
         (n_lags, p, m) ndarray
             ``h[k]`` = response at lag k: ``A`` at k = d, ``H Phi^(k-d-1) G``
             after, divided by ``term_scale`` so it maps raw term units to output.
+            A scheduled term's response is shifted by its fixed block only (its
+            variable part depends on the operating point).
         """
         base = markov_parameters(self.Phi, self.G, self.H, self.A, n_lags) / self.term_scale
         return self.delay(base) if include_delays else base
@@ -467,9 +544,9 @@ class InnovationsModel:
     # ------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary; floats are written exactly (Python's repr)."""
-        return {
+        out = {
             "format": MODEL_FORMAT,
-            "version": MODEL_VERSION,
+            "version": MODEL_VERSION if self.delay_schedule is None else MODEL_VERSION_SCHEDULED,
             "output_names": list(self.output_names),
             "basis": self.basis.to_dict(),
             "input_delays": list(self.input_delays),
@@ -481,6 +558,9 @@ class InnovationsModel:
             "A": self.A.tolist(), "K": self.K.tolist(), "R": self.R.tolist(),
             "info": _jsonable(self.info),
         }
+        if self.delay_schedule is not None:
+            out["delay_schedule"] = self.delay_schedule.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "model") -> InnovationsModel:
@@ -490,9 +570,16 @@ class InnovationsModel:
         if data.get("format") != MODEL_FORMAT:
             raise ModelFileError(
                 f"{source}: field 'format' must be '{MODEL_FORMAT}'; got {data.get('format')!r}")
-        if data.get("version") != MODEL_VERSION:
+        version = data.get("version")
+        if version not in (MODEL_VERSION, MODEL_VERSION_SCHEDULED) or isinstance(version, bool):
             raise ModelFileError(
-                f"{source}: field 'version' must be {MODEL_VERSION}; got {data.get('version')!r}")
+                f"{source}: field 'version' must be {MODEL_VERSION} or "
+                f"{MODEL_VERSION_SCHEDULED}; got {version!r}")
+        if (version == MODEL_VERSION_SCHEDULED) != ("delay_schedule" in data):
+            raise ModelFileError(
+                f"{source}: a version-{MODEL_VERSION_SCHEDULED} model has a 'delay_schedule' "
+                f"and a version-{MODEL_VERSION} model none; got version {version} "
+                f"{'with' if 'delay_schedule' in data else 'without'} one")
         required = ["output_names", "basis", "input_delays", "term_offset", "term_scale",
                     "output_offset", "sample_time", "Phi", "G", "H", "A", "K", "R"]
         missing = [k for k in required if k not in data]
@@ -500,6 +587,9 @@ class InnovationsModel:
             raise ModelFileError(f"{source}: missing field(s) {missing}")
         try:
             n = len(data["Phi"])
+            basis = Basis.from_dict(data["basis"])
+            schedule = (DelaySchedule.from_dict(data["delay_schedule"], basis.channels)
+                        if "delay_schedule" in data else None)
             return cls(
                 Phi=np.array(data["Phi"], dtype=float).reshape(n, n) if n else np.zeros((0, 0)),
                 G=np.array(data["G"], dtype=float).reshape(n, -1) if n else
@@ -509,7 +599,7 @@ class InnovationsModel:
                     n, len(data["output_names"])),
                 R=np.array(data["R"], dtype=float),
                 output_names=tuple(data["output_names"]),
-                basis=Basis.from_dict(data["basis"]),
+                basis=basis, delay_schedule=schedule,
                 input_delays=tuple(data["input_delays"]),
                 term_offset=np.array(data["term_offset"], dtype=float),
                 term_scale=np.array(data["term_scale"], dtype=float),

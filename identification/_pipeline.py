@@ -43,12 +43,14 @@ from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
 from ._output_error import fit_output_error
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
+from ._schedule import fractional_delay, scheduled_terms
+from ._schedule_fit import ScheduleEstimate, ScheduleSpec, estimate_schedule
 from ._settings import IdentifySettings
 
 __all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
            "advance_terms", "TermSelection", "select_terms", "canonical_variates",
            "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
-           "refit_for_simulation", "build_model"]
+           "refit_for_simulation", "build_model", "schedule_delays"]
 
 # Fewest samples left after removing the delays.
 _MIN_SAMPLES = 100
@@ -125,6 +127,39 @@ def detect_fed_back_inputs(data: ChannelData, terms: Terms,
                else "refine='none'")
         warn_fed_back(fb, fb.channels, data.input_names, why, stacklevel=3)
     return fb
+
+
+# ------------------------------------------------------- 1b. delay schedule
+def schedule_delays(data: ChannelData, terms: Terms, spec: ScheduleSpec,
+                    settings: IdentifySettings) -> tuple[ChannelData, Terms, ScheduleEstimate]:
+    """The variable delay estimated and removed: the data and terms the delay tests then see.
+
+    :func:`~._schedule_fit.estimate_schedule` on the channels; every term that reads a
+    scheduled input is read at ``t - v(t)`` (:func:`~._schedule.fractional_delay`, as the model
+    will read it), the scheduled channels likewise (for the delay tests, which then find the
+    constant part that is left), and the first ``floor(v_max) + 1`` rows are dropped (no
+    delayed value yet).
+    """
+    est = estimate_schedule(data.y, data.u, data.input_names, spec, narx_lags=settings.narx_lags)
+    sch = est.schedule
+    v = sch.variable_delay(data.u, data.input_names)
+    trim = sch.reach
+    if data.y.shape[0] - trim < _MIN_SAMPLES:
+        raise DataError(f"too few samples: {data.y.shape[0] - trim} after the delay schedule's "
+                        f"start-up of {trim}")
+    u = data.u.copy()
+    for c in sch.inputs:
+        j = data.input_names.index(c)
+        u[:, j] = fractional_delay(data.u[:, j], 0, v)
+    z = terms.z.copy()
+    for j in scheduled_terms(terms.basis, sch):
+        z[:, j] = fractional_delay(terms.z[:, j], 0, v)
+    data2 = ChannelData(y=data.y[trim:], u=u[trim:], output_names=data.output_names,
+                        input_names=data.input_names)
+    terms2 = Terms(kind=terms.kind, basis=terms.basis, z=np.ascontiguousarray(z[trim:]),
+                   offset=terms.offset, scale=terms.scale, y=terms.y[trim:],
+                   y_offset=terms.y_offset)
+    return data2, terms2, est
 
 
 # ----------------------------------------------------------------- 2. delays
@@ -453,12 +488,15 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
 
 def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, res: CvaResult,
                 data: ChannelData, settings: IdentifySettings,
-                delay_test: DelayResult | None = None) -> InnovationsModel:
+                delay_test: DelayResult | None = None,
+                schedule: ScheduleEstimate | None = None) -> InnovationsModel:
     """The innovations model: the estimate, the kept terms' scaling and their delay blocks.
 
     ``info`` keeps the evidence behind the structure that reports show: the criterion curve
     (Fig. 1), the delays and, when they were tested, each input's sequential tests
-    (``delay_tests``: lag, LR statistic, df, p-value; §II) at ``delay_alpha``.
+    (``delay_tests``: lag, LR statistic, df, p-value; §II) at ``delay_alpha``; with a
+    ``schedule``, its estimate (``info["delay_schedule"]``: coefficients, standard errors, the
+    test against a constant delay) and the model's ``delay_schedule``.
     """
     est, keep = chosen.estimate, list(selection.keep)
     blocks = delay_blocks(term_delays(terms.basis, chosen.channel_delays, data.input_names))
@@ -483,12 +521,15 @@ def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, 
             name: [{"lag": int(t.lag), "statistic": _finite_or_none(t.statistic),
                     "df": int(t.df), "pvalue": _finite_or_none(t.pvalue)} for t in tests]
             for name, tests in zip(delay_test.names, delay_test.tests)}
+    if schedule is not None:
+        info["delay_schedule"] = schedule.to_dict()
     return InnovationsModel(
         Phi=est.Phi, G=est.G, H=est.H, A=est.A, K=est.K, R=est.R,
         output_names=data.output_names, basis=selection.basis,
         input_delays=tuple(blocks[j] for j in keep), term_offset=terms.offset[keep],
         term_scale=terms.scale[keep], output_offset=terms.y_offset,
-        sample_time=float(settings.sample_time), info=info)
+        sample_time=float(settings.sample_time), info=info,
+        delay_schedule=None if schedule is None else schedule.schedule)
 
 
 def _finite_or_none(x: float) -> float | None:

@@ -18,6 +18,7 @@ from ._model import InnovationsModel
 from ._narx import NarxResult
 from ._order import OrderSelection
 from ._pem import FedBackDelay, PemOrderSweep
+from ._schedule_fit import ScheduleEstimate
 from ._serialize import identification_to_json
 
 __all__ = ["IdentificationResult", "PemRefinement"]
@@ -124,6 +125,9 @@ class IdentificationResult:
         Set when the model was refined by prediction error (``refine``); then
         ``order``, ``criterion_curve`` and the model are the refined ones and
         ``order_selection`` keeps the CVA curve.
+    schedule : ScheduleEstimate or None
+        The delay schedule's estimate (``delay_schedule``): coefficients,
+        standard errors, the test against a constant delay.
     """
 
     model: InnovationsModel
@@ -143,6 +147,7 @@ class IdentificationResult:
     order_at_limit: bool = False
     past_lag_at_limit: bool = False
     refinement: PemRefinement | None = None
+    schedule: ScheduleEstimate | None = None
 
     def summary(self) -> str:
         """A readable report: structure, delays, the criterion curve."""
@@ -167,6 +172,15 @@ class IdentificationResult:
             lines += [self.delay_test.summary(), ""]
         if self.refinement is not None:
             lines += [self.refinement.summary(), ""]
+        if self.schedule is not None:
+            sch = self.schedule.schedule
+            lo, hi = self.schedule.delay_range
+            form = " + ".join(f"{c:.6g} ({se:.2g}) * {f.name}" for c, se, f in zip(
+                sch.coefficients, self.schedule.standard_errors, sch.features))
+            lines += [f"delay schedule of {', '.join(sch.inputs)}: v(t) = {form} samples "
+                      f"(s.e.), {lo:.2f} to {hi:.2f} over the data, clipped at {sch.max_delay:g}; "
+                      f"against a constant delay LR {self.schedule.lr_statistic:.1f} "
+                      f"(df {self.schedule.lr_df}, p {self.schedule.lr_pvalue:.2g})", ""]
         lines.append(f"{'term':<24}{'block':>6}")
         for name, d in zip(m.basis.names, m.input_delays):
             lines.append(f"{name:<24}{d:>6}")

@@ -43,6 +43,10 @@ def identification_to_json(res: IdentificationResult) -> dict[str, Any]:
         out["delay_test"] = delay_test_to_json(res.delay_test)
     if res.refinement is not None:
         out["refinement"] = refinement_to_json(res.refinement, res.order_selection)
+    if res.schedule is not None:
+        out["delay_schedule"] = res.schedule.to_dict() | {
+            "inputs": list(res.schedule.schedule.inputs),
+            "max_delay": res.schedule.schedule.max_delay}
     return out
 
 

@@ -240,8 +240,13 @@ def parse_fault(spec: str) -> Fault:
 
 
 def check_faults(faults: Sequence[Fault], outputs: Sequence[str],
-                 inputs: Sequence[str]) -> tuple[Fault, ...]:
-    """Validate faults against a model's channels; return them as a tuple."""
+                 inputs: Sequence[str], *, schedule_channels: Sequence[str] = ()
+                 ) -> tuple[Fault, ...]:
+    """Validate faults against a model's channels; return them as a tuple.
+
+    ``schedule_channels`` are the channels the model's delay schedule reads: a fault there
+    would move the delay itself, whose derivative the score does not carry, so it is refused.
+    """
     faults = tuple(faults)
     if not faults:
         raise MonitoringError("at least one fault is needed")
@@ -270,4 +275,11 @@ def check_faults(faults: Sequence[Fault], outputs: Sequence[str],
                 f"faults '{seen[f.channel]}' and '{f.name}' both act on channel "
                 f"'{f.channel}'; at most one fault per channel")
         seen[f.channel] = f.name
+        if f.on_output is not True and f.channel in schedule_channels and (
+                f.on_output is False or f.channel not in outputs):
+            raise MonitoringError(
+                f"fault '{f.name}' acts on input '{f.channel}', which the model's delay "
+                f"schedule reads (its features {list(schedule_channels)} set the delay): the "
+                "score would miss the fault's effect on the delay; monitor a model whose "
+                "schedule does not read it")
     return faults

@@ -136,7 +136,10 @@ class FaultModel:
         if not isinstance(model, InnovationsModel):
             raise MonitoringError(f"model must be an InnovationsModel; got {type(model).__name__}")
         self.model = model
-        self.faults = check_faults(faults, model.output_names, model.input_channels)
+        self.faults = check_faults(
+            faults, model.output_names, model.input_channels,
+            schedule_channels=() if model.delay_schedule is None
+            else model.delay_schedule.channels)
         if initial_covariance is not None:
             p0 = np.asarray(initial_covariance, dtype=float)
             n = model.n_states
@@ -270,8 +273,8 @@ class FaultModel:
             else:
                 dT, d2T = self._monomial_derivatives(um, du), None
             scale = m.term_scale[jt]
-            dT = m.delay(dT / scale, jt)
-            d2T = m.delay(d2T / scale, jt) if second else None
+            dT = m.delay(dT / scale, jt, u=u)
+            d2T = m.delay(d2T / scale, jt, u=u) if second else None
         else:
             dT = np.zeros((n_s, d, 0))
             d2T = np.zeros((n_s, d, d, 0)) if second else None

@@ -170,7 +170,10 @@ class StreamingMonitor:
         if not isinstance(model, InnovationsModel):
             raise MonitoringError(f"model must be an InnovationsModel; got {type(model).__name__}")
         self.model = model
-        self.faults = check_faults(faults, model.output_names, model.input_channels)
+        self.faults = check_faults(
+            faults, model.output_names, model.input_channels,
+            schedule_channels=() if model.delay_schedule is None
+            else model.delay_schedule.channels)
         if burn_in is None:
             burn_in = startup_samples(model)
         if int(burn_in) != burn_in or burn_in < 0:
@@ -182,10 +185,12 @@ class StreamingMonitor:
         self.burn_in = int(burn_in)
         self.window = None if window is None else int(window)
         covered = (all(isinstance(t, MonomialTerm) for t in model.basis.terms)
-                   and all(f.kind in _KIND_CODE for f in self.faults))
+                   and all(f.kind in _KIND_CODE for f in self.faults)
+                   and model.delay_schedule is None)
         if engine == "c" and not covered:
-            raise MonitoringError("the C engine covers monomial bases and output_bias, "
-                                  "input_bias, input_gain faults only; use engine='python'")
+            raise MonitoringError("the C engine covers monomial bases without a delay schedule "
+                                  "and output_bias, input_bias, input_gain faults only; use "
+                                  "engine='python'")
         self.engine = "c" if (engine == "c" or (engine == "auto" and covered)) else "python"
         if self.engine == "c":
             try:
@@ -396,9 +401,11 @@ class _PythonEngine:
         self.linv = np.linalg.inv(np.linalg.cholesky(model.R))
         self.x = np.zeros(n)
         self.dx = np.zeros((d, n))
-        self.ring = model.max_delay + 1
+        self.ring = model.max_delay + 2
         self.zr = np.zeros((self.ring, nt))
         self.dzr = np.zeros((self.ring, d, nt))
+        self.sched = set(model.scheduled_terms)
+        self.vr = np.zeros(self.ring)  # the schedule's v(s), for the scheduled terms' reads
         self.U = np.zeros(d)
         self.I = np.zeros((d, d))
         self.hist: list[tuple[np.ndarray, np.ndarray]] = []
@@ -437,10 +444,14 @@ class _PythonEngine:
         slot = self.t % self.ring
         self.zr[slot] = z
         self.dzr[slot] = dz
+        if self.sched:
+            self.vr[slot] = m.variable_delay(u[None])[0]
         w = np.zeros(m.n_inputs)
         dw = np.zeros((d, m.n_inputs))
         for j, dl in enumerate(m.input_delays):
-            if self.t >= dl:
+            if j in self.sched:
+                self._read_scheduled(j, dl, w, dw)
+            elif self.t >= dl:
                 s_ = (self.t - dl) % self.ring
                 w[j] = self.zr[s_, j]
                 dw[:, j] = self.dzr[s_, :, j]
@@ -469,3 +480,16 @@ class _PythonEngine:
         self.dx = self.dx @ self.F.T + dw @ self.Bw.T + dy @ m.K.T
         self.t += 1
         return np.concatenate([[W, Ww], nu, s, It.ravel()])
+
+    def _read_scheduled(self, j: int, dl: int, w: np.ndarray, dw: np.ndarray) -> None:
+        """Term ``j`` at ``s - v(s)``, ``s = t - dl``, between samples (``fractional_delay``)."""
+        s_ = self.t - dl
+        if s_ < 0:
+            return
+        v = self.vr[s_ % self.ring]
+        i = int(math.floor(v))
+        f = v - i
+        for pos, wt in ((s_ - i, 1.0 - f), (s_ - i - 1, f)):
+            if pos >= 0 and wt != 0.0:
+                w[j] += wt * self.zr[pos % self.ring, j]
+                dw[:, j] += wt * self.dzr[pos % self.ring, :, j]

@@ -47,6 +47,12 @@ def _check_model(model, *, expressions: bool = True) -> None:
                 "also takes expression terms)")
         raise ExportError(f"model: basis term(s) {bad} cannot be exported to C; the FMU takes "
                           f"{what}")
+    schedule = getattr(model, "delay_schedule", None)
+    if schedule is not None:
+        raise ExportError(
+            f"model: it has a delay schedule (a variable delay on {list(schedule.inputs)}), "
+            "which the exported C code does not read yet; export a model identified without "
+            "--delay-schedule, or run it from Python (predict, monitor, StreamingMonitor)")
 
 
 def _c_expression(node, col: dict[str, int]) -> str:

@@ -6,7 +6,13 @@ Prints a readable summary and the one-step-ahead fit on the identification data,
 ``--json`` the figures ``order``, ``delays``, ``criterion_curve`` (list of ``[order, value]``
 of the ``criterion``, AIC or BIC; also under the older key ``aic``),
 ``selected_terms``, ``past_lag``, ``innovation_covariance``, ``fit_percent`` (per output) and
-``constant_inputs``.
+``constant_inputs`` (and ``delay_schedule`` with ``--delay-schedule``).
+
+``--delay-schedule 120/rpm,1/maf [--schedule-inputs fpw|all] [--schedule-max-delay 60]`` gives
+some inputs a variable delay ``v(t) = c_1 f_1 + ... + c_k f_k`` samples (clipped to
+``[0, max]``), linear in features ``f_k`` written as expressions over the inputs
+(:mod:`identification._schedule`); the coefficients are estimated with standard errors and an LR
+test against a constant delay, printed in the summary.  The model file is then version 2.
 
 Input channels that are constant over the data (a held operating point) are left out with a
 warning; a constant output, or no input left, is an error.  Inputs whose delay tests find no
@@ -30,6 +36,7 @@ from ._cmdutil import (
     add_recording_options,
     check_model_path,
     check_time_steps,
+    positive_float,
     positive_int,
     read_data,
     require_samples,
@@ -42,7 +49,8 @@ from .errors import ModelCommandError
 if TYPE_CHECKING:
     from identification import IdentificationResult
 
-__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS", "SELECTION_BUDGET"]
+__all__ = ["NAME", "add_parser", "run", "ModelCommandError", "DEFAULT_INPUTS", "SELECTION_BUDGET",
+           "SCHEDULE_MAX_DELAY"]
 
 NAME = "identify"
 #: The seven inputs of Table I used for the afr model.
@@ -52,6 +60,10 @@ DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
 #: for every start of the CLI; tests/bench/test_cli_identify_scenario_defects.py checks the two
 #: agree.
 SELECTION_BUDGET = 20_000
+#: :data:`identification._schedule_fit.DEFAULT_SCHEDULE_MAX` (the default of
+#: ``--schedule-max-delay``), repeated for the same reason; tests/bench/test_cli_delay_schedule.py
+#: checks the two agree.
+SCHEDULE_MAX_DELAY = 60
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -95,6 +107,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="what G is fitted for: the one-step predictor (default; what the monitor "
                    "scores) or the simulation, by least squares on the simulation error given "
                    "CVA's Phi and H, the order by the simulation error's AIC")
+    p.add_argument("--delay-schedule", default=None, metavar="FEATURE,FEATURE,...",
+                   help="a variable delay of the --schedule-inputs, v(t) = c_1 f_1 + ... + c_k "
+                   "f_k samples with the coefficients estimated: features as expressions over "
+                   "the inputs, e.g. '120/rpm,1/maf'")
+    p.add_argument("--schedule-inputs", default=None, metavar="NAMES|all",
+                   help="the inputs --delay-schedule delays, comma-separated, or 'all' (default "
+                   "all)")
+    p.add_argument("--schedule-max-delay", type=positive_float, default=None, metavar="N",
+                   help="clip of the scheduled delay v(t) in samples (default "
+                   f"{SCHEDULE_MAX_DELAY})")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     add_recording_options(p)
     p.set_defaults(run=run)
@@ -118,16 +140,73 @@ def _capped_note(res: IdentificationResult) -> str | None:
     terms = res.model.basis.terms
     kept = [c for c in capped if any(c in t.channels for t in terms)]
     dropped = [c for c in capped if c not in kept]
+    # a channel the delay schedule's features read must stay among the inputs
+    sch = res.model.delay_schedule
+    read = [c for c in kept if sch is not None and c in sch.channels]
+    free = [c for c in kept if c not in read]
     outputs = ", ".join(res.model.output_names)
     parts = []
     if kept:
+        advice = []
+        if free:
+            advice.append(f"leave {free} out of --inputs if they do not act on {outputs}")
+        if read:
+            advice.append(f"{read} stay: the delay schedule reads them")
         parts.append(f"kept in the model with delay {dt.max_delay} (delay block "
-                     f"{dt.max_delay - 1} on their own terms): leave {kept} out of --inputs if "
-                     f"they do not act on {outputs}")
+                     f"{dt.max_delay - 1} on their own terms): " + "; ".join(advice))
     if dropped:
         parts.append(f"the term selection left {dropped} out of the model")
     return (f"enginebench: note: the delay tests found no significant effect of input(s) "
             f"{capped} at lags {dt.first_lag}..{dt.max_delay - 1}; " + "; ".join(parts))
+
+
+def _schedule_options(args: argparse.Namespace, inputs: list[str]) -> dict[str, Any] | None:
+    """``--delay-schedule`` and its options as :func:`identification.identify`'s
+    ``delay_schedule`` mapping (``None`` without it); the options' own mistakes are errors."""
+    if args.delay_schedule is None:
+        given = [o for o, v in (("--schedule-inputs", args.schedule_inputs),
+                                ("--schedule-max-delay", args.schedule_max_delay)) if v is not None]
+        if given:
+            raise ModelCommandError(f"{' and '.join(given)} "
+                                    f"{'needs' if len(given) == 1 else 'need'} --delay-schedule "
+                                    "FEATURES (the features of the scheduled delay)")
+        return None
+    features = [f.strip() for f in args.delay_schedule.split(",")]
+    if any(not f for f in features):
+        raise ModelCommandError(f"--delay-schedule: expected comma-separated expressions over "
+                                f"the inputs; got {args.delay_schedule!r}")
+    if len(set(features)) != len(features):
+        raise ModelCommandError(f"--delay-schedule: repeated feature in {args.delay_schedule!r}")
+    sched_inputs: Any = "all"
+    if args.schedule_inputs is not None and args.schedule_inputs.strip() != "all":
+        sched_inputs = split_names(args.schedule_inputs, "--schedule-inputs", ModelCommandError)
+        unknown = [c for c in sched_inputs if c not in inputs]
+        if unknown:
+            raise ModelCommandError(f"--schedule-inputs: {unknown} are not among the --inputs "
+                                    f"{inputs}")
+    return {"inputs": sched_inputs, "features": features,
+            "max_delay": (SCHEDULE_MAX_DELAY if args.schedule_max_delay is None
+                          else args.schedule_max_delay)}
+
+
+#: The options that say what the identification package's ``delay_schedule.FIELD`` errors mean.
+_SCHEDULE_OPTIONS = {"delay_schedule.features": "--delay-schedule",
+                     "delay_schedule.inputs": "--schedule-inputs",
+                     "delay_schedule.max_delay": "--schedule-max-delay",
+                     "delay_schedule": "--delay-schedule", "delay schedule": "--delay-schedule"}
+
+
+def _schedule_error(message: str, held: list[str]) -> str | None:
+    """The package's message about the schedule, worded with the option it came from (and the
+    inputs left out as constant, which a feature may have read); ``None`` for other errors."""
+    for prefix, option in _SCHEDULE_OPTIONS.items():
+        if message.startswith(prefix):
+            rest = message[len(prefix):].lstrip(":. ")
+            named = [c for c in held if f"'{c}'" in message]
+            note = (f" (input(s) {named} are constant over the data and left out)" if named
+                    else "")
+            return f"{option}: {rest}{note}"
+    return None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -141,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
     if set(outputs) & set(inputs):
         raise ModelCommandError(f"channel(s) {sorted(set(outputs) & set(inputs))} given both as "
                                 "output and input")
+    schedule = _schedule_options(args, inputs)
     ds = read_data(args, args.data, ModelCommandError, channels=outputs + inputs)
     require_samples(ds, args.data, ModelCommandError)
     check_time_steps(ds, args.data, ModelCommandError)
@@ -164,7 +244,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"enginebench: warning: input channel(s) {held_in} are constant over the data "
               f"({_held_values(ds, held_in)}) and are left out of the model", file=sys.stderr)
     data = {c: ds.column(c) for c in outputs + inputs}
-    budget = {} if args.selection_budget is None else {"selection_budget": args.selection_budget}
+    extra: dict[str, Any] = {}
+    if args.selection_budget is not None:
+        extra["selection_budget"] = args.selection_budget
+    if schedule is not None:
+        extra["delay_schedule"] = schedule
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
@@ -176,14 +260,15 @@ def run(args: argparse.Namespace) -> int:
                            criterion=args.criterion, delays=args.delays,
                            max_order=args.max_order, past_lag=args.past_lag, alpha=args.alpha,
                            sample_time=sample_time_of(ds), refine=args.refine,
-                           focus=args.focus, **budget)
+                           focus=args.focus, **extra)
         # one-step-ahead fit on the identification data, as `enginebench predict` scores it
         y = np.column_stack([data[c] for c in outputs])
         u = np.column_stack([ds.column(c) for c in res.model.input_channels])
         fit = fit_percent(y, res.model.predict(y, u, horizon=1))
         res.model.save(model_path)
     except IdentificationError as exc:
-        raise ModelCommandError(f"{args.data}: {exc}") from None
+        said = _schedule_error(str(exc), held_in) if schedule is not None else None
+        raise ModelCommandError(f"{args.data}: {said or exc}") from None
     # the package's warnings (collinear terms) as one line each, like the CLI's errors
     for w in caught:
         if issubclass(w.category, IdentificationWarning):

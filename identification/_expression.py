@@ -48,9 +48,10 @@ Node = tuple
 class _Parser:
     """Recursive descent over the tokens of one term's text."""
 
-    def __init__(self, text: str, channels: tuple[str, ...]) -> None:
+    def __init__(self, text: str, channels: tuple[str, ...], what: str = "basis term") -> None:
         self.text = text
         self.channels = channels
+        self.what = what
         self.tokens: list[tuple[str, str, int]] = []
         pos = 0
         while pos < len(text):
@@ -68,7 +69,7 @@ class _Parser:
     def fail(self, what: str, at: int | None = None) -> None:
         where = f" at position {at + 1}" if at is not None else ""
         raise IdentificationError(
-            f"basis term '{self.text}': {what}{where}; expected an expression over the input "
+            f"{self.what} '{self.text}': {what}{where}; expected an expression over the input "
             f"channels {list(self.channels)} with + - * / ^ numbers and "
             f"{', '.join(FUNCTIONS)}, e.g. 'maf/fpw' or 'log(maf)'")
 
@@ -212,8 +213,10 @@ class ExpressionTerm:
                 np.broadcast_to(h, (n, k, k)).astype(float, copy=True))
 
 
-def parse_expression(text: str, channels: tuple[str, ...] | list[str]) -> ExpressionTerm:
-    """Parse one basis term.
+def parse_expression(text: str, channels: tuple[str, ...] | list[str], *,
+                     what: str = "basis term") -> ExpressionTerm:
+    """Parse one basis term (or another expression over the channels: ``what`` names it in the
+    messages, e.g. a delay schedule's ``"feature"``).
 
     Parameters
     ----------
@@ -229,12 +232,12 @@ def parse_expression(text: str, channels: tuple[str, ...] | list[str]) -> Expres
         a non-numeric exponent, unbalanced parentheses, a stray character.
     """
     ch = tuple(channels)
-    tree = _Parser(text, ch).parse()
+    tree = _Parser(text, ch, what).parse()
     used: set[str] = set()
     _channels_of(tree, used)
     if not used:
-        raise IdentificationError(f"basis term '{text}' reads no input channel; a constant is "
-                                  "not a term (the model has its offsets)")
+        raise IdentificationError(f"{what} '{text}' reads no input channel; a constant is "
+                                  f"not a {what} (the model has its offsets)")
     return ExpressionTerm(name="".join(text.split()), channels=tuple(c for c in ch if c in used),
                           tree=tree)
 

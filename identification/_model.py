@@ -5,7 +5,9 @@
 
 where ``w(t)`` are the model inputs: the basis terms of the raw input
 channels, standardised (``(term - term_offset) / term_scale``) and delayed,
-``w_j(t) = z_j(t - d_j)``.  The model applies basis, scaling and delays
+``w_j(t) = z_j(t - d_j)``; with a delay schedule, a term that reads a
+scheduled input is read a further ``v(s)`` samples back, between samples
+(``w_j(t) = z_j(s - v(s))``, ``s = t - d_j``; :mod:`identification._schedule`).  The model applies basis, scaling and delays
 itself, so every method takes the raw channels.  The one-step predictor is
 the steady-state Kalman filter in innovations form,
 

@@ -145,7 +145,7 @@ def schedule_delays(data: ChannelData, terms: Terms, spec: ScheduleSpec,
     v = sch.variable_delay(data.u, data.input_names)
     trim = sch.reach
     if data.y.shape[0] - trim < _MIN_SAMPLES:
-        raise DataError(f"too few samples: {data.y.shape[0] - trim} after the delay schedule's "
+        raise DataError(f"delay schedule: too few samples: {data.y.shape[0] - trim} after its "
                         f"start-up of {trim}")
     u = data.u.copy()
     for c in sch.inputs:

@@ -140,7 +140,8 @@ class DelaySchedule:
             raise IdentificationError(f"delay_schedule: inputs {unknown} are not among the "
                                       f"input channels {list(ch)}")
         return cls(inputs=tuple(data["inputs"]),
-                   features=tuple(parse_expression(str(f), ch) for f in data["features"]),
+                   features=tuple(parse_expression(str(f), ch, what="feature")
+                                  for f in data["features"]),
                    coefficients=tuple(float(c) for c in data["coefficients"]),
                    max_delay=float(data["max_delay"]))
 

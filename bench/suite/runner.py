@@ -405,6 +405,8 @@ def _identify(run: Run, data: Dataset) -> Any:
 
     from identification import IdentificationError, IdentificationWarning, identify
 
+    from .spec import schedule_message
+
     spec = run.identify
     outputs, inputs = list(spec.output_names), list(spec.input_names)
     missing = [c for c in outputs + inputs if c not in data.channels]
@@ -425,6 +427,8 @@ def _identify(run: Run, data: Dataset) -> Any:
             basis = make_basis(spec.basis, inputs, extra_terms=spec.terms)
         except IdentificationError as exc:
             raise run.error(str(exc), "identify.terms") from None
+    schedule = {} if spec.delay_schedule is None else {
+        "delay_schedule": spec.delay_schedule.mapping()}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentificationWarning)
@@ -433,8 +437,16 @@ def _identify(run: Run, data: Dataset) -> Any:
                            delays=spec.delays, max_order=spec.max_order,
                            past_lag=spec.past_lag, alpha=spec.alpha,
                            sample_time=run.scenario.sample_time, refine=spec.refine,
-                           focus=spec.focus, **budget)
+                           focus=spec.focus, **budget, **schedule)
     except IdentificationError as exc:
+        if schedule and str(exc).startswith(("delay_schedule", "delay schedule")):
+            # the schedule's own errors (checked at load against identify.inputs; here a
+            # channel held constant over the data, or a feature that is not finite or constant)
+            named = [c for c in held if f"'{c}'" in str(exc)]
+            held_note = (f" (input(s) {named} are constant over the baseline's data and left "
+                         "out)" if named else "")
+            raise run.error(f"identifying the baseline: {schedule_message(str(exc))}"
+                            f"{held_note}", "identify.delay_schedule") from None
         raise run.error(f"identifying the baseline: {exc}", "identify") from None
     return res.model
 

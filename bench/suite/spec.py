@@ -36,12 +36,17 @@ from dataclasses import dataclass
 from ..scenario import NAME_PATTERN, NAME_PATTERN_TEXT, SCENARIO_SCHEMA
 from ..schema import Choice, Field, FieldCheckError, Section
 
-__all__ = ["PlantSpec", "PLANT_CHOICE", "Baseline", "IdentifySpec", "MonitorFaultSpec", "ThresholdRule", "MonitorSpec",
+__all__ = ["PlantSpec", "PLANT_CHOICE", "Baseline", "DelayScheduleSpec", "IdentifySpec",
+           "MonitorFaultSpec", "ThresholdRule", "MonitorSpec",
            "DetectWithin", "ChannelMean", "Expectations", "SUITE_SCHEMA", "SUITE_SECTIONS",
-           "DEFAULT_INPUTS", "STRUCTURAL_KEYS"]
+           "DEFAULT_INPUTS", "SCHEDULE_MAX_DELAY", "STRUCTURAL_KEYS"]
 
 #: The seven inputs of Table I used for the afr model (as ``enginebench identify``).
 DEFAULT_INPUTS = "TPS,VIgnition,fpw,maf,map,rpm,SA"
+#: :data:`identification._schedule_fit.DEFAULT_SCHEDULE_MAX` (the default of ``max_delay`` of
+#: ``identify.delay_schedule``), repeated so that loading a scenario does not import the
+#: identification package; tests/bench/test_cli_delay_schedule.py checks the two agree.
+SCHEDULE_MAX_DELAY = 60.0
 #: Keys the loader consumes before validation.
 STRUCTURAL_KEYS = ("extends", "sweep")
 #: The statistics an expectation may judge (monitoring.STATISTICS; tested to agree).
@@ -113,6 +118,83 @@ BASELINE_SECTION = Section(
     ))
 
 
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(s.strip() for s in text.split(","))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DelayScheduleSpec:
+    """A scheduled delay block (``identify: {delay_schedule: ...}``, ``identify --delay-schedule``):
+    the delay of ``inputs`` varies as ``v(t) = c_1 f_1 + ... + c_k f_k`` samples, clipped to
+    ``[0, max_delay]``, with ``features`` ``f_k`` expressions over the input channels and the
+    coefficients estimated (:mod:`identification._schedule`)."""
+
+    inputs: str = "all"
+    features: tuple[str, ...] = ()
+    max_delay: float = SCHEDULE_MAX_DELAY
+
+    def __post_init__(self) -> None:
+        if self.inputs != "all":
+            names = [s.strip() for s in self.inputs.split(",")]
+            if any(not n for n in names) or len(set(names)) != len(names):
+                raise FieldCheckError("inputs", f"expected 'all' or comma-separated distinct "
+                                                f"input names; got {self.inputs!r}")
+        feats = [f.strip() for f in self.features]
+        if any(not f for f in feats):
+            raise FieldCheckError("features", "a feature is empty")
+        if len(set(feats)) != len(feats):
+            raise FieldCheckError("features", f"repeated feature in {feats}")
+
+    @property
+    def input_names(self) -> tuple[str, ...] | None:
+        """The scheduled inputs, or ``None`` for every input (``all``)."""
+        return None if self.inputs == "all" else _names(self.inputs)
+
+    def mapping(self) -> dict:
+        """What :func:`identification.identify` takes as ``delay_schedule``."""
+        names = self.input_names
+        return {"inputs": "all" if names is None else list(names),
+                "features": [f.strip() for f in self.features], "max_delay": self.max_delay}
+
+
+def check_delay_schedule(schedule: DelayScheduleSpec, input_names: tuple[str, ...]) -> None:
+    """Check the schedule against the identification's inputs as :func:`identification.identify`
+    will (the channels, the features' grammar), before anything runs.
+
+    Raises
+    ------
+    FieldCheckError
+        On ``delay_schedule``: an input that is not among ``input_names``, a malformed feature
+        or one that reads another channel.
+    """
+    names = schedule.input_names
+    if names is not None:
+        unknown = [c for c in names if c not in input_names]
+        if unknown:
+            raise FieldCheckError("delay_schedule", f"inputs {unknown} are not among the "
+                                                    f"identify inputs {list(input_names)}")
+    # the identification package's own check (its grammar); imported only when a schedule is
+    # given, so that loading other scenarios stays light
+    from identification import IdentificationError
+    from identification._schedule_fit import schedule_spec
+
+    try:
+        schedule_spec(schedule.mapping(), input_names)
+    except IdentificationError as exc:
+        raise FieldCheckError("delay_schedule", schedule_message(str(exc))) from None
+
+
+def schedule_message(message: str) -> str:
+    """The identification package's message about a schedule without its ``delay_schedule``
+    prefix (the field path names it): ``"delay_schedule.features: feature 'a/': ..."`` ->
+    ``"feature 'a/': ..."``, ``"delay_schedule.inputs: ..."`` -> ``"inputs: ..."``."""
+    for prefix in ("delay_schedule.features: ", "delay_schedule.", "delay_schedule: ",
+                   "delay schedule: "):
+        if message.startswith(prefix):
+            return message[len(prefix):]
+    return message
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IdentifySpec:
     """The options of :func:`identification.identify`, as on the ``identify`` command line."""
@@ -129,6 +211,7 @@ class IdentifySpec:
     selection_budget: int | None = None
     focus: str = "prediction"
     terms: tuple[str, ...] = ()
+    delay_schedule: DelayScheduleSpec | None = None
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -148,6 +231,28 @@ class IdentifySpec:
         if both:
             raise FieldCheckError("inputs", f"channel(s) {sorted(both)} given both as output "
                                             "and input")
+        if self.delay_schedule is not None:
+            check_delay_schedule(self.delay_schedule, self.input_names)
+
+
+DELAY_SCHEDULE_SECTION = Section(
+    name="identify delay_schedule", factory=DelayScheduleSpec,
+    description="A scheduled delay block, as `enginebench identify --delay-schedule`: the delay "
+                "of `inputs` varies as v(t) = c_1 f_1 + ... + c_k f_k samples (clipped to [0, "
+                "`max_delay`]) with `features` f_k expressions over the input channels; the "
+                "coefficients are estimated by maximum likelihood, with standard errors and an "
+                "LR test against a constant delay. The model file is then version 2; `enginebench "
+                "export` refuses it and the streaming C monitor leaves it to the Python engine.",
+    fields=(
+        Field(name="inputs", type="str", default="all",
+              description="the scheduled inputs, comma-separated, or `all` (every input of "
+                          "`identify.inputs`)"),
+        Field(name="features", type="str_list", min_items=1,
+              description="expressions over the inputs, e.g. `[120/rpm, 1/maf]` (the grammar "
+                          "of `terms`)"),
+        Field(name="max_delay", type="float", default=SCHEDULE_MAX_DELAY, minimum=0.0,
+              exclusive_minimum=True, description="clip of v(t) [samples]"),
+    ))
 
 
 IDENTIFY_SECTION = Section(
@@ -183,6 +288,10 @@ IDENTIFY_SECTION = Section(
         Field(name="terms", type="str_list", default=(),
               description="extra basis terms over the inputs, e.g. `[maf/fpw, log(maf)]` "
                           "(+ - * / ^ numbers, log, exp, sqrt)"),
+        Field(name="delay_schedule", type="mapping", schema=DELAY_SCHEDULE_SECTION,
+              default=None,
+              description="a variable delay of some inputs, linear in features of the inputs "
+                          "(absent: constant delays)"),
     ))
 
 

@@ -17,8 +17,10 @@ can absorb, so ``c`` is identified; the window's start (the constant part of the
 the sequential tests that run on the channels once ``v(t)`` is removed.  The estimate maximises
 ``l`` (a grid over the range each feature can span, then Nelder-Mead); its covariance is the
 inverse of the observed information ``-d^2 l / dc^2`` (central differences, step about one
-standard error); ``LR = 2 (l(c_hat) - l(0))`` against ``chi2(k)`` tests the schedule against the
-constant delay it contains (``c = 0``).
+standard error); ``LR = 2 (l(c_hat) - l(0))`` tests the schedule against the constant delay it contains
+(``c = 0``): against ``0.5 chi2(0) + 0.5 chi2(1)`` for one feature of one sign (``c = 0`` is then
+on the boundary, every ``c`` of the other sign clipping to ``v = 0``; Self & Liang 1987), against
+``chi2(k)`` otherwise (conservative where ``c = 0`` is a vertex of the clipped region).
 """
 
 from __future__ import annotations
@@ -320,7 +322,7 @@ def estimate_schedule(y: np.ndarray, u: np.ndarray, input_names: Sequence[str],
             if val < best:
                 best_c, best = c, val
     res = optimize.minimize(prof, best_c, method="Nelder-Mead",
-                            options={"xatol": 1e-3 * float(np.max(top)), "fatol": 0.02,
+                            options={"xatol": 1e-4 * float(np.max(top)), "fatol": 0.02,
                                      "initial_simplex": _simplex(best_c, top / 12.0)})
     c_hat = np.asarray(res.x, dtype=float) if res.fun < best else best_c
     val = min(float(res.fun), best)
@@ -329,11 +331,17 @@ def estimate_schedule(y: np.ndarray, u: np.ndarray, input_names: Sequence[str],
     v = np.clip(feats @ c_hat, 0.0, spec.max_delay)
     v_cap = float(min(spec.max_delay, max(1.0, math.ceil(1.5 * float(v.max())))))
     lr = max(null - val, 0.0)
+    pvalue = float(stats.chi2.sf(lr, k))
+    if k == 1 and (feats.min() >= 0.0 or feats.max() <= 0.0):
+        # c = 0 is on the boundary: every c of the other sign clips to v = 0, the same
+        # likelihood, so LR ~ 0.5 chi2(0) + 0.5 chi2(1) under the constant delay (Self & Liang
+        # 1987); with more features the chi2(k) p-value is conservative
+        pvalue = 0.5 * pvalue if lr > 0.0 else 1.0
     schedule = DelaySchedule(inputs=spec.inputs, features=probe.features,
                              coefficients=tuple(c_hat.tolist()), max_delay=v_cap)
     return ScheduleEstimate(schedule=schedule, standard_errors=se, covariance=cov,
                             loglik=-0.5 * val, lr_statistic=float(lr), lr_df=k,
-                            lr_pvalue=float(stats.chi2.sf(lr, k)), window=w,
+                            lr_pvalue=pvalue, window=w,
                             n_samples=prof.rows, row_step=step, n_evaluations=prof.n_eval,
                             delay_range=(float(v.min()), float(v.max())))
 

@@ -1,0 +1,198 @@
+"""Monitoring a model with a scheduled delay block (identification/_schedule.py): the score and
+information go through the fractional delay (a fault on the scheduled input ``u1``: the chain
+rule through ``w(t) = z(s - v(s))``), the Python streaming engine equals the batch monitor, the
+C engine and the FMU export refuse the schedule, and a fault on a channel the schedule's
+features read (it would move the delay itself) is refused naming the fault and the channel.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from identification import identify
+from identification._schedule import fractional_delay
+from monitoring import (MonitoringError, StreamingMonitor, input_bias, input_gain, monitor,
+                        output_bias)
+from monitoring._score import FaultModel
+
+CH = ("u1", "u2", "rpm")
+SCHEDULE = {"inputs": ["u1"], "features": ["120/rpm"], "max_delay": 40}
+FAULTS = (output_bias("y"), input_gain("u1"), input_bias("u2"))
+
+
+def _level(rng: np.random.Generator, n: int, lo: float, hi: float, hold: int) -> np.ndarray:
+    """A smooth random level: uniform steps in [lo, hi] held ``hold`` samples, low-passed."""
+    steps = rng.uniform(lo, hi, n // hold + 1)
+    return signal.lfilter([0.02], [1, -0.98], np.repeat(steps, hold)[:n] - steps[0]) + steps[0]
+
+
+def truth(seed: int, n: int):
+    """The truth of tests/identification/test_delay_schedule.py: ``y = 1/(1 - 0.7 z^-1)
+    [x1 + 0.5 x1(t-1) + 0.8 u2(t-1) + e]``, ``x1(t) = u1(s - v(s))``, ``s = t - 1``,
+    ``v = 100 * 120/rpm`` (4 to 17 samples), ``e ~ N(0, 0.3^2)``."""
+    rng = np.random.default_rng(seed)
+    rpm = _level(rng, n, 700.0, 3000.0, 500)
+    u1 = rng.standard_normal(n)
+    u2 = rng.standard_normal(n)
+    x1 = fractional_delay(u1, 1, 100.0 * 120.0 / rpm)
+    e = 0.3 * rng.standard_normal(n)
+    y = signal.lfilter([1.0], [1, -0.7], x1 + 0.5 * np.r_[0.0, x1[:-1]]
+                       + 0.8 * np.r_[0.0, u2[:-1]] + e)
+    return y[:, None], np.column_stack([u1, u2, rpm])
+
+
+@pytest.fixture(scope="module")
+def model():
+    """Identified (basis "quadratic") on 20000 samples with the schedule on u1."""
+    y, u = truth(0, 20000)
+    m = identify(y, u, output_names=["y"], input_names=list(CH), basis="quadratic",
+                 delay_schedule=SCHEDULE).model
+    assert m.delay_schedule is not None and m.delay_schedule.channels == ("rpm",)
+    assert [m.basis.names[j] for j in m.scheduled_terms] == ["u1", "u1^2"]
+    return m
+
+
+@pytest.fixture(scope="module")
+def data():
+    """A held-out record of 3000 samples."""
+    return truth(3, 3000)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / np.maximum(1e-300, np.abs(b))))
+
+
+def test_loglike_is_that_of_the_model_innovations(model, data) -> None:
+    """``FaultModel.loglike`` at the null is the Gaussian log-likelihood of
+    ``model.innovations`` (which read the scheduled terms) after the burn-in."""
+    y, u = data
+    fm = FaultModel(model, FAULTS)
+    nu = model.innovations(y, u)[fm.burn_in:, 0]
+    r = model.R[0, 0]
+    want = -0.5 * np.sum(np.log(2 * np.pi * r) + nu ** 2 / r)
+    assert fm.loglike(y, u) == pytest.approx(want, rel=1e-12)
+
+
+def test_score_equals_finite_differences_of_the_loglike(model, data) -> None:
+    """``U = dl/dtheta`` at the null for an output bias, a gain on the scheduled input u1 (the
+    chain rule through the fractional delay) and a bias on the unscheduled u2: equal to central
+    differences of ``loglike`` (step 1e-5; the truncation error is ~h^2 l''' ~ 1e-8 of U),
+    relative 1e-6."""
+    y, u = data
+    fm = FaultModel(model, FAULTS)
+    th0 = fm.theta0
+    U = fm.score(y, u)
+    h = 1e-5
+    for a in range(fm.n_params):
+        e = np.zeros(fm.n_params)
+        e[a] = h
+        fd = (fm.loglike(y, u, th0 + e) - fm.loglike(y, u, th0 - e)) / (2 * h)
+        assert U[a] == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(U).max()), (a, U, fd)
+    assert abs(U[1]) > 1.0  # the gain on u1 has a score to check (not zero by accident)
+
+
+def test_observed_information_equals_finite_differences_of_the_score(model, data) -> None:
+    """``J = -d2 l / dtheta dtheta'`` (kind "observed", second derivatives through the fractional
+    delay) equals minus central differences of the score, relative 1e-6 of ``|J|``; the
+    expected information is its first part and is symmetric positive definite."""
+    y, u = data
+    fm = FaultModel(model, FAULTS)
+    th0 = fm.theta0
+    J = fm.information(y, u, kind="observed")
+    h = 1e-5
+    fd = np.empty_like(J)
+    for a in range(fm.n_params):
+        e = np.zeros(fm.n_params)
+        e[a] = h
+        fd[:, a] = -(fm.score(y, u, th0 + e) - fm.score(y, u, th0 - e)) / (2 * h)
+    np.testing.assert_allclose(J, fd, rtol=0, atol=1e-6 * np.abs(J).max())
+    np.testing.assert_allclose(J, J.T, rtol=1e-10)
+    info = fm.information(y, u)
+    assert np.all(np.linalg.eigvalsh(info) > 0)
+
+
+def test_streaming_python_engine_equals_batch(model, data) -> None:
+    """``StreamingMonitor`` ('auto' picks 'python' for a scheduled model; 'python' named too)
+    gives the batch monitor's ``W_U`` to 1e-9 relative where finite, NaN at the same samples;
+    the score and information at the end too."""
+    y, u = data
+    faults = list(FAULTS[:2])
+    res = monitor(model, faults, y, u)
+    auto = StreamingMonitor(model, faults)
+    assert auto.engine == "python"
+    sm = StreamingMonitor(model, faults, engine="python", burn_in=res.burn_in)
+    out = sm.update_many(y, u)
+    w_b, w_s = res.W_U, out["W_U"]
+    assert np.array_equal(np.isfinite(w_b), np.isfinite(w_s))
+    ok = np.isfinite(w_b)
+    assert ok.sum() > 2500
+    assert np.max(np.abs(w_s[ok] - w_b[ok]) / np.maximum(1.0, np.abs(w_b[ok]))) < 1e-9
+    np.testing.assert_allclose(sm.U, res.U[-1], rtol=1e-9, atol=1e-9 * np.abs(res.U[-1]).max())
+    np.testing.assert_allclose(sm.information, res.information[-1], rtol=1e-9)
+    # one sample at a time through update() agrees with update_many
+    sm1 = StreamingMonitor(model, faults, engine="python", burn_in=res.burn_in)
+    w1 = np.array([sm1.update(y[t], u[t]) for t in range(400)])
+    ok1 = np.isfinite(w1)
+    np.testing.assert_array_equal(ok1, np.isfinite(w_s[:400]))
+    np.testing.assert_allclose(w1[ok1], w_s[:400][ok1], rtol=1e-12)
+
+
+def test_c_engine_refuses_a_scheduled_model(model) -> None:
+    """``engine='c'`` is a MonitoringError saying the C engine does not cover a delay
+    schedule."""
+    with pytest.raises(MonitoringError, match="delay schedule"):
+        StreamingMonitor(model, [output_bias("y")], engine="c")
+
+
+@pytest.mark.parametrize("fault", [input_gain("rpm"), input_bias("rpm", name="rpm_offset")])
+def test_fault_on_a_schedule_channel_is_refused(model, data, fault) -> None:
+    """A fault on rpm (read by the feature 120/rpm: it would move the delay, which the score
+    does not differentiate) is a MonitoringError naming the fault and the channel, from
+    monitor(), StreamingMonitor (either engine) and FaultModel; alongside an allowed fault
+    too."""
+    y, u = data
+
+    def check(exc: pytest.ExceptionInfo) -> None:
+        msg = str(exc.value)
+        assert f"'{fault.name}'" in msg and "'rpm'" in msg and "schedule" in msg, msg
+
+    for faults in ([fault], [output_bias("y"), fault]):
+        with pytest.raises(MonitoringError) as exc:
+            monitor(model, faults, y, u)
+        check(exc)
+        for engine in ("auto", "python", "c"):
+            with pytest.raises(MonitoringError) as exc:
+                StreamingMonitor(model, faults, engine=engine)
+            if engine != "c":
+                check(exc)
+        with pytest.raises(MonitoringError) as exc:
+            FaultModel(model, faults)
+        check(exc)
+
+
+def test_fmu_export_refuses_a_scheduled_model(model, tmp_path) -> None:
+    """``build_model_fmu`` and ``build_monitor_fmu`` of a scheduled model: ExportError saying
+    the C code does not read a delay schedule, before any compiling, and no file left."""
+    from bench.export import ExportError, build_model_fmu, build_monitor_fmu
+
+    with pytest.raises(ExportError, match="delay schedule"):
+        build_model_fmu(model, tmp_path / "m.fmu")
+    with pytest.raises(ExportError, match="delay schedule"):
+        build_monitor_fmu(model, [output_bias("y")], tmp_path / "mon.fmu")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="the model FMU is compiled with gcc")
+def test_the_same_model_without_schedule_still_exports(model, tmp_path) -> None:
+    """Control for the refusal above: the model with its schedule dropped exports (the
+    refusal is the schedule's, not the basis's)."""
+    import dataclasses
+
+    from bench.export import build_model_fmu
+
+    plain = dataclasses.replace(model, delay_schedule=None)
+    assert build_model_fmu(plain, tmp_path / "plain.fmu").is_file()

@@ -1,7 +1,7 @@
 """The engine's baseline model with a scheduled delay block, before and after (#11).
 
 The fuel-to-UEGO transport delay of the engine varies from 5 to 34 samples with rpm and flow
-(``docs``: engine-model §1.7, ``t_d = k_cyc 120 / N + rho V / mdot_exh``).  Here the identification
+(fmus/MODEL.md §1.7: ``t_d = k_cyc 120 / N + rho V / mdot_exh``).  Here the identification
 estimates it as a delay schedule ``v(t) = c1 120/rpm + c2 / maf`` (the ECU's transport-delay
 table as a linear form in its two features; :mod:`identification._schedule`) on every input,
 and the table of issue #11 is printed for the models
@@ -74,7 +74,7 @@ def main() -> None:
     from bench.cosim import Bench
     from bench.scenario import parse_scenario
     from identification import identify
-    from monitoring import input_gain, monitor, output_bias
+    from monitoring import StreamingMonitor, input_gain, monitor, output_bias
 
     path = ROOT / "scenarios" / "paper" / "nominal.yaml"
     scen = parse_scenario(path.read_text(encoding="utf-8"), str(path))
@@ -109,7 +109,17 @@ def main() -> None:
         uf = np.column_stack([fit[c] for c in MEASURED])
         r["sim_sd"] = float((held["afr"] - m.predict(yh, uh, horizon=np.inf)[:, 0])[skip:].std())
         r["innov_sd"] = float(np.sqrt(m.R[0, 0]))
+        t2 = time.perf_counter()
         both = monitor(m, [bias, clog], yh, uh)
+        r["batch_seconds"] = time.perf_counter() - t2
+        stream = StreamingMonitor(m, [bias, clog], burn_in=both.burn_in)
+        t2 = time.perf_counter()
+        streamed = stream.update_many(yh, uh)["W_U"]
+        r["stream_seconds"] = time.perf_counter() - t2
+        r["stream_engine"] = stream.engine
+        ok = np.isfinite(both.W_U) & (np.arange(both.W_U.size) > 2 * both.burn_in)
+        r["stream_rel"] = float(np.max(np.abs(streamed[ok] - both.W_U[ok])
+                                       / np.maximum(1.0, np.abs(both.W_U[ok]))))
         info = both.information_per_sample
         r["I_s"] = float(info[0, 0])
         r["dc_gain"] = float(np.sqrt(info[0, 0] * m.R[0, 0]))
@@ -158,7 +168,12 @@ def main() -> None:
     line("score correlation bias / clog (goal |.|<=0.5)", lambda r: f"{r['corr']:.2f}")
     line("identification [s] (schedule part)",
          lambda r: f"{r['seconds']:.1f} ({r['schedule_seconds']:.1f})")
-    print("(W_U maxima: identification record / held-out record)\n")
+    line("monitor bias + clog, batch / streaming [s]",
+         lambda r: f"{r['batch_seconds']:.2f} / {r['stream_seconds']:.2f}")
+    line("  streaming engine; W_U vs batch (rel.)",
+         lambda r: f"{r['stream_engine']} {r['stream_rel']:.0e}")
+    print("(W_U maxima: identification record / held-out record; monitoring on the held-out "
+          "record; the W_U comparison after twice the start-up)\n")
     for r in rows:
         if "schedule" in r:
             print(f"schedule of '{r['label']}': v(t) = {r['schedule']}")

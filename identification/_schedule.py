@@ -2,8 +2,8 @@
 
 The paper removes a constant delay from each input before CVA (§II: "inputs advanced to remove
 delays").  On an engine the fuel-to-sensor transport delay is not constant: the exhaust gas of one
-cycle reaches the UEGO after ``t_d = k_cyc 120 / N + rho V / mdot_exh`` seconds (engine-model.md
-§1.7, ``docs/engine-model.md`` of this project), 5 to 34 samples over the default run.  A
+cycle reaches the UEGO after ``t_d = k_cyc 120 / N + rho V / mdot_exh`` seconds (fmus/MODEL.md
+§1.7), 5 to 34 samples over the default run.  A
 production ECU carries exactly this as a transport-delay table over rpm and load.  A scheduled
 delay block writes the table as a linear form in user-given features of the input channels::
 
@@ -38,7 +38,7 @@ from ._basis import Basis
 from ._errors import DataError, IdentificationError
 from ._expression import ExpressionTerm, parse_expression
 
-__all__ = ["DelaySchedule", "fractional_delay", "scheduled_terms"]
+__all__ = ["DelaySchedule", "delay_form", "fractional_delay", "scheduled_terms"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -120,8 +120,7 @@ class DelaySchedule:
 
     def variable_delay(self, u: np.ndarray, channels: Sequence[str]) -> np.ndarray:
         """``v(t) = clip(sum_k c_k f_k(u(t)), 0, v_max)``, ``(n_samples,)`` samples."""
-        v = self.feature_values(u, channels) @ np.asarray(self.coefficients)
-        return np.clip(v, 0.0, self.max_delay)
+        return delay_form(self.feature_values(u, channels), self.coefficients, self.max_delay)
 
     # --------------------------------------------------------- serialising
     def to_dict(self) -> dict[str, Any]:
@@ -144,6 +143,17 @@ class DelaySchedule:
                                   for f in data["features"]),
                    coefficients=tuple(float(c) for c in data["coefficients"]),
                    max_delay=float(data["max_delay"]))
+
+
+def delay_form(features: np.ndarray, coefficients: Sequence[float], max_delay: float
+               ) -> np.ndarray:
+    """``clip(sum_k c_k f_k, 0, max_delay)`` for features ``(n_samples, k)``, summed feature by
+    feature (elementwise, not a BLAS product) so that one row and a block of rows give the same
+    bits: the streaming monitor evaluates one sample, the batch a record."""
+    v = np.zeros(features.shape[0])
+    for k, c in enumerate(coefficients):
+        v += float(c) * features[:, k]
+    return np.clip(v, 0.0, max_delay)
 
 
 def scheduled_terms(basis: Basis, schedule: DelaySchedule | None) -> tuple[int, ...]:

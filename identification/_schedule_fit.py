@@ -35,7 +35,7 @@ from scipy import linalg, optimize, stats
 
 from ._errors import DataError, IdentificationError
 from ._expression import parse_expression
-from ._schedule import DelaySchedule, fractional_delay
+from ._schedule import DelaySchedule, delay_form
 
 __all__ = ["ScheduleSpec", "ScheduleEstimate", "estimate_schedule", "schedule_spec"]
 
@@ -208,7 +208,7 @@ class _Profile:
         """The scheduled channels at lags ``1..W`` behind ``v_c``, ``(rows, W s)``, lag major:
         ``u_j(s - v(s))`` read between samples at ``s = t - k`` (as
         :func:`~identification._schedule.fractional_delay`; every read lies after the start)."""
-        v = np.clip(self.feats @ c, 0.0, self.v_max)[self.pos]
+        v = delay_form(self.feats, c, self.v_max)[self.pos]
         i = np.floor(v)
         f = (v - i)[:, :, None]
         p0 = self.pos - i.astype(np.int64)
@@ -328,7 +328,7 @@ def estimate_schedule(y: np.ndarray, u: np.ndarray, input_names: Sequence[str],
     val = min(float(res.fun), best)
     cov = _observed_covariance(prof, c_hat, val, top)
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    v = np.clip(feats @ c_hat, 0.0, spec.max_delay)
+    v = delay_form(feats, c_hat, spec.max_delay)
     v_cap = float(min(spec.max_delay, max(1.0, math.ceil(1.5 * float(v.max())))))
     lr = max(null - val, 0.0)
     pvalue = float(stats.chi2.sf(lr, k))

@@ -3,11 +3,15 @@
  * One call processes nsamp samples.  Integer parameters ip:
  *   [0] n  [1] p  [2] m  [3] nc  [4] d  [5] ring (max delay + 1)  [6] burn_in
  *   [7] window (0: none), then term_off (m+1), term_ch (nf), term_pw (nf),
- *   delays (m), fkind (d: 0 output bias, 1 input gain, 2 input bias), fidx (d).
+ *   delays (m), fkind (d: 0 output bias, 1 input gain, 2 input bias), fidx (d),
+ *   sched (m: 1 where the term is read behind the delay schedule's v(t)).
+ * With a scheduled term each input row carries nc + 1 values, the last being v(t) (samples,
+ * the schedule evaluated by the caller); term j is then read at s - v(s), s = t - delay_j,
+ * between the two neighbouring samples (identification._schedule.fractional_delay).
  * Double parameters dp: F (n*n), Bw (n*m), K (n*p), H (p*n), A (p*m),
  *   Linv (p*p), yoff (p), toff (m), tscale (m), all row-major.
  * State st: [0] t, x (n), dx (d*n), zring (ring*m), dzring (ring*d*m),
- *   U (d), I (d*d), cring ((window+1)*(d+d*d)).
+ *   U (d), I (d*d), cring ((window+1)*(d+d*d)), vring (ring).
  * Output per sample (nout = 2 + p + d + d*d): W, W_window, nu, s, I_t.
  * Returns 0, or r + 1 when sample r holds NaN/inf (samples before it are
  * processed, the state is left as it was before sample r).
@@ -82,24 +86,29 @@ int eb_stream_run(const int *ip, const double *dp, double *st, long nsamp,
     const int *term_off = ip + 8;
     const int nf = term_off[m];
     const int *term_ch = term_off + m + 1, *term_pw = term_ch + nf;
-    const int *delays = term_pw + nf, *fkind = delays + m, *fidx = fkind + d;
+    const int *delays = term_pw + nf, *fkind = delays + m, *fidx = fkind + d, *sched = fidx + d;
     const double *F = dp, *Bw = F + n * n, *K = Bw + n * m, *H = K + n * p, *A = H + p * n;
     const double *Linv = A + p * m, *yoff = Linv + p * p, *toff = yoff + p, *tsc = toff + m;
     double *x = st + 1, *dx = x + n, *zr = dx + d * n, *dzr = zr + ring * m;
     double *U = dzr + ring * d * m, *I = U + d, *cr = I + d * d;
     const int nout = 2 + p + d + d * d, csz = d + d * d;
+    double *vr = cr + (window + 1) * csz;
+    int has_v = 0;
+    for (int j = 0; j < m; ++j) has_v |= sched[j];
+    const int nin = nc + has_v;
     double w[m > 0 ? m : 1], dw[d * m > 0 ? d * m : 1], yc[p], dy[d * p > 0 ? d * p : 1];
     double nu[p], e[p], dnu[p], de[d * p > 0 ? d * p : 1], xn[n > 0 ? n : 1];
     for (long r = 0; r < nsamp; ++r) {
-        const double *u = Uin + r * nc, *y = Y + r * p;
+        const double *u = Uin + r * nin, *y = Y + r * p;
         double *o = out + r * nout;
-        for (int c = 0; c < nc; ++c)
+        for (int c = 0; c < nin; ++c)
             if (!isfinite(u[c])) return (int)(r + 1);
         for (int k = 0; k < p; ++k)
             if (!isfinite(y[k])) return (int)(r + 1);
         long t = (long)st[0];
         int slot = (int)(t % ring);
         double *zs = zr + slot * m, *dzs = dzr + (long)slot * d * m;
+        if (has_v) vr[slot] = u[nc];
         for (int j = 0; j < m; ++j) {
             double v = 1.0;
             for (int f = term_off[j]; f < term_off[j + 1]; ++f) v *= ipow(u[term_ch[f]], term_pw[f]);
@@ -121,7 +130,17 @@ int eb_stream_run(const int *ip, const double *dp, double *st, long nsamp,
         }
         for (int j = 0; j < m; ++j) {
             long tj = t - delays[j];
-            if (tj < 0) {
+            if (sched[j] && tj >= 0) {
+                /* (1 - f) z(s - i) + f z(s - i - 1), i = floor(v(s)), s = tj; zero before 0 */
+                double vs = vr[tj % ring], fl = floor(vs), f = vs - fl;
+                long p0 = tj - (long)fl, p1 = p0 - 1;
+                double w0 = p0 >= 0 ? 1.0 - f : 0.0, w1 = p1 >= 0 ? f : 0.0;
+                int s0 = p0 >= 0 ? (int)(p0 % ring) : 0, s1 = p1 >= 0 ? (int)(p1 % ring) : 0;
+                w[j] = w0 * zr[s0 * m + j] + w1 * zr[s1 * m + j];
+                for (int a = 0; a < d; ++a)
+                    dw[a * m + j] = w0 * dzr[(long)s0 * d * m + a * m + j]
+                                    + w1 * dzr[(long)s1 * d * m + a * m + j];
+            } else if (tj < 0) {
                 w[j] = 0.0;
                 for (int a = 0; a < d; ++a) dw[a * m + j] = 0.0;
             } else {

@@ -50,7 +50,8 @@ class StreamKernelLayout:
     ----------
     ip : (k,) intc ndarray
         Sizes, burn-in, window, the basis's monomials (offsets, channels, powers), the delay
-        blocks, fault kinds and channels.
+        blocks, fault kinds and channels, and which terms are read behind the delay schedule
+        (then each input row carries ``v(t)`` after the channels).
     dp : (m,) float ndarray
         ``Phi - K H``, ``G - K A``, ``K``, ``H``, ``A``, ``L^-1`` (``R = L L'``) and the offsets
         and scales.
@@ -102,15 +103,18 @@ def stream_kernel_layout(model: InnovationsModel, faults: Sequence[Fault], burn_
     kinds = [_KIND_CODE[f.kind] for f in faults]
     idx = [m.output_names.index(f.channel) if f.kind == "output_bias" else col[f.channel]
            for f in faults]
+    sched = set(m.scheduled_terms)
     ip = np.array([n, p, nt, nc, d, ring, int(burn_in), L] + off + chs + pws
-                  + list(m.input_delays) + kinds + idx, dtype=np.intc)
+                  + list(m.input_delays) + kinds + idx
+                  + [int(j in sched) for j in range(nt)], dtype=np.intc)
     linv = np.linalg.inv(np.linalg.cholesky(m.R))
     dp = np.concatenate([a.ravel() for a in (
         m.Phi - m.K @ m.H, m.G - m.K @ m.A, m.K, m.H, m.A, linv, m.output_offset,
         m.term_offset, m.term_scale)]).astype(float)
     u_offset = 1 + n + d * n + ring * nt + ring * d * nt
-    return StreamKernelLayout(ip=ip, dp=dp, n_state=u_offset + d + d * d + (L + 1) * (d + d * d),
-                              n_out=2 + p + d + d * d, u_offset=u_offset)
+    n_state = u_offset + d + d * d + (L + 1) * (d + d * d) + ring
+    return StreamKernelLayout(ip=ip, dp=dp, n_state=n_state, n_out=2 + p + d + d * d,
+                              u_offset=u_offset)
 
 
 class StreamingMonitor:
@@ -185,12 +189,10 @@ class StreamingMonitor:
         self.burn_in = int(burn_in)
         self.window = None if window is None else int(window)
         covered = (all(isinstance(t, MonomialTerm) for t in model.basis.terms)
-                   and all(f.kind in _KIND_CODE for f in self.faults)
-                   and model.delay_schedule is None)
+                   and all(f.kind in _KIND_CODE for f in self.faults))
         if engine == "c" and not covered:
-            raise MonitoringError("the C engine covers monomial bases without a delay schedule "
-                                  "and output_bias, input_bias, input_gain faults only; use "
-                                  "engine='python'")
+            raise MonitoringError("the C engine covers monomial bases and output_bias, "
+                                  "input_bias, input_gain faults only; use engine='python'")
         self.engine = "c" if (engine == "c" or (engine == "auto" and covered)) else "python"
         if self.engine == "c":
             try:
@@ -219,11 +221,14 @@ class StreamingMonitor:
         m = self.model
         p, nc = m.n_outputs, len(m.input_channels)
         layout = stream_kernel_layout(m, self.faults, self.burn_in, self.window)
+        # a scheduled model's rows carry v(t) after the channels (evaluated here, in numpy)
+        self._scheduled = bool(m.scheduled_terms)
+        nin = nc + int(self._scheduled)
         self._ip, self._dp = layout.ip, layout.dp
         self._st = np.zeros(layout.n_state)
         self._nout = layout.n_out
         self._yarr = (ctypes.c_double * p)()
-        self._uarr = (ctypes.c_double * nc)()
+        self._uarr = (ctypes.c_double * nin)()
         self._ybuf = np.frombuffer(self._yarr, dtype=float)
         self._ubuf = np.frombuffer(self._uarr, dtype=float)
         self._obuf = np.zeros(self._nout)
@@ -254,6 +259,10 @@ class StreamingMonitor:
             ``W_U`` after this sample (NaN while the information is singular).
         """
         if self.engine == "c":
+            if self._scheduled:
+                row = np.asarray(u, dtype=float).reshape(1, -1)
+                if row.shape[1] == len(self.model.input_channels):
+                    u = self._with_delay(row)[0]  # may raise, naming a feature
             try:
                 if self._p1 and isinstance(y, float):
                     self._yarr[0] = y
@@ -267,7 +276,7 @@ class StreamingMonitor:
                 except ValueError:
                     raise MonitoringError(
                         f"sample {self.t}: y must have {self.model.n_outputs} value(s) and u "
-                        f"{self._ubuf.size}") from None
+                        f"{len(self.model.input_channels)}") from None
             if self._run(*self._call1):
                 raise MonitoringError(f"sample {self.t}: NaN or inf in the data")
             w = float(self._obuf[0])
@@ -279,6 +288,16 @@ class StreamingMonitor:
         if w != w and not self._nan_warned:
             self._check_nan()
         return w
+
+    def _with_delay(self, u: np.ndarray) -> np.ndarray:
+        """Rows of raw channels with the schedule's ``v(t)`` appended, ``(k, n_channels + 1)``
+        (the C kernel's input rows for a scheduled model); rows with NaN or inf keep them, for
+        the kernel to report."""
+        v = np.full(u.shape[0], np.nan)
+        ok = np.all(np.isfinite(u), axis=1)
+        if np.any(ok):
+            v[ok] = _variable_delay(self.model, u[ok], self.t)
+        return np.column_stack([u, v])
 
     def _check_nan(self) -> None:
         """Warn (once) when ``W_U`` is still NaN past the start-up: singular information."""
@@ -319,7 +338,7 @@ class StreamingMonitor:
         if self.engine == "c":
             out = np.empty((k, self._nout))
             yc = np.ascontiguousarray(y2)
-            uc = np.ascontiguousarray(u2)
+            uc = np.ascontiguousarray(self._with_delay(u2) if self._scheduled else u2)
             ip, dp, st = self._args
             rc = self._run(ip, dp, st, k, yc.ctypes.data, uc.ctypes.data, out.ctypes.data)
             if rc:
@@ -445,7 +464,7 @@ class _PythonEngine:
         self.zr[slot] = z
         self.dzr[slot] = dz
         if self.sched:
-            self.vr[slot] = m.variable_delay(u[None])[0]
+            self.vr[slot] = _variable_delay(m, u[None], self.t)[0]
         w = np.zeros(m.n_inputs)
         dw = np.zeros((d, m.n_inputs))
         for j, dl in enumerate(m.input_delays):
@@ -493,3 +512,14 @@ class _PythonEngine:
             if pos >= 0 and wt != 0.0:
                 w[j] += wt * self.zr[pos % self.ring, j]
                 dw[:, j] += wt * self.dzr[pos % self.ring, :, j]
+
+
+def _variable_delay(model: InnovationsModel, u: np.ndarray, t: int) -> np.ndarray:
+    """The model's ``v(t)`` on finite rows ``u``; a feature that is not finite (``1/maf`` at
+    ``maf = 0``) is a :class:`MonitoringError` naming it and the sample."""
+    from identification import DataError
+
+    try:
+        return model.variable_delay(u)
+    except DataError as exc:
+        raise MonitoringError(f"sample {t}: {exc}") from None

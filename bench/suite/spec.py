@@ -242,7 +242,7 @@ DELAY_SCHEDULE_SECTION = Section(
                 "`max_delay`]) with `features` f_k expressions over the input channels; the "
                 "coefficients are estimated by maximum likelihood, with standard errors and an "
                 "LR test against a constant delay. The model file is then version 2; `enginebench "
-                "export` refuses it and the streaming C monitor leaves it to the Python engine.",
+                "export` refuses it (the streaming monitor, C or Python, reads it).",
     fields=(
         Field(name="inputs", type="str", default="all",
               description="the scheduled inputs, comma-separated, or `all` (every input of "

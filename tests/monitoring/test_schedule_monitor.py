@@ -1,8 +1,8 @@
 """Monitoring a model with a scheduled delay block (identification/_schedule.py): the score and
 information go through the fractional delay (a fault on the scheduled input ``u1``: the chain
-rule through ``w(t) = z(s - v(s))``), the Python streaming engine equals the batch monitor, the
-C engine and the FMU export refuse the schedule, and a fault on a channel the schedule's
-features read (it would move the delay itself) is refused naming the fault and the channel.
+rule through ``w(t) = z(s - v(s))``), the streaming engines (C and Python) equal the batch
+monitor, the FMU export refuses the schedule, and a fault on a channel the schedule's features
+read (it would move the delay itself) is refused naming the fault and the channel.
 """
 
 from __future__ import annotations
@@ -115,16 +115,17 @@ def test_observed_information_equals_finite_differences_of_the_score(model, data
     assert np.all(np.linalg.eigvalsh(info) > 0)
 
 
-def test_streaming_python_engine_equals_batch(model, data) -> None:
-    """``StreamingMonitor`` ('auto' picks 'python' for a scheduled model; 'python' named too)
-    gives the batch monitor's ``W_U`` to 1e-9 relative where finite, NaN at the same samples;
-    the score and information at the end too."""
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_streaming_engine_equals_batch(model, data, engine: str) -> None:
+    """``StreamingMonitor`` (each engine; 'auto' picks the C kernel, which reads the schedule's
+    ``v(t)`` appended to each input row) gives the batch monitor's ``W_U`` to 1e-9 relative
+    where finite, NaN at the same samples; the score and information at the end too; one
+    sample at a time through update() gives update_many's numbers."""
     y, u = data
     faults = list(FAULTS[:2])
     res = monitor(model, faults, y, u)
-    auto = StreamingMonitor(model, faults)
-    assert auto.engine == "python"
-    sm = StreamingMonitor(model, faults, engine="python", burn_in=res.burn_in)
+    assert StreamingMonitor(model, faults).engine == "c"
+    sm = StreamingMonitor(model, faults, engine=engine, burn_in=res.burn_in)
     out = sm.update_many(y, u)
     w_b, w_s = res.W_U, out["W_U"]
     assert np.array_equal(np.isfinite(w_b), np.isfinite(w_s))
@@ -133,19 +134,38 @@ def test_streaming_python_engine_equals_batch(model, data) -> None:
     assert np.max(np.abs(w_s[ok] - w_b[ok]) / np.maximum(1.0, np.abs(w_b[ok]))) < 1e-9
     np.testing.assert_allclose(sm.U, res.U[-1], rtol=1e-9, atol=1e-9 * np.abs(res.U[-1]).max())
     np.testing.assert_allclose(sm.information, res.information[-1], rtol=1e-9)
-    # one sample at a time through update() agrees with update_many
-    sm1 = StreamingMonitor(model, faults, engine="python", burn_in=res.burn_in)
+    sm1 = StreamingMonitor(model, faults, engine=engine, burn_in=res.burn_in)
     w1 = np.array([sm1.update(y[t], u[t]) for t in range(400)])
     ok1 = np.isfinite(w1)
     np.testing.assert_array_equal(ok1, np.isfinite(w_s[:400]))
     np.testing.assert_allclose(w1[ok1], w_s[:400][ok1], rtol=1e-12)
 
 
-def test_c_engine_refuses_a_scheduled_model(model) -> None:
-    """``engine='c'`` is a MonitoringError saying the C engine does not cover a delay
-    schedule."""
-    with pytest.raises(MonitoringError, match="delay schedule"):
-        StreamingMonitor(model, [output_bias("y")], engine="c")
+def test_c_and_python_engines_agree(model, data) -> None:
+    """The C kernel's scheduled reads are the Python engine's: innovations equal to 1e-12."""
+    y, u = data
+    faults = list(FAULTS[:2])
+    c = StreamingMonitor(model, faults, engine="c").update_many(y, u)
+    py = StreamingMonitor(model, faults, engine="python").update_many(y, u)
+    np.testing.assert_allclose(c["nu"], py["nu"], rtol=0, atol=1e-12 * np.abs(py["nu"]).max())
+    np.testing.assert_allclose(c["score"], py["score"], rtol=1e-9,
+                               atol=1e-12 * np.abs(py["score"]).max())
+
+
+def test_streaming_c_engine_names_a_feature_that_is_not_finite(model, data) -> None:
+    """``rpm = 0`` makes ``120/rpm`` infinite: a MonitoringError naming the feature, from the C
+    engine's update and update_many."""
+    y, u = data
+    bad = u[:5].copy()
+    bad[3, list(model.input_channels).index("rpm")] = 0.0
+    sm = StreamingMonitor(model, [output_bias("y")], engine="c")
+    with pytest.raises(MonitoringError, match="120/rpm"):
+        sm.update_many(y[:5], bad)
+    sm = StreamingMonitor(model, [output_bias("y")], engine="c")
+    for t in range(3):
+        sm.update(y[t], bad[t])
+    with pytest.raises(MonitoringError, match="120/rpm"):
+        sm.update(y[3], bad[3])
 
 
 @pytest.mark.parametrize("fault", [input_gain("rpm"), input_bias("rpm", name="rpm_offset")])
@@ -167,8 +187,7 @@ def test_fault_on_a_schedule_channel_is_refused(model, data, fault) -> None:
         for engine in ("auto", "python", "c"):
             with pytest.raises(MonitoringError) as exc:
                 StreamingMonitor(model, faults, engine=engine)
-            if engine != "c":
-                check(exc)
+            check(exc)
         with pytest.raises(MonitoringError) as exc:
             FaultModel(model, faults)
         check(exc)

@@ -4,7 +4,10 @@ The per-sample recursion is the C kernel of :class:`monitoring.StreamingMonitor`
 (``monitoring/_stream_kernel.c``, packed into the FMU's sources unchanged) with its integer and
 double parameters laid out exactly as ``StreamingMonitor._setup_c`` lays them out: the Kalman
 innovations with the model's K, the sensitivity recursions of each fault, the cumulative score
-U and expected information I after the burn-in, and ``W_U = U' I^-1 U`` (eqs. 4-12).
+U and expected information I after the burn-in, and ``W_U = U' I^-1 U`` (eqs. 4-12).  With a
+delay schedule each kernel input row is the raw channels followed by the schedule's ``v(t)``,
+evaluated in C (config.h's ``eval_delay``, as ``StreamingMonitor._with_delay`` in numpy); a fault
+on a channel the schedule's features read is refused, as the streaming monitor refuses it.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numpy as np
 
 from ._fmu import C_DIR, ExportError, FmuVariable, c_array, c_string, model_identifier, pack_fmu
 from ._fmu import glue_sources, variables_macro
-from ._model_fmu import _check_model
+from ._model_fmu import _check_model, _schedule_c
 
 __all__ = ["build_monitor_fmu", "monitor_fmu_variables"]
 
@@ -27,7 +30,9 @@ def _check_faults(model, faults) -> tuple:
     from monitoring._faults import check_faults
 
     try:
-        faults = check_faults(faults, model.output_names, model.input_channels)
+        schedule = getattr(model, "delay_schedule", None)
+        faults = check_faults(faults, model.output_names, model.input_channels,
+                              schedule_channels=() if schedule is None else schedule.channels)
     except MonitoringError as exc:
         raise ExportError(f"--fault: {exc}") from None
     bad = [f.name for f in faults
@@ -117,8 +122,9 @@ def build_monitor_fmu(model, faults: Sequence, path: str | os.PathLike[str], *,
     Raises
     ------
     ExportError
-        A fault on a channel the model lacks, a user transform, a bad threshold, burn-in or
-        identifier, or ``path`` not writable.
+        A fault on a channel the model lacks or that the model's delay schedule reads, a user
+        transform, a non-monomial basis term, a bad threshold, burn-in or identifier, or
+        ``path`` not writable.
     bench.errors.FmuBuildError
         gcc missing or failing.
 
@@ -175,13 +181,15 @@ def build_monitor_fmu(model, faults: Sequence, path: str | os.PathLike[str], *,
         f"#define SAMPLE_TIME {float(model.sample_time)!r}\n#define N_FAULTS {d}\n",
         f"#define N_IP {len(ip)}\n#define N_ST {layout.n_state}\n#define N_KOUT {layout.n_out}\n",
         f"/* offset of U in the kernel state (I follows) */\n#define ST_U {layout.u_offset}\n",
-        f"#define R_YIN 0\n#define R_UIN {p}\n#define R_THRESHOLD {p + nc}\n#define R_W {p + nc + 1}\n",
+        f"#define N_CH {nc}\n#define R_YIN 0\n#define R_UIN {p}\n#define R_THRESHOLD {p + nc}\n#define R_W {p + nc + 1}\n",
         f"#define N_REAL {p + nc + 2 + d}\n#define I_BURN_IN 0\n#define N_INTEGER 1\n",
         "#define B_VALID 0\n#define B_ALARM 1\n#define N_BOOLEAN 2\n\n",
         "/* eb_stream_run's parameters (monitoring/_stream_kernel.c; ip[6] = burn_in is set\n"
         " * from the parameter at initialisation) */\n",
         c_array("int", "IP", ip, per_line=12),
         c_array("double", "DP", dp),
+        "\n/* each kernel input row: the N_CH raw channels, then (HAS_SCHEDULE) v(t) of them */\n",
+        _schedule_c(model),
         "\n", variables_macro(variables), "\n#endif\n",
     ])
     import monitoring

@@ -241,8 +241,9 @@ DELAY_SCHEDULE_SECTION = Section(
                 "of `inputs` varies as v(t) = c_1 f_1 + ... + c_k f_k samples (clipped to [0, "
                 "`max_delay`]) with `features` f_k expressions over the input channels; the "
                 "coefficients are estimated by maximum likelihood, with standard errors and an "
-                "LR test against a constant delay. The model file is then version 2; `enginebench "
-                "export` refuses it (the streaming monitor, C or Python, reads it).",
+                "LR test against a constant delay. The model file is then version 2; the streaming "
+                "monitor (C or Python) and `enginebench export` (the model and the monitor FMU) "
+                "read it.",
     fields=(
         Field(name="inputs", type="str", default="all",
               description="the scheduled inputs, comma-separated, or `all` (every input of "

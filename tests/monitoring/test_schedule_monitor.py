@@ -1,7 +1,7 @@
 """Monitoring a model with a scheduled delay block (identification/_schedule.py): the score and
 information go through the fractional delay (a fault on the scheduled input ``u1``: the chain
 rule through ``w(t) = z(s - v(s))``), the streaming engines (C and Python) equal the batch
-monitor, the FMU export refuses the schedule, and a fault on a channel the schedule's features
+monitor, both FMU exports take the schedule, and a fault on a channel the schedule's features
 read (it would move the delay itself) is refused naming the fault and the channel.
 """
 
@@ -193,25 +193,17 @@ def test_fault_on_a_schedule_channel_is_refused(model, data, fault) -> None:
         check(exc)
 
 
-def test_fmu_export_refuses_a_scheduled_model(model, tmp_path) -> None:
-    """``build_model_fmu`` and ``build_monitor_fmu`` of a scheduled model: ExportError saying
-    the C code does not read a delay schedule, before any compiling, and no file left."""
-    from bench.export import ExportError, build_model_fmu, build_monitor_fmu
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="the FMUs are compiled with gcc")
+def test_fmu_export_accepts_a_scheduled_model(model, tmp_path) -> None:
+    """``build_model_fmu`` and ``build_monitor_fmu`` of a scheduled model: both FMUs are
+    written, their C evaluating the schedule (the numbers: tests/bench/test_export_schedule.py)."""
+    import zipfile
 
-    with pytest.raises(ExportError, match="delay schedule"):
-        build_model_fmu(model, tmp_path / "m.fmu")
-    with pytest.raises(ExportError, match="delay schedule"):
-        build_monitor_fmu(model, [output_bias("y")], tmp_path / "mon.fmu")
-    assert list(tmp_path.iterdir()) == []
+    from bench.export import build_model_fmu, build_monitor_fmu
 
+    written = [build_model_fmu(model, tmp_path / "m.fmu"),
+               build_monitor_fmu(model, [output_bias("y")], tmp_path / "mon.fmu")]
+    for fmu in written:
+        with zipfile.ZipFile(fmu) as z:
+            assert "#define HAS_SCHEDULE 1" in z.read("sources/config.h").decode()
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="the model FMU is compiled with gcc")
-def test_the_same_model_without_schedule_still_exports(model, tmp_path) -> None:
-    """Control for the refusal above: the model with its schedule dropped exports (the
-    refusal is the schedule's, not the basis's)."""
-    import dataclasses
-
-    from bench.export import build_model_fmu
-
-    plain = dataclasses.replace(model, delay_schedule=None)
-    assert build_model_fmu(plain, tmp_path / "plain.fmu").is_file()

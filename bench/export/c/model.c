@@ -4,6 +4,12 @@
  *
  *   w_j(t) = z_j(t - d_j),   z_j = (prod_c ue_c^p_jc - term_offset_j) / term_scale_j
  *   ue_c   = gain_<c> * (u_c - bias_<c>)              (input-gain / input-bias faults)
+ * and, with a delay schedule (HAS_SCHEDULE, identification/_schedule.py), for a scheduled term
+ * (SCHED[j]: it reads a scheduled input)
+ *   w_j(t) = (1 - f) z_j(s - i) + f z_j(s - i - 1),  s = t - d_j, i = floor(v(s)), f = v(s) - i,
+ *   v(s)   = clip(sum_k c_k feature_k(ue(s)), 0, v_max)       (eval_delay of config.h)
+ * zero for a position < 0 (identification._schedule.fractional_delay); v is the schedule of
+ * the faulted channels ue, as reference_simulation / model.simulate of the faulted inputs.
  *   y(t)   = H x(t) + A w(t) + nu(t) + output_offset + bias_<y>       (output-bias fault)
  *   x(t+1) = Phi x(t) + G w(t) + K nu(t),    x(0) = 0, z = 0 before the start
  *   nu(t)  = L e(t), R = L L', e(t) ~ N(0, I): xoshiro256** seeded by splitmix64(seed),
@@ -29,6 +35,7 @@ typedef struct {
     fmi2Boolean b[N_BOOLEAN];
     double x[N_STATES_1];          /* x(k) */
     double zring[RING * N_TERMS_1]; /* z(k - RING + 1 .. k), slot k % RING */
+    double vring[RING];            /* v(k - RING + 1 .. k) of the schedule (0 without one) */
     double nu[N_OUT];              /* nu(k) */
     long long k;                   /* current sample */
     Prng rng;
@@ -37,9 +44,10 @@ typedef struct {
 /* the variable table, model_data_size, model_variables, model_reset, model_free */
 #include "model_data.h"
 
-/* z(k) of the current inputs: the faulted channels, the terms (eval_terms of config.h),
- * standardised as identification's model_inputs does it */
-static void current_terms(const ModelData *m, double *z)
+/* z(k) and v(k) of the current inputs: the faulted channels, the terms (eval_terms of
+ * config.h), standardised as identification's model_inputs does it, and the schedule's v of
+ * the same channels (eval_delay; 0 without a schedule, NaN where a feature is not finite) */
+static void current_terms(const ModelData *m, double *z, double *v)
 {
     double ue[N_CH];
     int c, j;
@@ -47,17 +55,49 @@ static void current_terms(const ModelData *m, double *z)
         ue[c] = m->r[R_GAIN + c] * (m->r[R_U + c] - m->r[R_UBIAS + c]);
     eval_terms(ue, z);
     for (j = 0; j < N_TERMS; j++) z[j] = (z[j] - TOFF[j]) * (1.0 / TSCALE[j]);
+#if HAS_SCHEDULE
+    *v = eval_delay(ue);
+#else
+    *v = 0.0;
+#endif
 }
 
-/* w(k) from the ring (delayed terms) and z(k) (undelayed terms) */
-static void model_inputs(const ModelData *m, const double *z, double *w)
+/* z_j at sample pos (0 <= pos <= k): the current z(k) (not yet in the ring while
+ * model_refresh runs), an earlier one from the ring */
+static double z_at(const ModelData *m, const double *z, long long pos, int j)
+{
+    return pos == m->k ? z[j] : m->zring[(pos % RING) * N_TERMS_1 + j];
+}
+
+/* w(k) from the ring (delayed terms) and z(k), v(k) (what sample k itself reads) */
+static void model_inputs(const ModelData *m, const double *z, double v, double *w)
 {
     int j;
     for (j = 0; j < N_TERMS; j++) {
-        long long d = DELAY[j];
-        if (d == 0) w[j] = z[j];
-        else if (m->k >= d) w[j] = m->zring[((m->k - d) % RING) * N_TERMS_1 + j];
-        else w[j] = 0.0;
+        long long s = m->k - DELAY[j];
+        if (s < 0) {
+            w[j] = 0.0;
+        } else if (SCHED[j]) {
+            /* (1 - f) z(s - i) + f z(s - i - 1), i = floor(v(s)), f = v(s) - i; 0 before 0 */
+            double vs = s == m->k ? v : m->vring[s % RING];
+            double fl, f, w0, w1, z0, z1;
+            long long p0, p1;
+            if (!(vs == vs)) { /* a feature not finite: do_step reports it */
+                w[j] = NAN;
+                continue;
+            }
+            fl = floor(vs);
+            f = vs - fl;
+            p0 = s - (long long)fl;
+            p1 = p0 - 1;
+            w0 = p0 >= 0 ? 1.0 - f : 0.0;
+            w1 = p1 >= 0 ? f : 0.0;
+            z0 = p0 >= 0 ? z_at(m, z, p0, j) : 0.0;
+            z1 = p1 >= 0 ? z_at(m, z, p1, j) : 0.0;
+            w[j] = w0 * z0 + w1 * z1;
+        } else {
+            w[j] = z_at(m, z, s, j);
+        }
     }
 }
 
@@ -80,10 +120,10 @@ static void draw_noise(ModelData *m)
 void model_refresh(Instance *comp)
 {
     ModelData *m = M(comp);
-    double z[N_TERMS_1], w[N_TERMS_1];
+    double z[N_TERMS_1], w[N_TERMS_1], v;
     int i, l, j;
-    current_terms(m, z);
-    model_inputs(m, z, w);
+    current_terms(m, z, &v);
+    model_inputs(m, z, v, w);
     for (i = 0; i < N_OUT; i++) {
         double v = 0.0;
         for (l = 0; l < N_STATES; l++) v += H[i * N_STATES_1 + l] * m->x[l];
@@ -97,6 +137,7 @@ fmi2Status model_exit_initialization(Instance *comp)
     ModelData *m = M(comp);
     memset(m->x, 0, sizeof m->x);
     memset(m->zring, 0, sizeof m->zring);
+    memset(m->vring, 0, sizeof m->vring);
     m->k = 0;
     prng_seed(&m->rng, (uint64_t)(int64_t)m->i[I_SEED]);
     draw_noise(m);
@@ -107,7 +148,7 @@ fmi2Status model_exit_initialization(Instance *comp)
 fmi2Status model_do_step(Instance *comp, double h)
 {
     ModelData *m = M(comp);
-    double z[N_TERMS_1], w[N_TERMS_1], xn[N_STATES_1];
+    double z[N_TERMS_1], w[N_TERMS_1], xn[N_STATES_1], vk;
     int i, l, j;
     if (fabs(h - SAMPLE_TIME) > 1e-6 * SAMPLE_TIME) {
         glue_log(comp, fmi2Error, "logStatusError",
@@ -115,9 +156,17 @@ fmi2Status model_do_step(Instance *comp, double h)
                  SAMPLE_TIME);
         return fmi2Error;
     }
-    current_terms(m, z);
+    current_terms(m, z, &vk);
+    if (!(vk == vk)) {
+        glue_log(comp, fmi2Error, "logStatusError",
+                 "fmi2DoStep: the delay schedule's v is not finite at sample %lld (a feature of "
+                 "the faulted input channels is NaN or inf)", m->k);
+        comp->state = ST_Error;
+        return fmi2Error;
+    }
     for (j = 0; j < N_TERMS; j++) m->zring[(m->k % RING) * N_TERMS_1 + j] = z[j];
-    model_inputs(m, z, w);
+    m->vring[m->k % RING] = vk;
+    model_inputs(m, z, vk, w);
     for (i = 0; i < N_STATES; i++) {
         double v = 0.0;
         for (l = 0; l < N_STATES; l++) v += PHI[i * N_STATES_1 + l] * m->x[l];

@@ -9,6 +9,11 @@
  *   dx_a+ = (Phi - K H) dx_a + (G - K A) dw_a + K dy_a,
  * whitened by R = L L': s_a = -de_a' e, I_ab = de_a' de_b, summed from sample burn_in on into
  * U and I, and W_U = U' I^-1 U (joint, eq. 11), W_U[a] = U_a^2 / I_aa (marginal).
+ * With a delay schedule (HAS_SCHEDULE, identification/_schedule.py) each input row passed to
+ * the kernel carries N_CH + 1 values, the last the schedule's v(t) = clip(sum_k c_k f_k(u(t)),
+ * 0, v_max) of the raw input channels (eval_delay of config.h, as StreamingMonitor._with_delay),
+ * and the scheduled terms (the kernel's sched flags in IP) are read at s - v(s), s = t - d_j,
+ * between samples; the kernel keeps the v ring at the end of its state.
  *
  * fmi2DoStep(t_k, Ts) consumes the inputs set for sample k (measured outputs and input
  * channels); the outputs read afterwards are the statistics through sample k.  While I is
@@ -73,15 +78,25 @@ fmi2Status model_exit_initialization(Instance *comp)
 fmi2Status model_do_step(Instance *comp, double h)
 {
     ModelData *m = M(comp);
+    double uin[N_CH + 1];
     if (fabs(h - SAMPLE_TIME) > 1e-6 * SAMPLE_TIME) {
         glue_log(comp, fmi2Error, "logStatusError",
                  "fmi2DoStep: communication step %.17g s is not the model's sample time %.17g s", h,
                  SAMPLE_TIME);
         return fmi2Error;
     }
-    if (eb_stream_run(m->ip, DP, m->st, 1, m->r + R_YIN, m->r + R_UIN, m->out) != 0) {
-        glue_log(comp, fmi2Error, "logStatusError", "fmi2DoStep: NaN or inf among the inputs at t = %g",
-                 comp->time);
+    /* the kernel's input row: the channels, then v(t) of them with a delay schedule */
+    memcpy(uin, m->r + R_UIN, sizeof(double) * N_CH);
+#if HAS_SCHEDULE
+    uin[N_CH] = eval_delay(uin);
+#endif
+    if (eb_stream_run(m->ip, DP, m->st, 1, m->r + R_YIN, uin, m->out) != 0) {
+        const char *why = "";
+#if HAS_SCHEDULE
+        if (!(uin[N_CH] == uin[N_CH])) why = " (or a feature of the delay schedule is not finite)";
+#endif
+        glue_log(comp, fmi2Error, "logStatusError", "fmi2DoStep: NaN or inf among the inputs at t = %g%s",
+                 comp->time, why);
         return fmi2Error;
     }
     comp->time = comp->startTime + m->st[0] * SAMPLE_TIME;

@@ -32,7 +32,6 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -42,6 +41,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 MEASURED = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 SCHEDULE = {"inputs": "all", "features": ["120/rpm", "1/maf"]}
@@ -65,28 +65,18 @@ def fuel_delay(res, u: np.ndarray, channel: str) -> np.ndarray:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--heldout-seed", type=int, default=2027)
-    args = ap.parse_args()
+    from engine_error_budget import nominal_pair, seed_arguments
 
-    import fmus
-    from bench.cosim import Bench
-    from bench.scenario import parse_scenario
     from identification import identify
     from monitoring import StreamingMonitor, input_gain, monitor, output_bias
 
-    path = ROOT / "scenarios" / "paper" / "nominal.yaml"
-    scen = parse_scenario(path.read_text(encoding="utf-8"), str(path))
-    h = scen.sample_time
-    t0 = time.perf_counter()
-    with Bench(fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")) as bench:
-        fit = record(bench.run(scen.with_seed(args.seed), extra_channels=("transport_delay",)))
-        held = record(bench.run(scen.with_seed(args.heldout_seed),
-                                extra_channels=("transport_delay",)))
+    args = seed_arguments(__doc__.splitlines()[0])
+    path, h, fit_ds, held_ds, seconds = nominal_pair(args.seed, args.heldout_seed,
+                                                     ("transport_delay",))
+    fit, held = record(fit_ds), record(held_ds)
     td = held["transport_delay"] / h
     print(f"data: {path.name} seed {args.seed} (identification) and {args.heldout_seed} (held "
-          f"out), {fit['afr'].size} samples each, simulated in {time.perf_counter() - t0:.1f} s")
+          f"out), {fit['afr'].size} samples each, simulated in {seconds:.1f} s")
     print(f"engine transport delay on the held-out record: {td.min():.1f}-{td.max():.1f} samples "
           f"(median {np.median(td):.1f}); sensor noise s.d. {NOISE_SD}\n")
     skip = int(round(20.0 / h))

@@ -44,7 +44,6 @@ import argparse
 import sys
 import time
 import warnings
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -97,28 +96,46 @@ STAGES = [
 ]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def seed_arguments(description: str) -> argparse.Namespace:
+    """``--seed`` (identification) and ``--heldout-seed`` of the nominal-pair benchmarks."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--heldout-seed", type=int, default=2027)
-    args = ap.parse_args()
+    return ap.parse_args()
 
+
+def nominal_pair(seed: int, heldout_seed: int, extra_channels: tuple[str, ...]):
+    """``scenarios/paper/nominal.yaml`` simulated with two seeds (identification, held out), with
+    the engine's truth channels ``extra_channels``.
+
+    Returns
+    -------
+    (path, sample time, dataset of ``seed``, dataset of ``heldout_seed``, seconds)
+    """
     import fmus
     from bench.cosim import Bench
     from bench.scenario import parse_scenario
-    from identification import identify, make_basis
-    from monitoring import monitor, output_bias
 
     path = ROOT / "scenarios" / "paper" / "nominal.yaml"
     scen = parse_scenario(path.read_text(encoding="utf-8"), str(path))
-    h = scen.sample_time
     t0 = time.perf_counter()
     with Bench(fmus.ensure_fmu("engine"), fmus.ensure_fmu("ecu")) as bench:
-        fit = channels(bench.run(scen.with_seed(args.seed), extra_channels=TRUTH), h)
-        held = channels(bench.run(scen.with_seed(args.heldout_seed), extra_channels=TRUTH), h)
+        fit = bench.run(scen.with_seed(seed), extra_channels=extra_channels)
+        held = bench.run(scen.with_seed(heldout_seed), extra_channels=extra_channels)
+    return path, scen.sample_time, fit, held, time.perf_counter() - t0
+
+
+def main() -> None:
+    args = seed_arguments(__doc__.splitlines()[0])
+
+    from identification import identify, make_basis
+    from monitoring import monitor, output_bias
+
+    path, h, fit_ds, held_ds, seconds = nominal_pair(args.seed, args.heldout_seed, TRUTH)
+    fit, held = channels(fit_ds, h), channels(held_ds, h)
     print(f"data: {path.name} seed {args.seed} (identification) and {args.heldout_seed} "
           f"(held out), {fit['afr'].size} samples each, simulated in "
-          f"{time.perf_counter() - t0:.1f} s")
+          f"{seconds:.1f} s")
     td = held["transport_delay"] / h
     print(f"transport delay on the held-out data: {td.min():.1f}-{td.max():.1f} samples "
           f"(median {np.median(td):.1f}); afr s.d. {held['afr'].std():.3f}; sensor noise s.d. "

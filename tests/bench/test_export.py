@@ -14,7 +14,6 @@ delays 0..3, a delay-0 direct feedthrough in ``A``).  Each FMU is built once per
 
 from __future__ import annotations
 
-import ctypes
 import os
 import shutil
 import subprocess
@@ -25,15 +24,13 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from fmpy import fmi2
-from fmpy.fmi2 import FMU2Slave
-from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 from bench.cli import main
 from bench.export import (ExportError, Xoshiro256, build_model_fmu, build_monitor_fmu,
                           innovation_sequence, model_fmu_variables, reference_simulation)
 from cli_checks import assert_user_error
+from fmu_stepper import FmuStepper
 from identification import Basis, InnovationsModel
 from monitoring import input_bias, input_gain, monitor, output_bias
 
@@ -100,72 +97,16 @@ def driver(tmp_path_factory) -> Path:
     return out
 
 
-class _Stepper:
-    """One FMU instance stepped sample by sample through FMPy's FMI 2.0 mirror."""
-
-    def __init__(self, fmu: Path, tmp: Path) -> None:
-        self.md = read_model_description(str(fmu))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.dir = fmpy.extract(str(fmu), unzipdir=str(tmp / f"x_{fmu.stem}"))
-        self.h = float(self.md.defaultExperiment.stepSize)
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir, instanceName="t",
-                               modelIdentifier=self.md.coSimulation.modelIdentifier)
-        # own callbacks: the FMU's log messages collected here, not printed
-        self.messages: list[str] = []
-
-        def log(component, instance, status, category, message):
-            self.messages.append(message.decode("utf-8", "replace"))
-
-        cb = fmi2.fmi2CallbackFunctions()
-        cb.logger = fmi2.fmi2CallbackLoggerTYPE(log)
-        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
-        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-        addLoggerProxy(ctypes.byref(cb))
-        self._callbacks = cb  # kept alive as long as the instance
-        self.slave.instantiate(callbacks=cb)
-
-    def run(self, names, data, outputs, *, params=None, feedthrough=True) -> np.ndarray:
-        s = self.slave
-        s.reset()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        for k, v in (params or {}).items():
-            if isinstance(v, bool):
-                s.setBoolean([self.vr[k]], [v])
-            elif isinstance(v, int):
-                s.setInteger([self.vr[k]], [v])
-            else:
-                s.setReal([self.vr[k]], [v])
-        ivr = [self.vr[n] for n in names]
-        ovr = [self.vr[n] for n in outputs]
-        s.setReal(ivr, list(data[0]))
-        s.exitInitializationMode()
-        out = []
-        for k in range(data.shape[0]):
-            s.setReal(ivr, list(data[k]))
-            if feedthrough:
-                out.append(s.getReal(ovr))
-                s.doStep(k * self.h, self.h)
-            else:
-                s.doStep(k * self.h, self.h)
-                out.append(s.getReal(ovr))
-        s.terminate()
-        return np.array(out)
-
-    def close(self) -> None:
-        self.slave.freeInstance()
-
-
 @pytest.fixture(scope="module")
 def model_slave(built, tmp_path_factory):
-    st = _Stepper(built["model"], tmp_path_factory.mktemp("slave"))
+    st = FmuStepper(built["model"], tmp_path_factory.mktemp("slave"))
     yield st
     st.close()
 
 
 @pytest.fixture(scope="module")
 def monitor_slave(built, tmp_path_factory):
-    st = _Stepper(built["monitor"], tmp_path_factory.mktemp("slave"))
+    st = FmuStepper(built["monitor"], tmp_path_factory.mktemp("slave"))
     yield st
     st.close()
 
@@ -475,7 +416,7 @@ def test_expression_terms_in_the_model_fmu(tmp_path):
     with zipfile.ZipFile(fmu) as z:
         config = z.read("sources/config.h").decode()
     assert "log(ue[1])" in config and "sqrt(ue[0])" in config
-    st = _Stepper(fmu, tmp_path)
+    st = FmuStepper(fmu, tmp_path)
     try:
         u = 1.0 + 0.3 * np.abs(_inputs(N, 8))  # positive: log, sqrt and b^-1.5 are defined
         y = st.run(model.input_channels, u, model.output_names, params={"noise_enable": False})

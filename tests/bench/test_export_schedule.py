@@ -15,50 +15,27 @@ The model is identified once per module on the truth of tests/monitoring/test_sc
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import shutil
 import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
-from fmpy import fmi2, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
-from scipy import signal
 
 from bench.export import ExportError, build_model_fmu, build_monitor_fmu, reference_simulation
-from identification import Basis, DataError, identify
-from identification._schedule import fractional_delay
+from identification import Basis, DataError
+from fmu_stepper import FmuStepper
 from monitoring import StreamingMonitor, input_gain, monitor, output_bias
+from systems import scheduled_delay_model, scheduled_delay_truth
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None,
                                 reason="the exported FMUs are compiled with gcc")
 
 CH = ("u1", "u2", "rpm")
-SCHEDULE = {"inputs": ["u1"], "features": ["120/rpm"], "max_delay": 40}
 FAULTS = (output_bias("y", name="bias"), input_gain("u1", name="gain"))
 TOL = 1e-12
-
-
-def _level(rng: np.random.Generator, n: int, lo: float, hi: float, hold: int) -> np.ndarray:
-    steps = rng.uniform(lo, hi, n // hold + 1)
-    return signal.lfilter([0.02], [1, -0.98], np.repeat(steps, hold)[:n] - steps[0]) + steps[0]
-
-
-def _truth(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    rpm = _level(rng, n, 700.0, 3000.0, 500)
-    u1 = rng.standard_normal(n)
-    u2 = rng.standard_normal(n)
-    x1 = fractional_delay(u1, 1, 100.0 * 120.0 / rpm)
-    e = 0.3 * rng.standard_normal(n)
-    y = signal.lfilter([1.0], [1, -0.7], x1 + 0.5 * np.r_[0.0, x1[:-1]]
-                       + 0.8 * np.r_[0.0, u2[:-1]] + e)
-    return y[:, None], np.column_stack([u1, u2, rpm])
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -67,18 +44,13 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def model():
-    y, u = _truth(0, 20000)
-    m = identify(y, u, output_names=["y"], input_names=list(CH), basis="quadratic",
-                 delay_schedule=SCHEDULE, sample_time=0.01).model
-    assert m.delay_schedule is not None and m.delay_schedule.channels == ("rpm",)
-    assert [m.basis.names[j] for j in m.scheduled_terms] == ["u1", "u1^2"]
-    return m
+    return scheduled_delay_model(sample_time=0.01)
 
 
 @pytest.fixture(scope="module")
 def data():
     """A held-out record (3000 samples; v from 4 to 17 samples)."""
-    return _truth(3, 3000)
+    return scheduled_delay_truth(3, 3000)
 
 
 @pytest.fixture(scope="module")
@@ -88,64 +60,9 @@ def built(model, tmp_path_factory) -> dict[str, Path]:
             "monitor": build_monitor_fmu(model, FAULTS, d / "sched_monitor.fmu")}
 
 
-class _Stepper:
-    """One FMU instance stepped sample by sample through FMPy (as in test_export.py)."""
-
-    def __init__(self, fmu: Path, tmp: Path) -> None:
-        self.md = read_model_description(str(fmu))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.dir = fmpy.extract(str(fmu), unzipdir=str(tmp / f"x_{fmu.stem}"))
-        self.h = float(self.md.defaultExperiment.stepSize)
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir, instanceName="t",
-                               modelIdentifier=self.md.coSimulation.modelIdentifier)
-        self.messages: list[str] = []
-
-        def log(component, instance, status, category, message):
-            self.messages.append(message.decode("utf-8", "replace"))
-
-        cb = fmi2.fmi2CallbackFunctions()
-        cb.logger = fmi2.fmi2CallbackLoggerTYPE(log)
-        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
-        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-        addLoggerProxy(ctypes.byref(cb))
-        self._callbacks = cb
-        self.slave.instantiate(callbacks=cb)
-
-    def run(self, names, data, outputs, *, params=None, feedthrough=True) -> np.ndarray:
-        s = self.slave
-        s.reset()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        for k, v in (params or {}).items():
-            if isinstance(v, bool):
-                s.setBoolean([self.vr[k]], [v])
-            elif isinstance(v, int):
-                s.setInteger([self.vr[k]], [v])
-            else:
-                s.setReal([self.vr[k]], [v])
-        ivr = [self.vr[n] for n in names]
-        ovr = [self.vr[n] for n in outputs]
-        s.setReal(ivr, list(data[0]))
-        s.exitInitializationMode()
-        out = []
-        for k in range(data.shape[0]):
-            s.setReal(ivr, list(data[k]))
-            if feedthrough:
-                out.append(s.getReal(ovr))
-                s.doStep(k * self.h, self.h)
-            else:
-                s.doStep(k * self.h, self.h)
-                out.append(s.getReal(ovr))
-        s.terminate()
-        return np.array(out)
-
-    def close(self) -> None:
-        self.slave.freeInstance()
-
-
 @pytest.fixture(scope="module")
 def model_slave(built, tmp_path_factory):
-    st = _Stepper(built["model"], tmp_path_factory.mktemp("slave"))
+    st = FmuStepper(built["model"], tmp_path_factory.mktemp("slave"))
     yield st
     st.close()
 
@@ -214,7 +131,7 @@ def test_scheduled_direct_feedthrough(model, data, tmp_path):
     A[0, 0], A[0, 3] = 0.4, -0.1  # u1, u1^2: both scheduled, block 0
     fed = dataclasses.replace(model, A=A)
     assert fed.input_delays[0] == 0 and fed.input_delays[3] == 0
-    st = _Stepper(build_model_fmu(fed, tmp_path / "fed.fmu"), tmp_path)
+    st = FmuStepper(build_model_fmu(fed, tmp_path / "fed.fmu"), tmp_path)
     try:
         _, u = data
         faults = {"gain_rpm": 8.0}
@@ -235,7 +152,7 @@ def test_a_feature_that_is_not_finite_is_an_error(model, built, data, tmp_path):
     _, u = data
     with pytest.raises(DataError, match="120/rpm"):
         reference_simulation(model, u[:50], noise=False, faults={"gain_rpm": 0.0})
-    st = _Stepper(built["model"], tmp_path)  # its own logger (FMPy's proxy is the last one's)
+    st = FmuStepper(built["model"], tmp_path)  # its own logger (FMPy's proxy is the last one's)
     s, vr = st.slave, st.vr
     s.reset()
     s.setupExperiment(startTime=0.0)
@@ -255,7 +172,7 @@ def test_monitor_fmu_equals_streaming_and_batch(model, built, data, tmp_path):
     y, u = data
     u = u.copy()
     u[1500:, 0] /= 0.8  # from the middle the record shows u1 / 0.8 (a gain fault on u1)
-    st = _Stepper(built["monitor"], tmp_path)
+    st = FmuStepper(built["monitor"], tmp_path)
     try:
         outs = ["W_U", *[f"W_U[{f.name}]" for f in FAULTS]]
         got = st.run([*model.output_names, *model.input_channels], np.column_stack([y, u]),
@@ -292,7 +209,7 @@ def test_expression_basis_still_refused_by_the_monitor_fmu(model, data, tmp_path
     with pytest.raises(ExportError, match="monomial"):
         build_monitor_fmu(expr, FAULTS, tmp_path / "mon.fmu")
     assert not (tmp_path / "mon.fmu").exists()
-    st = _Stepper(build_model_fmu(expr, tmp_path / "expr.fmu"), tmp_path)
+    st = FmuStepper(build_model_fmu(expr, tmp_path / "expr.fmu"), tmp_path)
     try:
         _, u = data
         y = st.run(expr.input_channels, u[:1000], expr.output_names,
@@ -306,7 +223,7 @@ def test_monitor_fmu_feature_not_finite_is_an_error(model, built, data, tmp_path
     """rpm = 0 in a row: v is NaN, the kernel's finiteness check fails the doStep (the
     streaming monitor raises there too)."""
     y, u = data
-    st = _Stepper(built["monitor"], tmp_path)
+    st = FmuStepper(built["monitor"], tmp_path)
     try:
         s, vr = st.slave, st.vr
         s.setupExperiment(startTime=0.0)

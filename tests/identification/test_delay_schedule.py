@@ -19,13 +19,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from identification import (Basis, DataError, DelaySchedule, IdentificationError,
                             InnovationsModel, ModelFileError, identify)
 from identification._expression import parse_expression
 from identification._schedule import fractional_delay
 from identification._schedule_fit import ScheduleSpec, estimate_schedule, schedule_spec
+from systems import scheduled_delay_truth
 
 CH = ("u1", "u2", "rpm")
 C_TRUE = 100.0           # samples per unit of 120/rpm: v from 4 (3000 rpm) to 17 (700 rpm)
@@ -35,36 +35,9 @@ SPEC = ScheduleSpec(inputs=("u1",), features=("120/rpm",), max_delay=40)
 
 
 # ------------------------------------------------------------------ truth system
-def _level(rng: np.random.Generator, n: int, lo: float, hi: float, hold: int) -> np.ndarray:
-    """A smooth random level: uniform steps in [lo, hi] held ``hold`` samples, low-passed."""
-    steps = rng.uniform(lo, hi, n // hold + 1)
-    return signal.lfilter([0.02], [1, -0.98], np.repeat(steps, hold)[:n] - steps[0]) + steps[0]
-
-
 def truth(seed: int, n: int = 20000, *, c: float = C_TRUE, c_maf: float | None = None):
-    """``y = 1/(1 - 0.7 z^-1) [x1 + 0.5 x1(t-1) + 0.8 u2(t-1) + e]``, ``e ~ N(0, 0.3^2)``,
-    ``x1(t) = u1(s - v(s))``, ``s = t - 1``, ``v = c 120/rpm (+ c_maf / maf)`` (read between
-    samples).  ``rpm`` a smooth level in [700, 3000]; with ``c_maf`` a fourth channel ``maf``,
-    a smooth level in [5, 40] with its own steps (not collinear with ``rpm``).  ``c = 0``
-    without ``c_maf`` is the constant-delay truth ``x1(t) = u1(t - 1)``.
-
-    Returns ``y`` (n, 1), ``u`` (n, 3 or 4) in the order ``u1, u2, rpm[, maf]``.
-    """
-    rng = np.random.default_rng(seed)
-    rpm = _level(rng, n, 700.0, 3000.0, 500)
-    u1 = rng.standard_normal(n)
-    u2 = rng.standard_normal(n)
-    cols = [u1, u2, rpm]
-    v = c * 120.0 / rpm
-    if c_maf is not None:
-        maf = _level(rng, n, 5.0, 40.0, 370)
-        cols.append(maf)
-        v = v + c_maf / maf
-    x1 = fractional_delay(u1, 1, v)
-    x2 = np.r_[0.0, u2[:-1]]
-    e = NOISE_SD * rng.standard_normal(n)
-    y = signal.lfilter([1.0], [1, -0.7], x1 + 0.5 * np.r_[0.0, x1[:-1]] + 0.8 * x2 + e)
-    return y[:, None], np.column_stack(cols)
+    """:func:`systems.scheduled_delay_truth` (``y`` (n, 1); ``u1, u2, rpm[, maf]``)."""
+    return scheduled_delay_truth(seed, n, c=c, c_maf=c_maf, noise_sd=NOISE_SD)
 
 
 # ------------------------------------------------------------ fractional delay

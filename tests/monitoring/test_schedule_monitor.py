@@ -11,55 +11,25 @@ import shutil
 
 import numpy as np
 import pytest
-from scipy import signal
 
-from identification import identify
-from identification._schedule import fractional_delay
 from monitoring import (MonitoringError, StreamingMonitor, input_bias, input_gain, monitor,
                         output_bias)
 from monitoring._score import FaultModel
+from systems import scheduled_delay_model, scheduled_delay_truth
 
-CH = ("u1", "u2", "rpm")
-SCHEDULE = {"inputs": ["u1"], "features": ["120/rpm"], "max_delay": 40}
 FAULTS = (output_bias("y"), input_gain("u1"), input_bias("u2"))
-
-
-def _level(rng: np.random.Generator, n: int, lo: float, hi: float, hold: int) -> np.ndarray:
-    """A smooth random level: uniform steps in [lo, hi] held ``hold`` samples, low-passed."""
-    steps = rng.uniform(lo, hi, n // hold + 1)
-    return signal.lfilter([0.02], [1, -0.98], np.repeat(steps, hold)[:n] - steps[0]) + steps[0]
-
-
-def truth(seed: int, n: int):
-    """The truth of tests/identification/test_delay_schedule.py: ``y = 1/(1 - 0.7 z^-1)
-    [x1 + 0.5 x1(t-1) + 0.8 u2(t-1) + e]``, ``x1(t) = u1(s - v(s))``, ``s = t - 1``,
-    ``v = 100 * 120/rpm`` (4 to 17 samples), ``e ~ N(0, 0.3^2)``."""
-    rng = np.random.default_rng(seed)
-    rpm = _level(rng, n, 700.0, 3000.0, 500)
-    u1 = rng.standard_normal(n)
-    u2 = rng.standard_normal(n)
-    x1 = fractional_delay(u1, 1, 100.0 * 120.0 / rpm)
-    e = 0.3 * rng.standard_normal(n)
-    y = signal.lfilter([1.0], [1, -0.7], x1 + 0.5 * np.r_[0.0, x1[:-1]]
-                       + 0.8 * np.r_[0.0, u2[:-1]] + e)
-    return y[:, None], np.column_stack([u1, u2, rpm])
 
 
 @pytest.fixture(scope="module")
 def model():
     """Identified (basis "quadratic") on 20000 samples with the schedule on u1."""
-    y, u = truth(0, 20000)
-    m = identify(y, u, output_names=["y"], input_names=list(CH), basis="quadratic",
-                 delay_schedule=SCHEDULE).model
-    assert m.delay_schedule is not None and m.delay_schedule.channels == ("rpm",)
-    assert [m.basis.names[j] for j in m.scheduled_terms] == ["u1", "u1^2"]
-    return m
+    return scheduled_delay_model()
 
 
 @pytest.fixture(scope="module")
 def data():
     """A held-out record of 3000 samples."""
-    return truth(3, 3000)
+    return scheduled_delay_truth(3, 3000)
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

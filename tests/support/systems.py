@@ -16,7 +16,11 @@ Two families, each the truth against which an oracle test compares an estimate:
   - :func:`simulate_narx_selection` -- a NARX system whose true nonlinear terms
     (:data:`NARX_TRUE_TERMS`) are known among the cubic + cross candidates;
   - :func:`simulate_delayed_feedback` -- a first-order loop closed without
-    excitation through a 6-sample delay (the open-loop model stays identifiable).
+    excitation through a 6-sample delay (the open-loop model stays identifiable);
+  - :func:`scheduled_delay_truth` -- a first-order system whose input acts through a
+    variable delay ``v = c 120/rpm (+ c_maf / maf)`` read between samples (the delay
+    schedule's truth: recovery, monitoring and export tests); :func:`scheduled_delay_model`
+    the model identified on it with the schedule on ``u1``.
 
 * **Small linear Gaussian systems of the monitoring oracles** (§V-IX; score,
   distribution, isolation and alarm tests, ``benchmarks/monitoring_theory_mc.py``):
@@ -46,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from identification import Basis, InnovationsModel, lti_states
+from identification import Basis, InnovationsModel, fractional_delay, lti_states
 
 __all__ = [
     # identification truth systems
@@ -413,3 +417,60 @@ def score_runs(model: InnovationsModel, faults, runs: int, rng: np.random.Genera
         infos[r] = info[-1]
         paths[r] = quad_inv(U[burn_in + 2:], info[burn_in + 2:])
     return ScoreRuns(W=W, U=Us, information=infos, paths=paths)
+
+
+def smooth_level(rng: np.random.Generator, n: int, lo: float, hi: float, hold: int) -> np.ndarray:
+    """A smooth random level: uniform steps in ``[lo, hi]`` held ``hold`` samples, low-passed."""
+    steps = rng.uniform(lo, hi, n // hold + 1)
+    return scipy.signal.lfilter([0.02], [1, -0.98], np.repeat(steps, hold)[:n] - steps[0]) + steps[0]
+
+
+def scheduled_delay_truth(seed: int, n: int = 20000, *, c: float = 100.0,
+                          c_maf: float | None = None, noise_sd: float = 0.3
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """``y = 1/(1 - 0.7 z^-1) [x1 + 0.5 x1(t-1) + 0.8 u2(t-1) + e]``, ``e ~ N(0, noise_sd^2)``,
+    ``x1(t) = u1(s - v(s))``, ``s = t - 1``, ``v = c 120/rpm (+ c_maf / maf)`` (read between
+    samples, :func:`identification.fractional_delay`).  ``rpm`` a smooth level in [700, 3000]
+    (``v`` from 4 to 17 samples at ``c = 100``); with ``c_maf`` a fourth channel ``maf``, a
+    smooth level in [5, 40] with its own steps (not collinear with ``rpm``).  ``c = 0`` without
+    ``c_maf`` is the constant-delay truth ``x1(t) = u1(t - 1)``.
+
+    Returns
+    -------
+    y : (n, 1) ndarray
+    u : (n, 3 or 4) ndarray
+        ``u1, u2, rpm[, maf]``.
+    """
+    rng = np.random.default_rng(seed)
+    rpm = smooth_level(rng, n, 700.0, 3000.0, 500)
+    u1 = rng.standard_normal(n)
+    u2 = rng.standard_normal(n)
+    cols = [u1, u2, rpm]
+    v = c * 120.0 / rpm
+    if c_maf is not None:
+        maf = smooth_level(rng, n, 5.0, 40.0, 370)
+        cols.append(maf)
+        v = v + c_maf / maf
+    x1 = fractional_delay(u1, 1, v)
+    e = noise_sd * rng.standard_normal(n)
+    y = scipy.signal.lfilter([1.0], [1, -0.7], x1 + 0.5 * np.r_[0.0, x1[:-1]]
+                             + 0.8 * np.r_[0.0, u2[:-1]] + e)
+    return y[:, None], np.column_stack(cols)
+
+
+#: The schedule of :func:`scheduled_delay_model`: ``u1`` delayed by ``c 120/rpm``.
+SCHEDULE_ON_U1 = {"inputs": ["u1"], "features": ["120/rpm"], "max_delay": 40}
+
+
+def scheduled_delay_model(*, sample_time: float = 1.0) -> InnovationsModel:
+    """The model identified (``basis="quadratic"``) on :func:`scheduled_delay_truth` seed 0,
+    20000 samples, with :data:`SCHEDULE_ON_U1`: scheduled terms ``u1, u1^2``, features reading
+    ``rpm``."""
+    from identification import identify
+
+    y, u = scheduled_delay_truth(0, 20000)
+    m = identify(y, u, output_names=["y"], input_names=["u1", "u2", "rpm"], basis="quadratic",
+                 delay_schedule=SCHEDULE_ON_U1, sample_time=sample_time).model
+    assert m.delay_schedule is not None and m.delay_schedule.channels == ("rpm",)
+    assert [m.basis.names[j] for j in m.scheduled_terms] == ["u1", "u1^2"]
+    return m

@@ -9,6 +9,7 @@ and the table of issue #11 is printed for the models
   fixed     quadratic basis, delays by the sequential tests (today's default)
   none      quadratic basis, no delay removed (the paper's "delays not removed")
   schedule  quadratic basis, the schedule on every input, then the tests on what is left
+  cross, cross+sched  the same with the cross basis (quadratic and every product of two inputs)
 
 with: the AIC order, the fuel-path delays (fpw, maf) against the engine's own transport delay
 (the FMU's ``transport_delay`` channel: mean and s.d. of the difference, the share within 1 and
@@ -17,7 +18,7 @@ sensor noise (0.03), the one-step innovation s.d., the predictor's DC gain from 
 innovation (``g = sqrt(I_s R)``; 1: a bias is not absorbed), ``I_s`` of an afr bias, the NoFault
 maxima of the bias and the clog tests (on the identification record, as the paper's Figs. 2/4,
 and on the held-out one), the score correlation of bias and clog, and the identification time.
-Then the AIC curves of the three (Fig. 1).
+Then the AIC curves (Fig. 1).
 
 Data: ``scenarios/paper/nominal.yaml``, seed 2026 identifies, seed 2027 is held out.
 
@@ -46,8 +47,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 MEASURED = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 SCHEDULE = {"inputs": "all", "features": ["120/rpm", "1/maf"]}
 NOISE_SD = 0.03
-MODELS = [("fixed", {"delays": "auto"}), ("none", {"delays": "none"}),
-          ("schedule", {"delays": "auto", "delay_schedule": SCHEDULE})]
+MODELS = [("fixed", "quadratic", {"delays": "auto"}), ("none", "quadratic", {"delays": "none"}),
+          ("schedule", "quadratic", {"delays": "auto", "delay_schedule": SCHEDULE}),
+          ("cross", "cross", {"delays": "auto"}),
+          ("cross+sched", "cross", {"delays": "auto", "delay_schedule": SCHEDULE})]
 
 
 def record(ds) -> dict[str, np.ndarray]:
@@ -82,12 +85,12 @@ def main() -> None:
     skip = int(round(20.0 / h))
     bias, clog = output_bias("afr", name="bias"), input_gain("fpw", name="clog")
     rows, curves = [], {}
-    for label, opts in MODELS:
+    for label, basis, opts in MODELS:
         t1 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = identify({c: fit[c] for c in ["afr", *MEASURED]}, output_names=["afr"],
-                           input_names=MEASURED, basis="quadratic", sample_time=h, **opts)
+                           input_names=MEASURED, basis=basis, sample_time=h, **opts)
         seconds = time.perf_counter() - t1
         m = res.model
         curves[label] = dict(res.criterion_curve)
@@ -139,7 +142,7 @@ def main() -> None:
     def line(name: str, fmt) -> None:
         print(f"{name:46s}" + "".join(f"{fmt(r):>14s}" for r in rows))
 
-    line("AIC order (quadratic basis)", lambda r: str(r["order"]))
+    line("AIC order", lambda r: str(r["order"]))
     for ch in ("fpw", "maf"):
         line(f"{ch}: tested delay [samples]", lambda r, c=ch: f"{r[f'delay_{c}'][0]:.0f}")
         line(f"{ch}: model delay - truth, mean / s.d.",

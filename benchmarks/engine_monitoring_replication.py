@@ -20,7 +20,7 @@ the clog).
 Data: ``enginebench simulate scenarios/paper/nominal.yaml -o /tmp/nominal.csv``; model:
 ``enginebench identify /tmp/nominal.csv -o /tmp/mon_engine_model.json`` (made here if missing).
 
-Run: python benchmarks/engine_monitoring_replication.py [DATA] [--model MODEL.json]
+Run: python benchmarks/engine_monitoring_replication.py [DATA] [--model MODEL.json] [--burn-in N]
 """
 
 from __future__ import annotations
@@ -66,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bias", type=float, default=0.2)
     ap.add_argument("--gamma", type=float, default=0.7)
     ap.add_argument("--alpha", type=float, default=0.01)
+    ap.add_argument("--burn-in", type=int, default=None,
+                    help="samples before the sums start (default: the model's start-up, "
+                         "monitoring.startup_samples; the paper's 29 leaves the zero-state start in)")
     args = ap.parse_args(argv)
     if not Path(args.model).exists():
         print(f"identifying {args.model} from {args.data} ...")
@@ -92,8 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     whole: dict[str, tuple[float, float]] = {}
     for label, faults, dtheta, yf, uf in cases:
         t0 = time.perf_counter()
-        nofault = monitor(model, faults, y, u, alpha=args.alpha)
-        fault = monitor(model, faults, yf, uf, alpha=args.alpha, robust=True)
+        nofault = monitor(model, faults, y, u, alpha=args.alpha, burn_in=args.burn_in)
+        fault = monitor(model, faults, yf, uf, alpha=args.alpha, robust=True, burn_in=args.burn_in)
         el = time.perf_counter() - t0
         d = len(faults)
         Is = nofault.information_per_sample

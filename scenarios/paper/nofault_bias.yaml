@@ -1,7 +1,7 @@
 # Fig. 2: the score statistic W_U of the afr bias (output_bias on afr, 1 d.f.) on the NoFault data.
 # The start-up is fixed at 500 samples for every paper/ file (the model's own is 402: its delay
 # blocks plus the decay of Phi - K H to 1e-6; the paper's 29 leaves the zero-state start in the
-# statistic: maximum 124 instead of 19.6, benchmarks/engine_monitoring_replication.out.txt).
+# statistic: maximum 124 instead of 19.6, `benchmarks/engine_monitoring_replication.py --burn-in 29`).
 #
 # Measured: maximum 19.6 (the paper: 23); 13 alarm episodes over the chi-square(1) 1 % level 6.63,
 # so a chi-square threshold alarms on fault-free data: the model is mismodelled, as in the paper

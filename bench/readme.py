@@ -8,7 +8,10 @@ of the whole scenario file (:data:`bench.suite.spec.SUITE_SCHEMA`: the simulatio
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 from .scenario import schema_markdown
@@ -59,10 +62,32 @@ def update_readme(path: str | Path) -> bool:
     tail = rest.split(END, 1)[1]
     new = f"{head}{START}{render_section()}{END}{tail}"
     if new != text:
-        p.write_text(new, encoding="utf-8")
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(new)
+            os.chmod(tmp, p.stat().st_mode & 0o7777 if p.exists() else 0o644)
+            os.replace(tmp, p)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
     return new != text
 
 
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bench.readme [README.md]``: rewrite the section; exit 2 for a missing file."""
+    ap = argparse.ArgumentParser(prog="python -m bench.readme",
+                                 description="Regenerate the README's scenario-schema section.")
+    ap.add_argument("readme", nargs="?", default="README.md", help="the README (default README.md)")
+    args = ap.parse_args(argv)
+    if not Path(args.readme).is_file():
+        print(f"python -m bench.readme: error: {args.readme}: no such file", file=sys.stderr)
+        return 2
+    changed = update_readme(args.readme)
+    print(f"{args.readme} updated" if changed else f"{args.readme} already up to date")
+    return 0
+
+
 if __name__ == "__main__":
-    changed = update_readme(sys.argv[1] if len(sys.argv) > 1 else "README.md")
-    print("README.md updated" if changed else "README.md already up to date")
+    sys.exit(main())

@@ -257,3 +257,26 @@ def test_every_declared_bound_is_enforced(prefix: str, f: Field) -> None:
         assert "out of range" in str(info.value)
     with pytest.raises(ScenarioError, match=f"expected {f.type}"):
         parse_scenario(text("'12'"), "b.yaml")
+
+
+def test_readme_generator_cli(tmp_path, monkeypatch, capsys) -> None:
+    """``python -m bench.readme``: ``--help`` prints usage and writes no file (it once wrote the
+    schema to a file named ``--help``); a missing README is exit 2 naming it, nothing written;
+    an existing one gets the section between the markers, the rest kept."""
+    from bench.readme import END, START, main
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    assert list(tmp_path.iterdir()) == []
+    assert main(["nosuch.md"]) == 2
+    assert "nosuch.md: no such file" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    readme = tmp_path / "R.md"
+    readme.write_text(f"# Title\n\n{START}\nold\n{END}\n\nafter\n", encoding="utf-8")
+    assert main([str(readme)]) == 0
+    text = readme.read_text(encoding="utf-8")
+    assert text.startswith("# Title\n") and text.endswith("\nafter\n")
+    assert extract_section(text) == render_section()
+    assert [p.name for p in tmp_path.iterdir()] == ["R.md"]

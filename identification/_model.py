@@ -323,8 +323,8 @@ class InnovationsModel:
         """
         if not checked:
             _, u = self.check_data(None, u)
-        wt = self._fixed_inputs(u)
         sched = self.scheduled_terms
+        wt = self._fixed_inputs(u, skip=frozenset(sched))
         if sched:
             v = self.variable_delay(u)
             vals = self.basis.select(list(sched)).evaluate(u)
@@ -333,8 +333,9 @@ class InnovationsModel:
                 wt[j] = fractional_delay(zj, self.input_delays[j], v)
         return wt.T
 
-    def _fixed_inputs(self, u: np.ndarray) -> np.ndarray:
-        """The model inputs with the fixed delay blocks only, channel first ``(m, n_samples)``."""
+    def _fixed_inputs(self, u: np.ndarray, skip: frozenset[int] = frozenset()) -> np.ndarray:
+        """The model inputs with the fixed delay blocks, channel first ``(m, n_samples)``; the
+        rows of the terms in ``skip`` (the scheduled ones) are left unset."""
         n = u.shape[0]
         wt = np.empty((self.n_inputs, n))
         terms = self.basis.terms
@@ -342,6 +343,8 @@ class InnovationsModel:
             ut = np.ascontiguousarray(u.T)
             col = {c: i for i, c in enumerate(self.input_channels)}
             for j, (t, dl) in enumerate(zip(terms, self.input_delays)):
+                if j in skip:
+                    continue
                 dl = min(dl, n)
                 wt[j, :dl] = 0.0
                 dst = wt[j, dl:]
@@ -362,11 +365,12 @@ class InnovationsModel:
                 if self.term_scale[j] != 1.0:
                     dst *= 1.0 / self.term_scale[j]
             return wt
-        values = self.basis.evaluate(u)
-        for j, dl in enumerate(self.input_delays):
-            dl = min(dl, n)
+        fixed = [j for j in range(self.n_inputs) if j not in skip]
+        values = self.basis.select(fixed).evaluate(u) if skip else self.basis.evaluate(u)
+        for k, j in enumerate(fixed):
+            dl = min(self.input_delays[j], n)
             wt[j, :dl] = 0.0
-            np.subtract(values[:n - dl, j], self.term_offset[j], out=wt[j, dl:])
+            np.subtract(values[:n - dl, k], self.term_offset[j], out=wt[j, dl:])
             wt[j, dl:] /= self.term_scale[j]
         return wt
 

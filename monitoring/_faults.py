@@ -283,3 +283,11 @@ def check_faults(faults: Sequence[Fault], outputs: Sequence[str],
                 "score would miss the fault's effect on the delay; monitor a model whose "
                 "schedule does not read it")
     return faults
+
+
+def check_model_faults(faults: Sequence[Fault], model) -> tuple[Fault, ...]:
+    """:func:`check_faults` against an :class:`~identification.InnovationsModel`: its outputs, its
+    input channels and the channels its delay schedule reads (if it has one)."""
+    schedule = getattr(model, "delay_schedule", None)
+    return check_faults(faults, model.output_names, model.input_channels,
+                        schedule_channels=() if schedule is None else schedule.channels)

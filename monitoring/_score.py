@@ -34,7 +34,7 @@ from identification import (Basis, IdentificationError, InnovationsModel, Monomi
                             lti_outputs_many)
 
 from ._errors import MonitoringError
-from ._faults import Fault, check_faults
+from ._faults import Fault, check_model_faults
 from ._startup import startup_samples
 
 __all__ = ["FaultModel", "Evaluation"]
@@ -136,10 +136,7 @@ class FaultModel:
         if not isinstance(model, InnovationsModel):
             raise MonitoringError(f"model must be an InnovationsModel; got {type(model).__name__}")
         self.model = model
-        self.faults = check_faults(
-            faults, model.output_names, model.input_channels,
-            schedule_channels=() if model.delay_schedule is None
-            else model.delay_schedule.channels)
+        self.faults = check_model_faults(faults, model)
         if initial_covariance is not None:
             p0 = np.asarray(initial_covariance, dtype=float)
             n = model.n_states

@@ -27,7 +27,7 @@ import numpy as np
 from identification import InnovationsModel, KernelUnavailableError, MonomialTerm, load_kernel
 
 from ._errors import MonitoringError, SingularInformationWarning
-from ._faults import Fault, check_faults
+from ._faults import Fault, check_model_faults
 from ._startup import startup_samples
 from ._stats import quad_inv
 
@@ -174,10 +174,7 @@ class StreamingMonitor:
         if not isinstance(model, InnovationsModel):
             raise MonitoringError(f"model must be an InnovationsModel; got {type(model).__name__}")
         self.model = model
-        self.faults = check_faults(
-            faults, model.output_names, model.input_channels,
-            schedule_channels=() if model.delay_schedule is None
-            else model.delay_schedule.channels)
+        self.faults = check_model_faults(faults, model)
         if burn_in is None:
             burn_in = startup_samples(model)
         if int(burn_in) != burn_in or burn_in < 0:

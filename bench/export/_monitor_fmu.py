@@ -27,12 +27,10 @@ __all__ = ["build_monitor_fmu", "monitor_fmu_variables"]
 
 def _check_faults(model, faults) -> tuple:
     from monitoring import STREAM_FAULT_KINDS, Fault, MonitoringError
-    from monitoring._faults import check_faults
+    from monitoring._faults import check_model_faults
 
     try:
-        schedule = getattr(model, "delay_schedule", None)
-        faults = check_faults(faults, model.output_names, model.input_channels,
-                              schedule_channels=() if schedule is None else schedule.channels)
+        faults = check_model_faults(faults, model)
     except MonitoringError as exc:
         raise ExportError(f"--fault: {exc}") from None
     bad = [f.name for f in faults

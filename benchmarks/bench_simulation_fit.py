@@ -14,12 +14,14 @@ validation third (:func:`identification.fit_percent`), the simulation from a zer
   rows, or n4sid's largest on a short record; the order at the largest gap of the singular
   values, confirmed "yes"; given up after ``N4SID_TIMEOUT`` s), simulated with the
   measured-input part ``(A, B, C, D)``;
-* SIPPY CVA (``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])``).
+* SIPPY CVA (``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])``), with
+  the default BLAS threads and with one (its AIC order moves with them on powerplant).
 
 The peers get the identification data less its means and are simulated from a zero state on
 the validation data less the same means (the centring enginebench does itself).  A peer that
 is not installed is skipped with a line saying so.  Writes the table to
-``benchmarks/bench_simulation_fit.out.txt``.
+``benchmarks/bench_simulation_fit.out.txt`` (not on a partial run: ``--sets`` or
+``--skip-peers``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import argparse
 import contextlib
 import io
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -97,12 +100,19 @@ def _centred(name: str):
     return u[:nt] - um, y[:nt] - ym, u[nt:] - um, y[nt:] - ym
 
 
-def sippy_fit(name: str) -> dict:
+def sippy_fit(name: str, threads: int | None = None) -> dict:
+    """SIPPY's CVA; ``threads`` limits the BLAS threads (None: the default pool).
+
+    Its AIC order is not stable in the BLAS thread count on every set (powerplant: n = 9 with
+    two threads, n = 3 with one), so the benchmark runs it both ways.
+    """
     from sippy_unipi.OLSims_methods import select_order_SIM
+    from threadpoolctl import threadpool_limits
 
     ui, yi, uv, yv = _centred(name)
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+    limit = threadpool_limits(limits=threads) if threads else contextlib.nullcontext()
+    with limit, contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a, b, c, d, *_ = select_order_SIM(yi.T.copy(), ui.T.copy(), f=20, weights="CVA",
                                           method="AIC", orders=[1, 19])
@@ -165,6 +175,8 @@ def main() -> int:
         try:
             import sippy_unipi  # noqa: F401
             peers.append(("SIPPY CVA", sippy_fit))
+            if (os.cpu_count() or 1) > 1:
+                peers.append(("SIPPY CVA, 1 thread", lambda name: sippy_fit(name, threads=1)))
         except ImportError:
             print("sippy_unipi is not installed (pip install 'enginebench[compare]'); "
                   "SIPPY skipped")
@@ -173,10 +185,13 @@ def main() -> int:
         else:
             print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
     lines = ["set        focus       sim fit % per output (order, s)            one-step fit %"]
+    ours: dict[tuple[str, str], np.ndarray] = {}
+    best_peer: dict[str, np.ndarray] = {}
     for name in args.sets.split(","):
         for focus in ("prediction", "simulation"):
             try:
                 r = enginebench_fit(name, focus)
+                ours[name, focus] = np.atleast_1d(r["sim"])
                 lines.append(f"{name:<14} enginebench {focus:<10} sim {_fmt(r['sim'])} "
                              f"(n = {r['order']}, delays {r['delays']}, {r['seconds']:.2f} s) | "
                              f"one-step {_fmt(r['one'])}")
@@ -187,11 +202,24 @@ def main() -> int:
         for label, fn in peers:
             try:
                 r = fn(name)
+                sim = np.atleast_1d(r["sim"])
+                best_peer[name] = np.maximum(best_peer.get(name, sim), sim)
                 lines.append(f"{name:<14} {label:<22} sim {_fmt(r['sim'])} "
                              f"(n = {r['order']}, {r['seconds']:.2f} s)")
             except Exception as exc:
                 lines.append(f"{name:<14} {label:<22} FAILED: {type(exc).__name__}: {exc}")
             print(lines[-1], flush=True)
+    if best_peer:
+        for focus in ("prediction", "simulation"):
+            hits = [np.round(ours[k, focus], 1) >= np.round(best_peer[k], 1)
+                    for k in best_peer if (k, focus) in ours]
+            total = sum(h.size for h in hits)
+            lines.append(f"focus {focus}: {sum(int(h.sum()) for h in hits)} of {total} outputs "
+                         "at or above the better peer (as printed, to 0.1)")
+            print(lines[-1])
+    if args.skip_peers or args.sets != ",".join(SETS):
+        print(f"(a partial run: {OUT.relative_to(ROOT)} not rewritten)")
+        return 0
     OUT.write_text("python benchmarks/bench_simulation_fit.py\n" + "\n".join(lines) + "\n")
     print(f"wrote {OUT.relative_to(ROOT)}")
     return 0

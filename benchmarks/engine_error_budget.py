@@ -28,7 +28,7 @@ delay is the oracle's, so these are upper bounds for an estimated schedule):
  12 measured air, oracle fuel       maf, mdot_fuel_cyl delayed; quadratic (the manifold
                                     filling left to the model)
 
-and four stages that build the ratio from *measured* channels with the physics of
+and five stages that build the ratio from *measured* channels with the physics of
 fmus/MODEL.md written into the feature (grey box; the tables are read from
 fmus/common/tables.h, the published calibration both FMUs start from):
 
@@ -42,6 +42,8 @@ fmus/common/tables.h, the published calibration both FMUs start from):
  16 + the plant's dead time         the same with 1.1 x the table (the plant's deadtime_scale),
                                     i.e. the physics and its parameters exactly as the plant has
                                     them, on measured map, rpm, fpw, VIgnition and Tcool
+ 17 16 with the engine's air        stage 16's fuel under the engine's own cylinder air (oracle):
+                                    what is left to the speed-density air estimate
 
 For each: the AIC order, the delays, the innovation s.d., the s.d. of the afr simulation error on
 held-out data (the same scenario with another seed: other excitation and noise; after 20 s) and
@@ -113,30 +115,35 @@ def film_filter(fuel: np.ndarray, x: np.ndarray, tau: np.ndarray, h: float,
     return (1.0 - x) * fuel + m / tau
 
 
-def grey_box_ratio(c: dict[str, np.ndarray], h: float, tables: dict[str, np.ndarray], *,
-                   film: str, dead_time_scale: float) -> np.ndarray:
-    """Cylinder air over cylinder fuel from measured channels with the physics of MODEL.md.
-
-    Air: the ECU's speed-density model on measured map and rpm (§2.1, ``k(N, p) p`` with its
-    ``eta_p,ECU`` and the ``eta_N`` table).  Fuel: ``k_inj (fpw - s t_dead(VIgnition)) n_cyl
-    N / 120`` (§1.4, ``s = dead_time_scale``), then ``film``: "none", "constant" (X 0.2,
-    tau 0.65 s) or "tables" (X, tau from the coolant and MAP tables, §1.5).
-    """
+def grey_box_air(c: dict[str, np.ndarray], tables: dict[str, np.ndarray]) -> np.ndarray:
+    """Cylinder air from measured map and rpm: the ECU's speed-density model (MODEL.md §2.1,
+    ``k(N, p) p`` with its ``eta_p,ECU`` and the ``eta_N`` table) [kg/s]."""
     n, p_pa = c["rpm"], c["map"] * 1000.0
     eta_p = np.maximum(0.05, (9.5 - (101325.0 / np.maximum(p_pa, 500.0)) ** (1 / 1.35)) / 8.5)
-    air = (eta_p * np.interp(n, tables["ETAN_RPM"], tables["ETAN_VAL"]) * 5.327e-3 * n
-           / (120.0 * 89874.05) * p_pa)
+    return (eta_p * np.interp(n, tables["ETAN_RPM"], tables["ETAN_VAL"]) * 5.327e-3 * n
+            / (120.0 * 89874.05) * p_pa)
+
+
+def grey_box_fuel(c: dict[str, np.ndarray], h: float, tables: dict[str, np.ndarray], *,
+                  film: str, dead_time_scale: float) -> np.ndarray:
+    """Cylinder fuel from measured fpw, VIgnition, rpm, map and Tcool with MODEL.md's physics.
+
+    ``k_inj (fpw - s t_dead(VIgnition)) n_cyl N / 120`` (§1.4, ``s = dead_time_scale``), then
+    ``film``: "none", "constant" (X 0.2, tau 0.65 s) or "tables" (X, tau from the coolant and
+    MAP tables, §1.5) [g/s].
+    """
+    n = c["rpm"]
     dead = dead_time_scale * np.interp(c["VIgnition"], tables["BOSCH_V"], tables["BOSCH_T"])
     fuel = 3.15e-3 * np.maximum(0.0, c["fpw"] - dead) * 8.0 * n / 120.0
     if film == "constant":
-        fuel = film_filter(fuel, np.full(n.size, 0.2), np.full(n.size, 0.65), h)
-    elif film == "tables":
+        return film_filter(fuel, np.full(n.size, 0.2), np.full(n.size, 0.65), h)
+    if film == "tables":
         x = np.minimum(0.95, np.interp(c["Tcool"], tables["WW_CLT"], tables["WW_BETA_CLT"])
                        * np.interp(c["map"], tables["WW_MAPX"], tables["WW_BETA_MAP"]))
         tau = np.maximum(0.01, np.interp(c["Tcool"], tables["WW_CLT"], tables["WW_TAU_CLT"])
                          * np.interp(c["map"], tables["WW_MAPX"], tables["WW_TAU_MAP"]))
-        fuel = film_filter(fuel, x, tau, h)
-    return air / np.maximum(fuel, 1e-9)
+        return film_filter(fuel, x, tau, h)
+    return fuel
 
 
 def long_run_variance(v: np.ndarray, block: int = 1000) -> float:
@@ -159,10 +166,14 @@ def channels(ds, h: float) -> dict[str, np.ndarray]:
     c["ratio_meas_del"] = delayed(c["maf"] / (c["fpw_eff"] * c["rpm"]), c["transport_delay"], h,
                                   interpolate=False)
     tables = plant_tables()
+    air = grey_box_air(c, tables)
     for key, film, scale in (("grey_none", "none", 1.0), ("grey_const", "constant", 1.0),
                              ("grey_tables", "tables", 1.0), ("grey_plant", "tables", 1.1)):
-        c[f"{key}_del"] = delayed(grey_box_ratio(c, h, tables, film=film, dead_time_scale=scale),
-                                  c["transport_delay"], h, interpolate=True)
+        fuel = np.maximum(grey_box_fuel(c, h, tables, film=film, dead_time_scale=scale), 1e-12)
+        c[f"{key}_del"] = delayed(air / fuel, c["transport_delay"], h, interpolate=True)
+    # stage 17: the last fuel (film from the tables, the plant's dead time) under the true air
+    c["grey_air_oracle_del"] = delayed(c["mdot_cyl"] / fuel, c["transport_delay"], h,
+                                       interpolate=True)
     return c
 
 
@@ -183,6 +194,7 @@ STAGES = [
     ("14 + constant film", ["grey_const_del"], "linear", []),
     ("15 + film X(map), tau(map)", ["grey_tables_del"], "linear", []),
     ("16 + the plant's dead time", ["grey_plant_del"], "linear", []),
+    ("17 16 with the engine's air", ["grey_air_oracle_del"], "linear", []),
 ]
 
 

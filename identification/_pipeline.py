@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._basis import Basis, make_basis
+from ._criteria import autocorrelation_time
 from ._cva import CvaResult, cva
 from ._data import ChannelData
 from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays, remove_delays,
@@ -414,11 +415,13 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
                       selection: TermSelection) -> StateSpaceEstimate | None:
     """The CVA estimate minimising the AIC of its simulation error over the stable orders.
 
-    ``AIC_s(n) = N ln det S_n + 2 n (p + m)`` with ``S_n`` the covariance of
-    ``y - y_s`` (the CVA estimate simulated from ``x(0) = 0``); None when no order is
-    stable.  The order that predicts best one step ahead often simulates badly (high
-    orders with poles on or outside the unit circle fit the noise); SIPPY's CVA picks
-    its order the same way.
+    ``AIC_s(n) = N ln det S_n + 2 tau_n n (p + m)`` with ``S_n`` the covariance of
+    ``e_n = y - y_s`` (the CVA estimate simulated from ``x(0) = 0``) and ``tau_n`` its
+    autocorrelation time (:func:`~._criteria.autocorrelation_time`): the simulation error is
+    coloured, so it holds ``N / tau_n`` effective samples, and the criterion is their AIC
+    times ``tau_n``.  None when no order is stable.  The order that predicts best one step
+    ahead often simulates badly (high orders with poles on or outside the unit circle fit
+    the noise); SIPPY's CVA picks its order by the simulation error too, with ``tau = 1``.
     """
     y, w = advanced.y, selection.w
     n_t, p = y.shape
@@ -432,7 +435,7 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
         sign, ld = np.linalg.slogdet(e.T @ e / n_t)
         if sign <= 0:
             continue
-        val = n_t * ld + 2.0 * est.order * (p + m)
+        val = n_t * ld + 2.0 * autocorrelation_time(e) * est.order * (p + m)
         if val < best_val:
             best, best_val = est, val
     return best
@@ -473,14 +476,15 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     r = nu.T @ nu / nu.shape[0]
     new = StateSpaceEstimate(Phi=est.Phi, G=fit.G, H=est.H, A=fit.A, K=est.K,
                              R=0.5 * (r + r.T), riccati=est.riccati)
-    # the criterion scores the simulation as the model will run it: from a zero state
+    # the criterion scores the simulation as the model will run it: from a zero state, with
+    # the error's effective samples (as _simulation_order)
     n_t, p = advanced.y.shape
     n, m = est.order, selection.w.shape[1]
     w = selection.w
     err = advanced.y - (lti_states(est.Phi, w @ fit.G.T) @ est.H.T + w @ fit.A.T)
     sign, ld = np.linalg.slogdet(err.T @ err / n_t)
     n_par = n * (p + m) + p * int(np.sum(selection.feedthrough))
-    aic = n_t * ld + 2.0 * n_par if sign > 0 else float("inf")
+    aic = n_t * ld + 2.0 * autocorrelation_time(err) * n_par if sign > 0 else float("inf")
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
                           refinement=None, focus="simulation", simulation_aic=float(aic))

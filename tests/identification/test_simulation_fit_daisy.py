@@ -7,11 +7,13 @@ fit % = 100 (1 - |y - yhat| / |y - mean y|) of the simulation from a zero state
 a user's clone has no shared folder, so these tests skip when it is absent.
 
 Peer figures (PEERS): per output the better of the two simulation fits printed by
-``python benchmarks/bench_simulation_fit.py`` on 2026-12-16 (SIPPY sippy-unipi 1.0.1
+``python benchmarks/bench_simulation_fit.py`` on 2026-12-16 (2 cores) (SIPPY sippy-unipi 1.0.1
 ``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])``; SLICOT n4sid
 through GNU Octave 7.3.0, control 3.4.0, ``n4sid(dat, 's', min(20, default), 'tol', -1)``;
 both on the identification data less its means, simulated from a zero state), rounded to
-0.1 as printed.  steamgen: n4sid did not finish in 180 s there, so SIPPY's figure.  An
+0.1 as printed.  SIPPY's AIC order moves with the BLAS thread count on powerplant (n = 9 and
+y3 28.8 with two threads, n = 3 and 34.9 with one); the benchmark runs both and the better
+figure is kept.  steamgen: n4sid did not finish in 180 s there, so SIPPY's figure.  An
 output where enginebench falls short is an ``xfail`` (strict: it fails once the
 shortfall is gone, so the mark goes with it) with the measured figure in its reason.
 Each identification takes under 2 s (steamgen, the largest, about 1 s on the 2-core machine).
@@ -49,17 +51,16 @@ PEERS = {
     "glassfurnace": [(35.0, "n4sid n=2"), (36.0, "n4sid n=2"), (36.8, "n4sid n=2"),
                      (55.1, "n4sid n=2"), (61.9, "SIPPY n=7"), (44.6, "SIPPY n=7")],
     "CD_player_arm": [(63.0, "SIPPY n=5"), (77.2, "n4sid n=13")],
-    "powerplant": [(-25.5, "n4sid n=3"), (-169.1, "n4sid n=3"), (28.8, "SIPPY n=9")],
+    "powerplant": [(-25.5, "n4sid n=3"), (-169.1, "n4sid n=3"), (34.9, "SIPPY n=3, 1 thread")],
 }
 
 #: (name, output index) -> enginebench's measured figure where it falls short
 SHORT = {
-    ("dryer2", 2): -67.2,
     ("steamgen", 0): 79.3,
     ("steamgen", 1): 49.0,
-    ("glassfurnace", 1): 35.2,
     ("CD_player_arm", 1): 63.5,
-    ("powerplant", 1): -222.9,
+    ("powerplant", 1): -188.9,
+    ("powerplant", 2): 30.2,
 }
 
 _cache: dict[str, tuple[np.ndarray, float]] = {}

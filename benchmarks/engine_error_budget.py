@@ -73,7 +73,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 TRUTH = ("transport_delay", "fpw_eff", "lambda_cyl", "mdot_fuel_cyl", "mdot_cyl",
-         "mdot_fuel_inj")
+         "mdot_fuel_inj", "map_true")
 MEASURED = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
 
 
@@ -241,8 +241,14 @@ def main() -> None:
     td = held["transport_delay"] / h
     print(f"transport delay on the held-out data: {td.min():.1f}-{td.max():.1f} samples "
           f"(median {np.median(td):.1f}); afr s.d. {held['afr'].std():.3f}; sensor noise s.d. "
-          f"0.03 (goal: simulation error s.d. <= 0.06)\n")
+          f"0.03 (goal: simulation error s.d. <= 0.06)")
     skip = int(round(20.0 / h))
+    for label, pressure in (("measured map", held["map"]), ("noise-free map", held["map_true"])):
+        air = grey_box_air({**held, "map": pressure}, plant_tables())
+        rel = (1000.0 * air / held["mdot_cyl"] - 1.0)[skip:]
+        print(f"speed-density air (stages 13-16) on the {label} against the engine's cylinder "
+              f"air: relative error mean {rel.mean():+.4f}, s.d. {rel.std():.4f}")
+    print()
     print(f"{'stage':32s} {'n':>3s} {'delays':>8s} {'innov sd':>8s} {'sim sd':>7s} "
           f"{'fit sd':>7s} {'I_s bias':>8s} {'S_v(0)':>8s} {'1/S_v(0)':>8s} {'s':>5s}")
     for label, inputs, kind, extra in STAGES:

@@ -1,0 +1,83 @@
+"""How much the DaISy simulation-fit figures move with the identification split (#13).
+
+Issue #13 compares enginebench's simulation fit with the better of SLICOT n4sid and SIPPY CVA
+per output, on one split (the first two thirds identify).  This probe identifies on the first
+64 %, 66.7 % and 69 % of each record and validates every fit on the same last 30 %, for
+enginebench (``identify(basis="linear", delays="auto", focus="simulation")``) and SIPPY CVA
+(``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])`` on the identification
+data less its means): a gap that holds over the splits is the method's, one that changes sign
+is the record's.
+
+Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm]
+      (needs ../shared/data/daisy and sippy_unipi; ~30 s; output:
+      benchmarks/simulation_split_probe.out.txt)
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+FRACTIONS = (0.64, 2.0 / 3.0, 0.69)
+VALIDATE_FROM = 0.70
+
+
+def main() -> int:
+    from bench_simulation_fit import DAISY, SETS, _simulate
+    from sippy_unipi.OLSims_methods import select_order_SIM
+
+    from identification import fit_percent, identify
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sets", default="steamgen,CD_player_arm,powerplant")
+    args = ap.parse_args()
+    if not DAISY.is_dir():
+        print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
+        return 0
+    lines = [f"identify on the first fraction, validate on the last {1 - VALIDATE_FROM:.0%}; "
+             "simulation fit % per output (order)"]
+    for name in args.sets.split(","):
+        data = np.loadtxt(DAISY / f"{name}.dat")
+        uc, yc = SETS[name]
+        u, y = data[:, uc], data[:, yc]
+        nv = int(VALIDATE_FROM * u.shape[0])
+        for frac in FRACTIONS:
+            nt = int(frac * u.shape[0])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(len(yc))],
+                               input_names=[f"u{i + 1}" for i in range(len(uc))],
+                               basis="linear", delays="auto", focus="simulation")
+            ours = fit_percent(y[nv:], res.model.predict(y[nv:], u[nv:], horizon=math.inf))
+            um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
+            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                a, b, c, d, *_ = select_order_SIM((y[:nt] - ym).T.copy(), (u[:nt] - um).T.copy(),
+                                                  f=20, weights="CVA", method="AIC",
+                                                  orders=[1, 19])
+            peer = fit_percent(y[nv:] - ym, _simulate(a, b, c, d, u[nv:] - um))
+            lines.append(f"{name:14s} {frac:6.1%}  enginebench (n = {res.order:2d}) "
+                         + " / ".join(f"{x:6.1f}" for x in np.atleast_1d(ours))
+                         + f"   SIPPY CVA (n = {a.shape[0]:2d}) "
+                         + " / ".join(f"{x:6.1f}" for x in np.atleast_1d(peer)))
+            print(lines[-1], flush=True)
+    out = Path(__file__).with_suffix(".out.txt")
+    out.write_text(f"python benchmarks/simulation_split_probe.py --sets {args.sets}\n"
+                   + "\n".join(lines) + "\n")
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -47,25 +47,20 @@ Run:  python benchmarks/engine_fault_information.py [--seed 2026] [--heldout-see
 
 from __future__ import annotations
 
-import os
-
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-import sys  # noqa: E402
-import time  # noqa: E402
-import warnings  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
+import sys
+import time
+import warnings
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-MEASURED = ["TPS", "VIgnition", "fpw", "maf", "map", "rpm", "SA"]
-SCHEDULE = {"inputs": "all", "features": ["120/rpm", "1/maf"]}
-NOISE_SD = 0.03
+# the same channels, schedule and noise as the #11 table (its import sets one BLAS thread)
+from engine_delay_schedule import MEASURED, NOISE_SD, SCHEDULE  # noqa: E402
+
+import numpy as np  # noqa: E402
+
 TAU_UEGO = 0.08  # s, fmus/MODEL.md §1.7
 I_S_TODAY = 0.736  # engine_delay_schedule.out.txt, fixed delays
 BLOCKS = (250, 1000, 4000)

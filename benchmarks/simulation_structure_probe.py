@@ -1,0 +1,157 @@
+"""What else might lift the DaISy simulation fits to the better peer's (#13): variants, measured.
+
+Split, fit % and peers as ``benchmarks/bench_simulation_fit.py`` and
+``tests/identification/test_simulation_fit_daisy.py`` (its ``PEERS``: per output the better of
+SLICOT n4sid and SIPPY CVA).  Each variant of ``identify(basis="linear", delays="auto",
+focus="simulation")`` is validated on the last third; ``*`` marks an output at or above the
+better peer, and the last column counts them (of 18).
+
+  today        the simulation-error AIC with the error's effective samples
+               (``N / tau``, :func:`identification._criteria.autocorrelation_time`)
+  tau = 1      the same AIC counting all ``N`` samples (the criterion before)
+  BIC          ``N ln det S + ln(N) M``
+  per output   one identification per output (MISO), each simulated alone
+  H, G alt.    today's model, then ``H`` and ``(G, D, x0)`` re-estimated in turn on the
+               simulation error (30 rounds; ``Phi`` kept): the bilinear least squares
+  f = 10/20/30 CVA's future horizon fixed (today: CVA's own choice)
+  p = 5/20     the past lag fixed (today: ARX AIC)
+
+The criterion variants replace ``identification._pipeline.autocorrelation_time`` and the
+future-horizon ones ``identification._identify.canonical_variates`` (identify has no option
+for them): a probe, not an API.
+
+Run:  python benchmarks/simulation_structure_probe.py
+      (needs ../shared/data/daisy; ~1 minute; output: benchmarks/simulation_structure_probe.out.txt)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests" / "identification"))
+
+
+@contextlib.contextmanager
+def replaced(module, name: str, value):
+    """``module.name`` set to ``value`` inside the block."""
+    old = getattr(module, name)
+    setattr(module, name, value)
+    try:
+        yield
+    finally:
+        setattr(module, name, old)
+
+
+def alternate_h_g(model, y: np.ndarray, u: np.ndarray, rounds: int = 30):
+    """``H`` and ``(G, D, x0)`` re-estimated in turn on the simulation error, ``Phi`` kept."""
+    from identification._filter import lti_states
+    from identification._output_error import fit_output_error
+
+    w = model.model_inputs(u)[model.max_delay:]
+    yc = (y - model.output_offset)[model.max_delay:]
+    fa = np.any(model.A != 0, axis=0)
+    n = model.Phi.shape[0]
+    h = model.H
+    for _ in range(rounds):
+        fit = fit_output_error(model.Phi, h, yc, w, feedthrough=fa)
+        xs = lti_states(model.Phi, w @ fit.G.T, fit.x0)
+        coef = np.linalg.lstsq(np.column_stack([xs, w[:, fa]]), yc, rcond=None)[0].T
+        h = coef[:, :n]
+    fit = fit_output_error(model.Phi, h, yc, w, feedthrough=fa)
+    return dataclasses.replace(model, G=fit.G, H=h, A=fit.A)
+
+
+def main() -> int:
+    import identification._identify as ident
+    import identification._pipeline as pipeline
+    from identification import fit_percent, identify
+    from identification._cva import cva
+    from test_simulation_fit_daisy import DAISY, LAYOUT, PEERS
+
+    if not DAISY.is_dir():
+        print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
+        return 0
+
+    def fits(name: str, variant: str) -> np.ndarray:
+        data = np.loadtxt(DAISY / f"{name}.dat")
+        uc, yc = LAYOUT[name]
+        u, y = data[:, uc], data[:, yc]
+        nt = 2 * data.shape[0] // 3
+        ins = [f"u{i + 1}" for i in range(len(uc))]
+
+        def run(yi: np.ndarray, **kw):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return identify(yi, u[:nt], output_names=[f"y{i + 1}" for i in
+                                                          range(yi.shape[1])],
+                                input_names=ins, basis="linear", delays="auto",
+                                focus="simulation", **kw).model
+
+        def sim(model, cols=slice(None)) -> np.ndarray:
+            yv = y[nt:, cols]
+            return np.atleast_1d(fit_percent(yv, model.predict(yv, u[nt:], horizon=math.inf)))
+
+        if variant == "per output":
+            return np.concatenate([sim(run(y[:nt, [i]]), [i]) for i in range(len(yc))])
+        if variant == "H, G alt.":
+            return sim(alternate_h_g(run(y[:nt]), y[:nt], u[:nt]))
+        if variant.startswith("p = "):
+            return sim(run(y[:nt], past_lag=int(variant[4:])))
+        if variant.startswith("f = "):
+            fh = int(variant[4:])
+
+            def with_horizon(advanced, selection, settings):
+                return cva(advanced.y, selection.w, past_lag=settings.past_lag,
+                           max_order=settings.max_order, max_past_lag=settings.max_past_lag,
+                           correction=settings.correction, lag_criterion=settings.criterion,
+                           feedthrough=selection.feedthrough, future_horizon=fh)
+
+            with replaced(ident, "canonical_variates", with_horizon):
+                return sim(run(y[:nt]))
+        tau = {"tau = 1": lambda e: 1.0,
+               "BIC": lambda e: 0.5 * math.log(e.shape[0])}.get(variant)
+        if tau is not None:
+            with replaced(pipeline, "autocorrelation_time", tau):
+                return sim(run(y[:nt]))
+        return sim(run(y[:nt]))
+
+    variants = ["today", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
+                "f = 30", "p = 5", "p = 20"]
+    lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
+    lines.append(f"{'peer':11s} " + " | ".join(
+        " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))
+    print("\n".join(lines), flush=True)
+    for variant in variants:
+        t0 = time.perf_counter()
+        cells, hits = [], 0
+        for name, peers in PEERS.items():
+            try:
+                got = fits(name, variant)
+            except Exception as exc:  # a variant may not apply to a set (a past lag too long)
+                cells.append(f"{type(exc).__name__}")
+                continue
+            ok = [g >= round(p, 1) - 1e-9 for g, (p, _) in zip(np.round(got, 1), peers)]
+            hits += sum(ok)
+            cells.append(" ".join(f"{g:6.1f}{'*' if o else ' '}" if abs(g) < 1e4 else
+                                  f"{g:6.0e}{'*' if o else ' '}" for g, o in zip(got, ok)))
+        lines.append(f"{variant:11s} " + " | ".join(cells)
+                     + f"   {hits:2d}  {time.perf_counter() - t0:5.1f} s")
+        print(lines[-1], flush=True)
+    out = Path(__file__).with_suffix(".out.txt")
+    out.write_text("python benchmarks/simulation_structure_probe.py\n" + "\n".join(lines) + "\n")
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -7,18 +7,28 @@ focus="simulation")`` is validated on the last third; ``*`` marks an output at o
 better peer, and the last column counts them (of 18).
 
   today        the simulation-error AIC with the error's effective samples
-               (``N / tau``, :func:`identification._criteria.autocorrelation_time`)
-  tau = 1      the same AIC counting all ``N`` samples (the criterion before)
+               (``N / tau``, :func:`identification._criteria.autocorrelation_time`), and G
+               re-estimated on the simulation error unless CVA's G simulates the held-out
+               last quarter better
+  always OE G  the re-estimate kept without the hold-out test
+  before       both: all N samples and always the re-estimate (the method of 2026-12-16 at the
+               start of the day)
+  tau = 1      today's, counting all ``N`` samples in the AIC
   BIC          ``N ln det S + ln(N) M``
   per output   one identification per output (MISO), each simulated alone
   H, G alt.    today's model, then ``H`` and ``(G, D, x0)`` re-estimated in turn on the
                simulation error (30 rounds; ``Phi`` kept): the bilinear least squares
   f = 10/20/30 CVA's future horizon fixed (today: CVA's own choice)
   p = 5/20     the past lag fixed (today: ARX AIC)
+  CVA's G      today's order and structure, but always CVA's own G and D
+  x0 = 0       the re-estimate of G and D without the initial-state nuisance
 
-The criterion variants replace ``identification._pipeline.autocorrelation_time`` and the
-future-horizon ones ``identification._identify.canonical_variates`` (identify has no option
-for them): a probe, not an API.
+The criterion variants replace ``identification._pipeline.autocorrelation_time``, the
+future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
+``identification._identify.refit_for_simulation``, "always OE G"
+``identification._pipeline._gain_holdout`` and "x0 = 0"
+``identification._pipeline.fit_output_error`` (identify has no option for them): a probe, not
+an API.
 
 Run:  python benchmarks/simulation_structure_probe.py
       (needs ../shared/data/daisy; ~1 minute; output: benchmarks/simulation_structure_probe.out.txt)
@@ -118,6 +128,33 @@ def main() -> int:
 
             with replaced(ident, "canonical_variates", with_horizon):
                 return sim(run(y[:nt]))
+        if variant == "CVA's G":
+            refit = ident.refit_for_simulation
+
+            def cva_g(chosen, advanced, selection, res, orders=None):
+                out = refit(chosen, advanced, selection, res, orders)
+                cva_est = next(e for e in orders.estimates if e.order == out.order)
+                est = dataclasses.replace(out.estimate, G=cva_est.G, A=cva_est.A)
+                return dataclasses.replace(out, estimate=est)
+
+            with replaced(ident, "refit_for_simulation", cva_g):
+                return sim(run(y[:nt]))
+        if variant in ("always OE G", "before"):
+            def no_test(*args, **kw):
+                return {"kept": "output_error", "holdout_samples": 0}
+
+            tau_before = (lambda e: 1.0) if variant == "before" else pipeline.autocorrelation_time
+            with replaced(pipeline, "_gain_holdout", no_test), \
+                    replaced(pipeline, "autocorrelation_time", tau_before):
+                return sim(run(y[:nt]))
+        if variant == "x0 = 0":
+            fit_oe = pipeline.fit_output_error
+
+            def without_x0(*args, **kw):
+                return fit_oe(*args, **{**kw, "initial_state": False})
+
+            with replaced(pipeline, "fit_output_error", without_x0):
+                return sim(run(y[:nt]))
         tau = {"tau = 1": lambda e: 1.0,
                "BIC": lambda e: 0.5 * math.log(e.shape[0])}.get(variant)
         if tau is not None:
@@ -125,8 +162,8 @@ def main() -> int:
                 return sim(run(y[:nt]))
         return sim(run(y[:nt]))
 
-    variants = ["today", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
-                "f = 30", "p = 5", "p = 20"]
+    variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
+                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0"]
     lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
         " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))

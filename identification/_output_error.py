@@ -28,7 +28,11 @@ import scipy.signal
 from ._errors import IdentificationError
 from ._filter import lti_states
 
-__all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error"]
+__all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error", "holdout_cost",
+           "HOLDOUT_FRACTION"]
+
+#: The share of the identification data that :func:`holdout_cost` holds out (the last part).
+HOLDOUT_FRACTION = 0.25
 
 # Largest condition number of Phi's eigenvector matrix for the modal route.
 _MAX_MODAL_CONDITION = 1e8
@@ -199,3 +203,35 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     x0 = theta[c:] if initial_state else np.zeros(n)
     err = y - x @ theta
     return OutputErrorFit(G=g, A=a, x0=x0, weights=wt, error_covariance=err.T @ err / y.shape[0])
+
+
+def holdout_cost(phi: np.ndarray, h: np.ndarray, g: np.ndarray, a: np.ndarray, y: np.ndarray,
+                 w: np.ndarray, weights: np.ndarray) -> float:
+    """Weighted squared simulation error of ``(Phi, G, H, A)`` on a segment, its own ``x0`` fitted.
+
+    ``sum_t |W (y(t) - H x(t) - A w(t))|^2`` with ``x(t+1) = Phi x(t) + G w(t)`` from the
+    initial state that minimises it (least squares on the columns ``H Phi^t e_i``), so a
+    segment cut out of a record is scored without its start-up transient.
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+        Stable.
+    h : (p, n) ndarray
+    g : (n, m) ndarray
+    a : (p, m) ndarray
+    y : (N, p) ndarray
+        The segment's outputs, mean removed as for the fit.
+    w : (N, m) ndarray
+    weights : (p,) ndarray
+        ``W = diag(weights)``: the fit's ``1 / std(y_i)``.
+    """
+    n = phi.shape[0]
+    resid = y - (lti_states(phi, w @ g.T) @ h.T if n else 0.0) - w @ a.T
+    if n:
+        x0_cols = simulation_regressors(phi, h, w[:, :0], initial_state=True)
+        xw = (x0_cols * weights[None, :, None]).reshape(-1, n)
+        rw = (resid * weights).reshape(-1)
+        theta = scipy.linalg.lstsq(xw, rw, lapack_driver="gelsy", check_finite=False)[0]
+        resid = resid - x0_cols @ theta
+    return float(np.sum((resid * weights) ** 2))

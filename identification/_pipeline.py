@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
+from typing import Any
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +42,7 @@ from ._linalg import dependent_terms
 from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
 from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
-from ._output_error import fit_output_error
+from ._output_error import HOLDOUT_FRACTION, fit_output_error, holdout_cost
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._schedule import fractional_delay, scheduled_terms
@@ -374,9 +375,11 @@ class ChosenEstimate:
     focus : {"prediction", "simulation"}
         ``"simulation"`` once :func:`refit_for_simulation` replaced ``G`` and ``A``.
     simulation_aic : float
-        ``N ln det S + 2 M_s`` of the refit's in-sample simulation error covariance ``S``
+        ``N ln det S + 2 tau M_s`` of the refit's in-sample simulation error covariance ``S``
         (simulated from a zero state, as the model runs), ``M_s = n (p + m) + p m_A``; inf
         before the refit.
+    simulation_gain : mapping or None
+        Which ``G`` the refit kept and the hold-out test behind it (``_gain_holdout``).
     """
 
     estimate: StateSpaceEstimate
@@ -387,6 +390,7 @@ class ChosenEstimate:
     refinement: PemRefinement | None
     focus: str = "prediction"
     simulation_aic: float = float("inf")
+    simulation_gain: Mapping[str, Any] | None = None
 
     @property
     def order_at_limit(self) -> bool:
@@ -470,24 +474,58 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
         return chosen
     fit = fit_output_error(est.Phi, est.H, advanced.y, selection.w,
                            feedthrough=selection.feedthrough)
-    new = StateSpaceEstimate(Phi=est.Phi, G=fit.G, H=est.H, A=fit.A, K=est.K, R=est.R,
+    check = _gain_holdout(est, fit.weights, advanced.y, selection)
+    g, a = (est.G, est.A) if check["kept"] == "cva" else (fit.G, fit.A)
+    new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K, R=est.R,
                              riccati=est.riccati)
     nu = one_step_innovations(new, advanced.y, selection.w)[res.past_lag:]
     r = nu.T @ nu / nu.shape[0]
-    new = StateSpaceEstimate(Phi=est.Phi, G=fit.G, H=est.H, A=fit.A, K=est.K,
+    new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K,
                              R=0.5 * (r + r.T), riccati=est.riccati)
     # the criterion scores the simulation as the model will run it: from a zero state, with
     # the error's effective samples (as _simulation_order)
     n_t, p = advanced.y.shape
     n, m = est.order, selection.w.shape[1]
     w = selection.w
-    err = advanced.y - (lti_states(est.Phi, w @ fit.G.T) @ est.H.T + w @ fit.A.T)
+    err = advanced.y - (lti_states(est.Phi, w @ g.T) @ est.H.T + w @ a.T)
     sign, ld = np.linalg.slogdet(err.T @ err / n_t)
     n_par = n * (p + m) + p * int(np.sum(selection.feedthrough))
     aic = n_t * ld + 2.0 * autocorrelation_time(err) * n_par if sign > 0 else float("inf")
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
-                          refinement=None, focus="simulation", simulation_aic=float(aic))
+                          refinement=None, focus="simulation", simulation_aic=float(aic),
+                          simulation_gain=check)
+
+
+def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
+                  selection: TermSelection) -> dict:
+    """Which ``G`` (and feed-through ``A``) simulates the held-out end of the data better.
+
+    ``G`` re-estimated on the simulation error of the first ``1 - HOLDOUT_FRACTION`` of the
+    data (given ``Phi`` and ``H``) against CVA's own ``G``; each simulates the last
+    ``HOLDOUT_FRACTION`` from the initial state that fits it best
+    (:func:`~._output_error.holdout_cost`, weighted as the fit).  The re-estimate is kept
+    unless CVA's ``G`` scores lower: the least-squares ``G`` fits the identification data's
+    simulation error by construction, and can fit its noise (on CD_player_arm and
+    powerplant CVA's ``G`` simulates fresh data better).  A held-out part shorter than
+    ``10 (n + 1)`` samples keeps the re-estimate without the test.
+
+    Returns
+    -------
+    dict
+        ``kept`` ("output_error" or "cva"), ``holdout_samples``, ``holdout_cost`` (per
+        candidate; absent when not tested).
+    """
+    n_t = y.shape[0]
+    cut = n_t - int(HOLDOUT_FRACTION * n_t)
+    if n_t - cut < 10 * (est.order + 1):
+        return {"kept": "output_error", "holdout_samples": 0}
+    w = selection.w
+    early = fit_output_error(est.Phi, est.H, y[:cut], w[:cut], feedthrough=selection.feedthrough)
+    costs = {name: holdout_cost(est.Phi, est.H, g, a, y[cut:], w[cut:], weights)
+             for name, g, a in (("output_error", early.G, early.A), ("cva", est.G, est.A))}
+    kept = "cva" if costs["cva"] < costs["output_error"] else "output_error"
+    return {"kept": kept, "holdout_samples": n_t - cut, "holdout_cost": costs}
 
 
 def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, res: CvaResult,
@@ -525,6 +563,10 @@ def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, 
             name: [{"lag": int(t.lag), "statistic": _finite_or_none(t.statistic),
                     "df": int(t.df), "pvalue": _finite_or_none(t.pvalue)} for t in tests]
             for name, tests in zip(delay_test.names, delay_test.tests)}
+    if chosen.simulation_gain is not None:
+        info["simulation_gain"] = {
+            key: ({k: float(v) for k, v in val.items()} if isinstance(val, Mapping) else val)
+            for key, val in chosen.simulation_gain.items()}
     if schedule is not None:
         info["delay_schedule"] = schedule.to_dict()
     return InnovationsModel(

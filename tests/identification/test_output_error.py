@@ -4,6 +4,8 @@ Oracles: the regression matrix against one built by brute force (each column sim
 an explicit loop ``x(t+1) = Phi x(t) + e_i w_j(t)``), the estimate against ``lstsq`` on that
 brute-force matrix, recovery of the true ``G``, ``A`` and ``x0`` on noise-free data of the
 3-state truth system of ``tests/support/systems.py``, and the ``focus`` option end to end.
+The hold-out score against a brute-force least squares over the initial state, and zero on
+noise-free data from any initial state.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import pytest
 from systems import inputs, linear_model, simulate_truth
 
 from identification import IdentificationError, fit_percent, identify
-from identification._output_error import fit_output_error, simulation_regressors
+from identification._output_error import fit_output_error, holdout_cost, simulation_regressors
 
 
 def _brute_force_regressors(phi, h, w, feedthrough):
@@ -99,6 +101,31 @@ def test_noise_free_data_give_back_the_true_g_a_and_x0():
     assert fit.error_covariance[0, 0] < 1e-18
 
 
+def test_holdout_cost_fits_the_segment_initial_state():
+    truth = linear_model()
+    rng = np.random.default_rng(12)
+    u = inputs(400, rng)
+    w = truth.model_inputs(u)
+    from identification import lti_states
+    x0 = np.array([1.5, -0.7, 2.0])
+    y = lti_states(truth.Phi, w @ truth.G.T, x0) @ truth.H.T + w @ truth.A.T
+    weights = np.array([1.0 / y.std()])
+    # noise-free: the fitted initial state takes the start-up transient away
+    assert holdout_cost(truth.Phi, truth.H, truth.G, truth.A, y, w, weights) < 1e-18
+    # with noise and another G: the minimum over x0 by brute force (explicit H Phi^t columns)
+    y_noisy = y + 0.1 * rng.standard_normal(y.shape)
+    g = truth.G * 1.1
+    resid = y_noisy - lti_states(truth.Phi, w @ g.T) @ truth.H.T - w @ truth.A.T
+    cols = _brute_force_regressors(truth.Phi, truth.H, w[:, :0], np.zeros(0, bool))[:, 0, :]
+    theta = np.linalg.lstsq(cols * weights[0], resid[:, 0] * weights[0], rcond=None)[0]
+    expected = float(np.sum(((resid[:, 0] - cols @ theta) * weights[0]) ** 2))
+    got = holdout_cost(truth.Phi, truth.H, g, truth.A, y_noisy, w, weights)
+    assert got == pytest.approx(expected, rel=1e-10)
+    # and no worse than the cost from the true initial state
+    from_x0 = y_noisy - (lti_states(truth.Phi, w @ g.T, x0) @ truth.H.T + w @ truth.A.T)
+    assert got <= float(np.sum((from_x0 * weights) ** 2))
+
+
 def test_unstable_phi_and_bad_shapes_raise():
     w = np.ones((50, 1))
     with pytest.raises(IdentificationError, match="not stable"):
@@ -115,6 +142,14 @@ def test_focus_simulation_on_the_truth_system_keeps_the_acceptance():
     sim = identify(case.y, case.u, output_names=["y"], input_names=names, focus="simulation")
     assert sim.model.info["focus"] == "simulation"
     assert pred.model.info["focus"] == "prediction"
+    # the G the refit kept, with the hold-out test behind it (a JSON-able record)
+    gain = sim.model.info["simulation_gain"]
+    assert gain["kept"] in ("output_error", "cva")
+    assert gain["holdout_samples"] > 0
+    assert set(gain["holdout_cost"]) == {"output_error", "cva"}
+    kept = min(gain["holdout_cost"], key=gain["holdout_cost"].get)
+    assert gain["kept"] == kept
+    assert "simulation_gain" not in pred.model.info
     assert sim.delays == pred.delays
     assert sim.order == case.model.n_states
     n_lags = 60

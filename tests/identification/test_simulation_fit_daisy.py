@@ -56,9 +56,7 @@ PEERS = {
 
 #: (name, output index) -> enginebench's measured figure where it falls short
 SHORT = {
-    ("steamgen", 0): 79.3,
-    ("steamgen", 1): 49.0,
-    ("CD_player_arm", 1): 63.5,
+    ("steamgen", 0): 80.1,
     ("powerplant", 1): -188.9,
     ("powerplant", 2): 30.2,
 }

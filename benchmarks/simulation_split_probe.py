@@ -6,7 +6,10 @@ per output, on one split (the first two thirds identify).  This probe identifies
 enginebench (``identify(basis="linear", delays="auto", focus="simulation")``) and SIPPY CVA
 (``select_order_SIM(f=20, weights="CVA", method="AIC", orders=[1, 19])`` on the identification
 data less its means): a gap that holds over the splits is the method's, one that changes sign
-is the record's.
+is the record's.  Then the models of the benchmark's own split (the first two thirds) are
+validated from later starts (two thirds, 68, 70, 72 and 75 %), each simulation from a zero state
+at its start: a figure that swings with the start is the start-up transient's, not the model's
+fit.
 
 Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm]
       (needs ../shared/data/daisy and sippy_unipi; ~30 s; output:
@@ -31,6 +34,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 FRACTIONS = (0.64, 2.0 / 3.0, 0.69)
 VALIDATE_FROM = 0.70
+STARTS = (2.0 / 3.0, 0.68, 0.70, 0.72, 0.75)
 
 
 def main() -> int:
@@ -45,33 +49,52 @@ def main() -> int:
     if not DAISY.is_dir():
         print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
         return 0
+    def both(y: np.ndarray, u: np.ndarray, nt: int):
+        """enginebench's and SIPPY's models of the first ``nt`` samples, as fit functions."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(y.shape[1])],
+                           input_names=[f"u{i + 1}" for i in range(u.shape[1])],
+                           basis="linear", delays="auto", focus="simulation")
+        um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a, b, c, d, *_ = select_order_SIM((y[:nt] - ym).T.copy(), (u[:nt] - um).T.copy(),
+                                              f=20, weights="CVA", method="AIC", orders=[1, 19])
+
+        def ours(s: int) -> np.ndarray:
+            return np.atleast_1d(fit_percent(y[s:], res.model.predict(y[s:], u[s:],
+                                                                      horizon=math.inf)))
+
+        def peer(s: int) -> np.ndarray:
+            return np.atleast_1d(fit_percent(y[s:] - ym, _simulate(a, b, c, d, u[s:] - um)))
+
+        return res.order, ours, a.shape[0], peer
+
+    def row(label: str, n: int, ours: np.ndarray, n_peer: int, peer: np.ndarray) -> str:
+        return (f"{label}  enginebench (n = {n:2d}) " + " / ".join(f"{x:6.1f}" for x in ours)
+                + f"   SIPPY CVA (n = {n_peer:2d}) " + " / ".join(f"{x:6.1f}" for x in peer))
+
     lines = [f"identify on the first fraction, validate on the last {1 - VALIDATE_FROM:.0%}; "
              "simulation fit % per output (order)"]
+    windows = ["", "identify on the first two thirds, validate from each start (zero state there)"]
     for name in args.sets.split(","):
         data = np.loadtxt(DAISY / f"{name}.dat")
         uc, yc = SETS[name]
         u, y = data[:, uc], data[:, yc]
         nv = int(VALIDATE_FROM * u.shape[0])
         for frac in FRACTIONS:
-            nt = int(frac * u.shape[0])
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(len(yc))],
-                               input_names=[f"u{i + 1}" for i in range(len(uc))],
-                               basis="linear", delays="auto", focus="simulation")
-            ours = fit_percent(y[nv:], res.model.predict(y[nv:], u[nv:], horizon=math.inf))
-            um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
-            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                a, b, c, d, *_ = select_order_SIM((y[:nt] - ym).T.copy(), (u[:nt] - um).T.copy(),
-                                                  f=20, weights="CVA", method="AIC",
-                                                  orders=[1, 19])
-            peer = fit_percent(y[nv:] - ym, _simulate(a, b, c, d, u[nv:] - um))
-            lines.append(f"{name:14s} {frac:6.1%}  enginebench (n = {res.order:2d}) "
-                         + " / ".join(f"{x:6.1f}" for x in np.atleast_1d(ours))
-                         + f"   SIPPY CVA (n = {a.shape[0]:2d}) "
-                         + " / ".join(f"{x:6.1f}" for x in np.atleast_1d(peer)))
+            n, ours, n_peer, peer = both(y, u, int(frac * u.shape[0]))
+            lines.append(row(f"{name:14s} {frac:6.1%}", n, ours(nv), n_peer, peer(nv)))
             print(lines[-1], flush=True)
+        nt = 2 * u.shape[0] // 3
+        n, ours, n_peer, peer = both(y, u, nt)
+        for start in STARTS:
+            s = nt if start == STARTS[0] else int(start * u.shape[0])
+            windows.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
+                               peer(s)))
+            print(windows[-1], flush=True)
+    lines += windows
     out = Path(__file__).with_suffix(".out.txt")
     out.write_text(f"python benchmarks/simulation_split_probe.py --sets {args.sets}\n"
                    + "\n".join(lines) + "\n")

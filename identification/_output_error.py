@@ -138,7 +138,8 @@ def simulation_regressors(phi: np.ndarray, h: np.ndarray, w: np.ndarray, *,
 
 def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarray, *,
                      feedthrough: np.ndarray | None = None,
-                     initial_state: bool = True) -> OutputErrorFit:
+                     initial_state: bool = True,
+                     regressors: np.ndarray | None = None) -> OutputErrorFit:
     """``(G, A_f, x0)`` minimising the weighted simulation error given ``Phi`` and ``H``.
 
     Parameters
@@ -153,6 +154,9 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     feedthrough : (m,) bool ndarray, optional
     initial_state : bool
         Estimate ``x0`` (else ``x0 = 0``).
+    regressors : (N, p, k) ndarray, optional
+        :func:`simulation_regressors` of these arguments, when the caller has them (the
+        first ``N`` rows of a longer record's are this record's: the simulation is causal).
 
     Returns
     -------
@@ -189,7 +193,8 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     fidx = np.flatnonzero(fa)
     sd = y.std(axis=0)
     wt = 1.0 / np.where(sd > 0, sd, 1.0)
-    x = simulation_regressors(phi, h, w, feedthrough=fa, initial_state=initial_state)
+    x = (simulation_regressors(phi, h, w, feedthrough=fa, initial_state=initial_state)
+         if regressors is None else regressors)
     xw = (x * wt[None, :, None]).reshape(-1, x.shape[2])
     yw = (y * wt).reshape(-1)
     # QR with column pivoting (LAPACK gelsy): the SVD route is 3-4x slower on these tall X

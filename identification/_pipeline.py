@@ -42,7 +42,8 @@ from ._linalg import dependent_terms
 from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
 from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
-from ._output_error import HOLDOUT_FRACTION, fit_output_error, holdout_cost
+from ._output_error import (HOLDOUT_FRACTION, fit_output_error, holdout_cost,
+                            simulation_regressors)
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._schedule import fractional_delay, scheduled_terms
@@ -472,9 +473,12 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
             "simulation diverges), so G was not re-estimated on the simulation error; the "
             "model keeps the prediction-focus estimate", IdentificationWarning, stacklevel=3)
         return chosen
+    regressors = simulation_regressors(est.Phi, est.H, selection.w,
+                                       feedthrough=selection.feedthrough)
     fit = fit_output_error(est.Phi, est.H, advanced.y, selection.w,
-                           feedthrough=selection.feedthrough)
-    check = _gain_holdout(est, fit.weights, advanced.y, selection)
+                           feedthrough=selection.feedthrough, regressors=regressors)
+    check = _gain_holdout(est, fit.weights, advanced.y, selection, regressors)
+    del regressors
     g, a = (est.G, est.A) if check["kept"] == "cva" else (fit.G, fit.A)
     new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K, R=est.R,
                              riccati=est.riccati)
@@ -498,7 +502,7 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
 
 
 def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
-                  selection: TermSelection) -> dict:
+                  selection: TermSelection, regressors: np.ndarray) -> dict:
     """Which ``G`` (and feed-through ``A``) simulates the held-out end of the data better.
 
     ``G`` re-estimated on the simulation error of the first ``1 - HOLDOUT_FRACTION`` of the
@@ -508,7 +512,9 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
     unless CVA's ``G`` scores lower: the least-squares ``G`` fits the identification data's
     simulation error by construction, and can fit its noise (on CD_player_arm and
     powerplant CVA's ``G`` simulates fresh data better).  A held-out part shorter than
-    ``10 (n + 1)`` samples keeps the re-estimate without the test.
+    ``10 (n + 1)`` samples keeps the re-estimate without the test.  ``regressors`` are the
+    whole record's :func:`~._output_error.simulation_regressors` (their first rows serve
+    the shorter fit).
 
     Returns
     -------
@@ -521,7 +527,8 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
     if n_t - cut < 10 * (est.order + 1):
         return {"kept": "output_error", "holdout_samples": 0}
     w = selection.w
-    early = fit_output_error(est.Phi, est.H, y[:cut], w[:cut], feedthrough=selection.feedthrough)
+    early = fit_output_error(est.Phi, est.H, y[:cut], w[:cut], feedthrough=selection.feedthrough,
+                             regressors=regressors[:cut])
     costs = {name: holdout_cost(est.Phi, est.H, g, a, y[cut:], w[cut:], weights)
              for name, g, a in (("output_error", early.G, early.A), ("cva", est.G, est.A))}
     kept = "cva" if costs["cva"] < costs["output_error"] else "output_error"

@@ -9,9 +9,11 @@ data less its means): a gap that holds over the splits is the method's, one that
 is the record's.  Then the models of the benchmark's own split (the first two thirds) are
 validated from later starts (two thirds, 68, 70, 72 and 75 %), each simulation from a zero state
 at its start: a figure that swings with the start is the start-up transient's, not the model's
-fit.
+fit.  Last, the same with the state order scored on four zero-state restarts of the
+identification data (at 0, 1/4, 1/2 and 3/4 of it; the private ``_simulation_order`` replaced):
+the order a model needs to simulate well from any start.
 
-Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm]
+Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm,...]
       (needs ../shared/data/daisy and sippy_unipi; ~30 s; output:
       benchmarks/simulation_split_probe.out.txt)
 """
@@ -37,14 +39,47 @@ VALIDATE_FROM = 0.70
 STARTS = (2.0 / 3.0, 0.68, 0.70, 0.72, 0.75)
 
 
+RESTARTS = 4
+
+
+def restart_order(orders, advanced, selection):
+    """The stable CVA estimate whose zero-state simulations from ``RESTARTS`` starts fit best.
+
+    ``N ln det S + 2 tau n (p + m)`` with ``S`` the covariance of the errors of all restarts
+    together (``tau`` of the first, as ``identification._pipeline._simulation_order``).
+    """
+    from identification._criteria import autocorrelation_time
+    from identification._filter import lti_states
+
+    y, w = advanced.y, selection.w
+    n_t, p = y.shape
+    best, best_val = None, np.inf
+    for est in orders.estimates:
+        if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
+            continue
+        errs = [y[s:] - (lti_states(est.Phi, w[s:] @ est.G.T) @ est.H.T + w[s:] @ est.A.T)
+                for s in (k * n_t // RESTARTS for k in range(RESTARTS))]
+        e = np.concatenate(errs)
+        sign, ld = np.linalg.slogdet(e.T @ e / e.shape[0])
+        if sign <= 0:
+            continue
+        val = n_t * ld + 2.0 * autocorrelation_time(errs[0]) * est.order * (p + w.shape[1])
+        if val < best_val:
+            best, best_val = est, val
+    return best
+
+
 def main() -> int:
+    import identification._pipeline as pipeline
+    from simulation_structure_probe import replaced
+
     from bench_simulation_fit import DAISY, SETS, _simulate
     from sippy_unipi.OLSims_methods import select_order_SIM
 
     from identification import fit_percent, identify
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sets", default="steamgen,CD_player_arm,powerplant")
+    ap.add_argument("--sets", default="steamgen,CD_player_arm,powerplant,dryer2,glassfurnace")
     args = ap.parse_args()
     if not DAISY.is_dir():
         print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
@@ -78,6 +113,7 @@ def main() -> int:
     lines = [f"identify on the first fraction, validate on the last {1 - VALIDATE_FROM:.0%}; "
              "simulation fit % per output (order)"]
     windows = ["", "identify on the first two thirds, validate from each start (zero state there)"]
+    restarts = ["", f"the same, the order scored on {RESTARTS} zero-state restarts"]
     for name in args.sets.split(","):
         data = np.loadtxt(DAISY / f"{name}.dat")
         uc, yc = SETS[name]
@@ -94,7 +130,14 @@ def main() -> int:
             windows.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
                                peer(s)))
             print(windows[-1], flush=True)
-    lines += windows
+        with replaced(pipeline, "_simulation_order", restart_order):
+            n, ours, n_peer, peer = both(y, u, nt)
+        for start in STARTS:
+            s = nt if start == STARTS[0] else int(start * u.shape[0])
+            restarts.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
+                                peer(s)))
+            print(restarts[-1], flush=True)
+    lines += windows + restarts
     out = Path(__file__).with_suffix(".out.txt")
     out.write_text(f"python benchmarks/simulation_split_probe.py --sets {args.sets}\n"
                    + "\n".join(lines) + "\n")

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from typing import Any
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -457,6 +457,8 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     burn-in of the order selection (the past lag), as :func:`~._order.select_order` scores.
     With ``orders``, the order is first re-chosen by the AIC of the simulation error over
     the stable orders (``_simulation_order``; ``criterion_curve`` stays the one-step curve).
+    The re-estimated ``G`` replaces CVA's unless CVA's simulates the held-out end of the data
+    better (``_gain_holdout``; ``simulation_gain`` records which and why).
     An unstable ``Phi`` has no simulation error to minimise: then an
     :class:`IdentificationWarning` and ``chosen`` unchanged (``focus`` stays "prediction").
     """

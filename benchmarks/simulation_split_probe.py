@@ -124,19 +124,15 @@ def main() -> int:
             lines.append(row(f"{name:14s} {frac:6.1%}", n, ours(nv), n_peer, peer(nv)))
             print(lines[-1], flush=True)
         nt = 2 * u.shape[0] // 3
-        n, ours, n_peer, peer = both(y, u, nt)
-        for start in STARTS:
-            s = nt if start == STARTS[0] else int(start * u.shape[0])
-            windows.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
-                               peer(s)))
-            print(windows[-1], flush=True)
+        starts = [nt] + [int(start * u.shape[0]) for start in STARTS[1:]]
         with replaced(pipeline, "_simulation_order", restart_order):
-            n, ours, n_peer, peer = both(y, u, nt)
-        for start in STARTS:
-            s = nt if start == STARTS[0] else int(start * u.shape[0])
-            restarts.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
-                                peer(s)))
-            print(restarts[-1], flush=True)
+            by_restarts = both(y, u, nt)
+        for block, (n, ours, n_peer, peer) in ((windows, both(y, u, nt)),
+                                               (restarts, by_restarts)):
+            for s in starts:
+                block.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
+                                 peer(s)))
+                print(block[-1], flush=True)
     lines += windows + restarts
     out = Path(__file__).with_suffix(".out.txt")
     out.write_text(f"python benchmarks/simulation_split_probe.py --sets {args.sets}\n"

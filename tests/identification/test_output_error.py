@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from systems import inputs, linear_model, simulate_truth
 
-from identification import IdentificationError, fit_percent, identify
+from identification import IdentificationError, fit_percent, identify, lti_states
 from identification._output_error import fit_output_error, holdout_cost, simulation_regressors
 
 
@@ -84,16 +84,18 @@ def test_estimate_is_the_least_squares_solution_of_the_explicit_regression():
     np.testing.assert_allclose(fit.weights, wt)
 
 
-def test_noise_free_data_give_back_the_true_g_a_and_x0():
+def _noise_free_record(n_samples: int, rng: np.random.Generator, x0: np.ndarray):
+    """The truth model, its model inputs ``w`` and the noise-free simulation from ``x0``."""
     truth = linear_model()
-    rng = np.random.default_rng(11)
-    u = inputs(600, rng)
-    w = truth.model_inputs(u)
-    x0 = np.array([0.5, -1.0, 0.3])
-    fa = np.any(truth.A != 0, axis=0)
-    # noise-free simulation from x0 of the deterministic part
-    from identification import lti_states
+    w = truth.model_inputs(inputs(n_samples, rng))
     y = lti_states(truth.Phi, w @ truth.G.T, x0) @ truth.H.T + w @ truth.A.T
+    return truth, w, y
+
+
+def test_noise_free_data_give_back_the_true_g_a_and_x0():
+    x0 = np.array([0.5, -1.0, 0.3])
+    truth, w, y = _noise_free_record(600, np.random.default_rng(11), x0)
+    fa = np.any(truth.A != 0, axis=0)
     fit = fit_output_error(truth.Phi, truth.H, y, w, feedthrough=fa)
     np.testing.assert_allclose(fit.G, truth.G, atol=1e-9)
     np.testing.assert_allclose(fit.A, truth.A, atol=1e-9)
@@ -102,13 +104,9 @@ def test_noise_free_data_give_back_the_true_g_a_and_x0():
 
 
 def test_holdout_cost_fits_the_segment_initial_state():
-    truth = linear_model()
     rng = np.random.default_rng(12)
-    u = inputs(400, rng)
-    w = truth.model_inputs(u)
-    from identification import lti_states
     x0 = np.array([1.5, -0.7, 2.0])
-    y = lti_states(truth.Phi, w @ truth.G.T, x0) @ truth.H.T + w @ truth.A.T
+    truth, w, y = _noise_free_record(400, rng, x0)
     weights = np.array([1.0 / y.std()])
     # noise-free: the fitted initial state takes the start-up transient away
     assert holdout_cost(truth.Phi, truth.H, truth.G, truth.A, y, w, weights) < 1e-18

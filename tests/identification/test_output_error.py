@@ -167,3 +167,39 @@ def test_focus_is_checked():
     with pytest.raises(IdentificationError, match="focus must be"):
         identify(rng.standard_normal((500, 1)), rng.standard_normal((500, 1)),
                  output_names=["y"], input_names=["u"], focus="sim")
+
+
+def test_gain_holdout_keeps_the_g_that_simulates_the_last_quarter_better():
+    """The choice equals a recomputation by hand; a too-short quarter skips the test."""
+    from types import SimpleNamespace
+
+    from identification._order import StateSpaceEstimate
+    from identification._output_error import HOLDOUT_FRACTION, simulation_regressors
+    from identification._pipeline import _gain_holdout
+
+    rng = np.random.default_rng(21)
+    x0 = np.array([0.2, 0.1, -0.3])
+    truth, w, y = _noise_free_record(400, rng, x0)
+    y = y + 0.2 * rng.standard_normal(y.shape)
+    fa = np.any(truth.A != 0, axis=0)
+    weights = 1.0 / y.std(axis=0)
+    selection = SimpleNamespace(w=w, feedthrough=fa)
+    for g in (truth.G, truth.G * 1.5):  # CVA's G: the truth's (wins), then a wrong one (loses)
+        est = StateSpaceEstimate(Phi=truth.Phi, G=g, H=truth.H, A=truth.A, K=truth.K,
+                                 R=truth.R, riccati=True)
+        check = _gain_holdout(est, weights, y, selection,
+                              simulation_regressors(truth.Phi, truth.H, w, feedthrough=fa))
+        cut = y.shape[0] - int(HOLDOUT_FRACTION * y.shape[0])
+        early = fit_output_error(truth.Phi, truth.H, y[:cut], w[:cut], feedthrough=fa)
+        by_hand = {"output_error": holdout_cost(truth.Phi, truth.H, early.G, early.A, y[cut:],
+                                                w[cut:], weights),
+                   "cva": holdout_cost(truth.Phi, truth.H, g, truth.A, y[cut:], w[cut:],
+                                       weights)}
+        assert check["holdout_samples"] == y.shape[0] - cut
+        assert check["holdout_cost"] == pytest.approx(by_hand, rel=1e-9)
+        assert check["kept"] == min(by_hand, key=by_hand.get)
+    assert check["kept"] == "output_error"
+    # 100 samples: a quarter of 25 is under 10 (n + 1) = 40, so no test and the re-estimate
+    short = _gain_holdout(est, weights, y[:100], SimpleNamespace(w=w[:100], feedthrough=fa),
+                          simulation_regressors(truth.Phi, truth.H, w[:100], feedthrough=fa))
+    assert short == {"kept": "output_error", "holdout_samples": 0}

@@ -7,6 +7,7 @@ Their JSON form is in :mod:`identification._serialize`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -166,6 +167,8 @@ class IdentificationResult:
         if self.past_lag_at_limit:
             lines.append(f"warning: the past lag is at the largest lag searched ({self.past_lag}); "
                          "raise max_past_lag")
+        if m.info.get("focus") == "simulation":
+            lines.append(_simulation_focus_line(m.info))
         lines += ["", "delays (samples): " + ", ".join(f"{c} {d}" for c, d in self.delays.items()),
                   ""]
         if self.delay_test is not None:
@@ -199,3 +202,18 @@ class IdentificationResult:
         See :func:`identification._serialize.identification_to_json`.
         """
         return identification_to_json(self)
+
+
+def _simulation_focus_line(info: Mapping[str, Any]) -> str:
+    """What ``focus="simulation"`` chose: the order's criterion and which ``G`` it kept."""
+    gain = info.get("simulation_gain") or {}
+    line = "focus simulation: order by the AIC of the simulation error (effective samples)"
+    if gain.get("holdout_samples"):
+        cost = gain.get("holdout_cost", {})
+        which = "CVA's" if gain.get("kept") == "cva" else "re-estimated on the simulation error"
+        line += (f"; G {which} (held-out last {gain['holdout_samples']} samples, weighted "
+                 f"squared error: CVA's {cost.get('cva', float('nan')):.4g}, re-estimate "
+                 f"{cost.get('output_error', float('nan')):.4g})")
+    else:
+        line += "; G re-estimated on the simulation error (too few samples for the hold-out test)"
+    return line

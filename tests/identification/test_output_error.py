@@ -148,6 +148,11 @@ def test_focus_simulation_on_the_truth_system_keeps_the_acceptance():
     kept = min(gain["holdout_cost"], key=gain["holdout_cost"].get)
     assert gain["kept"] == kept
     assert "simulation_gain" not in pred.model.info
+    # and the summary says what the focus chose
+    line = next(t for t in sim.summary().splitlines() if t.startswith("focus simulation:"))
+    assert f"held-out last {gain['holdout_samples']} samples" in line
+    assert ("G CVA's" in line) == (gain["kept"] == "cva")
+    assert "focus simulation" not in pred.summary()
     assert sim.delays == pred.delays
     assert sim.order == case.model.n_states
     n_lags = 60

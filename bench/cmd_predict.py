@@ -69,6 +69,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    "from elsewhere (text, Parquet, MDF4/MDF3)")
     p.add_argument("--horizon", type=parse_horizon, default=1, metavar="1|K|inf",
                    help="prediction horizon in samples, or inf to simulate (default 1)")
+    p.add_argument("--initial-state", choices=["zero", "estimate"], default="zero",
+                   help="with --horizon inf: simulate from a zero state (default) or from the "
+                        "state that fits the record best (MATLAB compare's estimated initial "
+                        "condition: a record that does not start at rest is then scored "
+                        "without its start-up transient)")
     p.add_argument("-o", dest="out", metavar="OUT", required=True, help="dataset to write")
     add_data_check_options(p)
     add_recording_options(p)
@@ -81,13 +86,17 @@ def run(args: argparse.Namespace) -> int:
     """Run ``predict`` with parsed ``args``."""
     from identification import IdentificationError, fit_percent
 
+    if args.initial_state == "estimate" and args.horizon != math.inf:
+        raise ModelCommandError(f"--initial-state estimate needs --horizon inf (the simulation); "
+                                f"got --horizon {args.horizon}")
     out_path = check_output_path(Path(args.out))
     model = load_model(args.model, ModelCommandError)
     ds, y, u = read_model_data(model, args.data, ModelCommandError,
                                ignore_sample_time=args.ignore_sample_time, args=args)
     try:
         model.check_data(y, u)  # the measured outputs are written and scored for every horizon
-        y_hat = model.predict(y, u, horizon=args.horizon)
+        x0 = model.fit_initial_state(y, u) if args.initial_state == "estimate" else None
+        y_hat = model.predict(y, u, horizon=args.horizon, x0=x0)
         fit_values = fit_percent(y, y_hat)  # raises on inf / NaN from an unstable model
     except IdentificationError as exc:
         raise ModelCommandError(f"{args.data}: {exc}") from None
@@ -102,15 +111,17 @@ def run(args: argparse.Namespace) -> int:
              if fits[o] is not None and fits[o] < 0]
     horizon = "inf" if args.horizon == math.inf else int(args.horizon)
     meta = {"command": "predict", "model": str(args.model), "data": str(args.data),
-            "horizon": horizon, "fit_percent": fits}
+            "horizon": horizon, "initial_state": args.initial_state, "fit_percent": fits}
     Dataset(channels=tuple(names), data=np.column_stack([t, y, y_hat]), metadata=meta).write(out_path)
     if args.json:
         print(json.dumps({"outputs": list(model.output_names), "horizon": horizon,
-                          "fit_percent": fits, "variance_ratio": ratios,
+                          "initial_state": args.initial_state, "fit_percent": fits, "variance_ratio": ratios,
                           "n_samples": int(ds.n_samples), "notes": notes,
                           "output_file": str(out_path)}, indent=1, allow_nan=False))
         return 0
     label = "simulation" if horizon == "inf" else f"{horizon}-step prediction"
+    if args.initial_state == "estimate":
+        label += " from the fitted initial state"
     for o in model.output_names:
         fit = "undefined (constant output)" if fits[o] is None else f"{fits[o]:.2f} %"
         print(f"{o}: fit {fit} ({label}, {ds.n_samples} samples)")

@@ -11,7 +11,10 @@ validated from later starts (two thirds, 68, 70, 72 and 75 %), each simulation f
 at its start: a figure that swings with the start is the start-up transient's, not the model's
 fit.  Last, the same with the state order scored on four zero-state restarts of the
 identification data (at 0, 1/4, 1/2 and 3/4 of it; the private ``_simulation_order`` replaced):
-the order a model needs to simulate well from any start.
+the order a model needs to simulate well from any start.  The validation rows also give
+enginebench's fit from the initial state that fits the validation record
+(``InnovationsModel.fit_initial_state``, ``predict --initial-state estimate``): what is left
+once the start-up transient is taken out.
 
 Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm,...]
       (needs ../shared/data/daisy and sippy_unipi; ~30 s; output:
@@ -97,9 +100,11 @@ def main() -> int:
             a, b, c, d, *_ = select_order_SIM((y[:nt] - ym).T.copy(), (u[:nt] - um).T.copy(),
                                               f=20, weights="CVA", method="AIC", orders=[1, 19])
 
-        def ours(s: int) -> np.ndarray:
-            return np.atleast_1d(fit_percent(y[s:], res.model.predict(y[s:], u[s:],
-                                                                      horizon=math.inf)))
+        def ours(s: int, fitted_state: bool = False) -> np.ndarray:
+            m = res.model
+            x0 = m.fit_initial_state(y[s:], u[s:]) if fitted_state else None
+            return np.atleast_1d(fit_percent(y[s:], m.predict(y[s:], u[s:], horizon=math.inf,
+                                                              x0=x0)))
 
         def peer(s: int) -> np.ndarray:
             return np.atleast_1d(fit_percent(y[s:] - ym, _simulate(a, b, c, d, u[s:] - um)))
@@ -131,7 +136,9 @@ def main() -> int:
                                                (restarts, by_restarts)):
             for s in starts:
                 block.append(row(f"{name:14s} from {s / u.shape[0]:6.1%}", n, ours(s), n_peer,
-                                 peer(s)))
+                                 peer(s))
+                             + "   enginebench, x0 fitted: "
+                             + " / ".join(f"{x:6.1f}" for x in ours(s, fitted_state=True)))
                 print(block[-1], flush=True)
     lines += windows + restarts
     out = Path(__file__).with_suffix(".out.txt")

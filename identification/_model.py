@@ -475,6 +475,42 @@ class InnovationsModel:
         out[k - 1:] += (x - sim)[: n - k + 1] @ gain.T
         return out
 
+    def fit_initial_state(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The initial state whose simulation (``horizon=inf``) fits the outputs best.
+
+        ``x0 = argmin sum_t |W (y(t) - y_s(t; x0))|^2`` with ``y_s`` the noise-free
+        simulation from ``x(0) = x0`` and ``W = diag(1 / std(y_i))`` (each output by its
+        spread, as the fit percentages score it).  ``y_s`` is affine in ``x0``
+        (``y_s(t; x0) = y_s(t; 0) + H Phi^t x0``), so this is one least-squares problem: the
+        estimated initial condition of MATLAB's ``compare``, where a zero state would score
+        the start-up transient of a record that does not start at rest.
+
+        Parameters
+        ----------
+        y : (n_samples, p) array_like
+        u : (n_samples, n_channels) array_like
+
+        Returns
+        -------
+        (n,) ndarray
+            For ``predict(y, u, horizon=inf, x0=...)``.
+        """
+        from ._output_error import simulation_regressors
+
+        y_arr, u = self.check_data(y, u)
+        n = self.n_states
+        if n == 0:
+            return np.zeros(0)
+        w = self.model_inputs(u)
+        resid = y_arr - (lti_states(self.Phi, w @ self.G.T) @ self.H.T + w @ self.A.T
+                         + self.output_offset)
+        sd = y_arr.std(axis=0)
+        wt = 1.0 / np.where(sd > 0, sd, 1.0)
+        cols = simulation_regressors(self.Phi, self.H, w[:, :0], initial_state=True)
+        theta = np.linalg.lstsq((cols * wt[None, :, None]).reshape(-1, n),
+                                (resid * wt).reshape(-1), rcond=None)[0]
+        return theta
+
     def simulate(self, u: np.ndarray, *, rng: None | int | np.random.Generator = None,
                  noise: bool = False, x0: np.ndarray | None = None) -> np.ndarray:
         """Outputs driven by the inputs, optionally with innovations drawn from N(0, R).

@@ -495,21 +495,11 @@ class InnovationsModel:
         (n,) ndarray
             For ``predict(y, u, horizon=inf, x0=...)``.
         """
-        from ._output_error import simulation_regressors
+        from ._output_error import initial_state_fit, output_weights
 
         y_arr, u = self.check_data(y, u)
-        n = self.n_states
-        if n == 0:
-            return np.zeros(0)
-        w = self.model_inputs(u)
-        resid = y_arr - (lti_states(self.Phi, w @ self.G.T) @ self.H.T + w @ self.A.T
-                         + self.output_offset)
-        sd = y_arr.std(axis=0)
-        wt = 1.0 / np.where(sd > 0, sd, 1.0)
-        cols = simulation_regressors(self.Phi, self.H, w[:, :0], initial_state=True)
-        theta = np.linalg.lstsq((cols * wt[None, :, None]).reshape(-1, n),
-                                (resid * wt).reshape(-1), rcond=None)[0]
-        return theta
+        resid = y_arr - self.predict(y_arr, u, horizon=math.inf)
+        return initial_state_fit(self.Phi, self.H, resid, output_weights(y_arr))[0]
 
     def simulate(self, u: np.ndarray, *, rng: None | int | np.random.Generator = None,
                  noise: bool = False, x0: np.ndarray | None = None) -> np.ndarray:

@@ -29,7 +29,7 @@ from ._errors import IdentificationError
 from ._filter import lti_states
 
 __all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error", "holdout_cost",
-           "HOLDOUT_FRACTION"]
+           "output_weights", "initial_state_fit", "HOLDOUT_FRACTION"]
 
 #: The share of the identification data that :func:`holdout_cost` holds out (the last part).
 HOLDOUT_FRACTION = 0.25
@@ -191,8 +191,7 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     m = w.shape[1]
     fa = np.zeros(m, bool) if feedthrough is None else np.asarray(feedthrough, bool)
     fidx = np.flatnonzero(fa)
-    sd = y.std(axis=0)
-    wt = 1.0 / np.where(sd > 0, sd, 1.0)
+    wt = output_weights(y)
     x = (simulation_regressors(phi, h, w, feedthrough=fa, initial_state=initial_state)
          if regressors is None else regressors)
     xw = (x * wt[None, :, None]).reshape(-1, x.shape[2])
@@ -231,12 +230,40 @@ def holdout_cost(phi: np.ndarray, h: np.ndarray, g: np.ndarray, a: np.ndarray, y
     weights : (p,) ndarray
         ``W = diag(weights)``: the fit's ``1 / std(y_i)``.
     """
-    n = phi.shape[0]
-    resid = y - (lti_states(phi, w @ g.T) @ h.T if n else 0.0) - w @ a.T
-    if n:
-        x0_cols = simulation_regressors(phi, h, w[:, :0], initial_state=True)
-        xw = (x0_cols * weights[None, :, None]).reshape(-1, n)
-        rw = (resid * weights).reshape(-1)
-        theta = scipy.linalg.lstsq(xw, rw, lapack_driver="gelsy", check_finite=False)[0]
-        resid = resid - x0_cols @ theta
+    resid = y - (lti_states(phi, w @ g.T) @ h.T if phi.shape[0] else 0.0) - w @ a.T
+    _, resid = initial_state_fit(phi, h, resid, weights)
     return float(np.sum((resid * weights) ** 2))
+
+
+def output_weights(y: np.ndarray) -> np.ndarray:
+    """``1 / std(y_i)`` per output (1 for a constant one): the fit's ``W``."""
+    sd = np.asarray(y, dtype=float).std(axis=0)
+    return 1.0 / np.where(sd > 0, sd, 1.0)
+
+
+def initial_state_fit(phi: np.ndarray, h: np.ndarray, resid: np.ndarray,
+                      weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ``x0`` whose free response ``H Phi^t x0`` fits ``resid`` best, weighted by ``W``.
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+    h : (p, n) ndarray
+    resid : (N, p) ndarray
+        The error of the simulation from a zero state.
+    weights : (p,) ndarray
+
+    Returns
+    -------
+    x0 : (n,) ndarray
+    resid : (N, p) ndarray
+        What is left, ``resid - H Phi^t x0``.
+    """
+    n = phi.shape[0]
+    if n == 0:
+        return np.zeros(0), resid
+    cols = simulation_regressors(phi, h, np.zeros((resid.shape[0], 0)), initial_state=True)
+    theta = scipy.linalg.lstsq((cols * weights[None, :, None]).reshape(-1, n),
+                               (resid * weights).reshape(-1), lapack_driver="gelsy",
+                               check_finite=False)[0]
+    return theta, resid - cols @ theta

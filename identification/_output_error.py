@@ -36,6 +36,10 @@ HOLDOUT_FRACTION = 0.25
 
 # Largest condition number of Phi's eigenvector matrix for the modal route.
 _MAX_MODAL_CONDITION = 1e8
+# Relative threshold below which gelsy's pivoted QR treats a direction of X as absent.  The
+# default (machine epsilon) keeps directions that are zero but for rounding -- the columns
+# of a mode that H does not see -- and gives them coefficients of 1e12 and more.
+_RANK_RCOND = 1e-10
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -197,7 +201,8 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     xw = (x * wt[None, :, None]).reshape(-1, x.shape[2])
     yw = (y * wt).reshape(-1)
     # QR with column pivoting (LAPACK gelsy): the SVD route is 3-4x slower on these tall X
-    theta = scipy.linalg.lstsq(xw, yw, lapack_driver="gelsy", check_finite=False)[0]
+    theta = scipy.linalg.lstsq(xw, yw, cond=_RANK_RCOND, lapack_driver="gelsy",
+                               check_finite=False)[0]
     g = theta[: n * m].reshape(m, n).T
     a = np.zeros((p, m))
     c = n * m
@@ -264,6 +269,6 @@ def initial_state_fit(phi: np.ndarray, h: np.ndarray, resid: np.ndarray,
         return np.zeros(0), resid
     cols = simulation_regressors(phi, h, np.zeros((resid.shape[0], 0)), initial_state=True)
     theta = scipy.linalg.lstsq((cols * weights[None, :, None]).reshape(-1, n),
-                               (resid * weights).reshape(-1), lapack_driver="gelsy",
-                               check_finite=False)[0]
+                               (resid * weights).reshape(-1), cond=_RANK_RCOND,
+                               lapack_driver="gelsy", check_finite=False)[0]
     return theta, resid - cols @ theta

@@ -486,6 +486,13 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                              riccati=est.riccati)
     nu = one_step_innovations(new, advanced.y, selection.w)[res.past_lag:]
     r = nu.T @ nu / nu.shape[0]
+    if not (np.all(np.isfinite(r)) and np.min(np.linalg.eigvalsh(0.5 * (r + r.T))) > 0):
+        warnings.warn(
+            f"focus='simulation': the order-{est.order} refit's one-step innovations have no "
+            "positive definite covariance, so G was not re-estimated on the simulation "
+            "error; the model keeps the prediction-focus estimate", IdentificationWarning,
+            stacklevel=3)
+        return chosen
     new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K,
                              R=0.5 * (r + r.T), riccati=est.riccati)
     # the criterion scores the simulation as the model will run it: from a zero state, with

@@ -208,3 +208,51 @@ def test_gain_holdout_keeps_the_g_that_simulates_the_last_quarter_better():
     short = _gain_holdout(est, weights, y[:100], SimpleNamespace(w=w[:100], feedthrough=fa),
                           simulation_regressors(truth.Phi, truth.H, w[:100], feedthrough=fa))
     assert short == {"kept": "output_error", "holdout_samples": 0}
+
+
+def test_a_mode_the_outputs_do_not_see_gets_no_gain():
+    # Phi with a mode at z = 0 that H does not see (H v = 0 up to rounding): its G columns
+    # are zero but for rounding, so only a rank threshold above rounding keeps G finite
+    # (found on powerplant with delays [1, 1, 1, 1, 2], where G reached 8.5e12 and R
+    # came out indefinite)
+    rng = np.random.default_rng(11)
+    t = rng.standard_normal((3, 3))
+    t_inv = np.linalg.inv(t)
+    phi = t @ np.diag([0.0, 0.8, 0.5]) @ t_inv
+    h = np.array([[0.0, 1.0, 0.4], [0.0, -0.3, 1.0]]) @ t_inv
+    g_true = t @ np.array([[0.0, 0.0], [1.0, 0.5], [-0.7, 1.0]])
+    w = rng.standard_normal((300, 2))
+    y = lti_states(phi, w @ g_true.T) @ h.T + 0.01 * rng.standard_normal((300, 2))
+    fit = fit_output_error(phi, h, y, w)
+    assert np.all(np.isfinite(fit.G))
+    assert np.max(np.abs(fit.G)) < 10 * np.max(np.abs(g_true))
+    # the seen part of G is the truth's (the unseen mode's row of T^-1 G is free)
+    seen = (t_inv @ fit.G)[1:]
+    np.testing.assert_allclose(seen, (t_inv @ g_true)[1:], atol=0.02)
+
+
+def test_a_refit_without_a_positive_definite_innovation_covariance_keeps_the_estimate(
+        monkeypatch):
+    """A refit whose one-step innovations blow up: a warning, the prediction-focus model."""
+    import identification._pipeline as pipeline
+    from identification import IdentificationWarning
+    from identification._output_error import OutputErrorFit
+
+    real = pipeline.fit_output_error
+
+    def blown_up(phi, h, y, w, **kw):
+        fit = real(phi, h, y, w, **kw)
+        return OutputErrorFit(G=fit.G * 1e200, A=fit.A, x0=fit.x0, weights=fit.weights,
+                              error_covariance=fit.error_covariance)
+
+    monkeypatch.setattr(pipeline, "fit_output_error", blown_up)
+    monkeypatch.setattr(pipeline, "_gain_holdout",
+                        lambda *args: {"kept": "output_error", "holdout_samples": 0})
+    case = simulate_truth(3000, rng=8)
+    names = [f"u{j}" for j in range(case.u.shape[1])]
+    with pytest.warns(IdentificationWarning, match="no positive definite covariance"), \
+            np.errstate(over="ignore", invalid="ignore"):
+        res = identify(case.y, case.u, output_names=["y"], input_names=names,
+                       delays=[1] * len(names), focus="simulation")
+    assert res.model.info["focus"] == "prediction"
+    assert np.all(np.isfinite(res.model.G))

@@ -100,3 +100,26 @@ def _cases():
 def test_simulation_fit_at_or_above_the_better_peer(name, output, peer):
     sim, _ = _simulation_fit(name)
     assert sim[output] >= peer, (name, output, sim)
+
+
+def test_powerplant_with_the_predictor_delays_identifies():
+    """The lag-1 structure of powerplant has a Phi mode at z = 0 that H does not see.
+
+    Its least-squares G once reached 8.5e12 (a rank threshold at rounding) and the model's R
+    came out indefinite, so ``identify`` raised; now the unseen mode gets no gain.
+    """
+    data = np.loadtxt(DAISY / "powerplant.dat")
+    uc, yc = LAYOUT["powerplant"]
+    u, y = data[:, uc], data[:, yc]
+    nt = 2 * data.shape[0] // 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(y[:nt], u[:nt], output_names=["y1", "y2", "y3"],
+                       input_names=[f"u{i + 1}" for i in range(5)], basis="linear",
+                       delays=[1, 1, 1, 1, 2], focus="simulation")
+    model = res.model
+    assert model.info["focus"] == "simulation"
+    assert np.all(np.isfinite(model.G)) and np.max(np.abs(model.G)) < 1e3
+    assert np.all(np.linalg.eigvalsh(model.R) > 0)
+    sim = fit_percent(y[nt:], model.predict(y[nt:], u[nt:], horizon=math.inf))
+    assert np.all(np.isfinite(sim)) and np.all(sim > -1000), sim

@@ -80,7 +80,8 @@ def enginebench_fit(name: str, focus: str) -> dict:
                        delays="auto", focus=focus)
     seconds = time.perf_counter() - t0
     yv, uv = y[nt:], u[nt:]
-    return {"sim": fit_percent(yv, res.model.predict(yv, uv, horizon=math.inf)),
+    y_sim = res.model.predict(yv, uv, horizon=math.inf)
+    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim,
             "one": fit_percent(yv, res.model.predict(yv, uv, horizon=1)),
             "order": res.order, "seconds": seconds, "delays": list(res.delays.values())}
 
@@ -117,7 +118,8 @@ def sippy_fit(name: str, threads: int | None = None) -> dict:
         a, b, c, d, *_ = select_order_SIM(yi.T.copy(), ui.T.copy(), f=20, weights="CVA",
                                           method="AIC", orders=[1, 19])
     seconds = time.perf_counter() - t0
-    return {"sim": fit_percent(yv, _simulate(a, b, c, d, uv)), "order": a.shape[0],
+    y_sim = _simulate(a, b, c, d, uv)
+    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": a.shape[0],
             "seconds": seconds}
 
 
@@ -153,8 +155,8 @@ def n4sid_fit(name: str) -> dict:
         b = np.loadtxt(t / "b.txt").reshape(n, -1)[:, :m]
         c = np.loadtxt(t / "c.txt").reshape(p, n)
         d = np.loadtxt(t / "d.txt").reshape(p, -1)[:, :m]
-    return {"sim": fit_percent(yv, _simulate(a.reshape(n, n), b, c, d, uv)), "order": n,
-            "seconds": seconds}
+    y_sim = _simulate(a.reshape(n, n), b, c, d, uv)
+    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": n, "seconds": seconds}
 
 
 def _fmt(v) -> str:

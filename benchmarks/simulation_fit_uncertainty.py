@@ -16,7 +16,8 @@ too).  Printed per set: how far the validation inputs' means lie from the identi
 means, in identification standard deviations (an extrapolation a linear model may not
 carry).  Printed per output: the two figures, their difference, its 90 % percentile interval
 for ``L = ceil(N^(1/3))`` and ``L = ceil(N^(1/2))``, and the share of resamples in which
-enginebench is at or above the peer.  A shortfall whose interval holds 0 is one the
+enginebench is at or above the peer, and for each of the two the share of the squared error
+that is its mean (the level it misses).  A shortfall whose interval holds 0 is one the
 validation record does not resolve; the same is printed for passes, and for n4sid against
 SIPPY, so the reader sees how often the peers' own per-output ordering is resolved.
 
@@ -116,6 +117,16 @@ def input_shift(u: np.ndarray, n_train: int) -> np.ndarray:
     return np.abs(uv.mean(axis=0) - ui.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
 
 
+def level_share(err: np.ndarray) -> float:
+    """The share of ``|e|^2`` that is the error's mean: ``N mean(e)^2 / |e|^2``.
+
+    Near 1 when a simulation misses the validation record's level (its DC gain carried to
+    inputs away from the identification ones), near 0 when it misses the dynamics.
+    """
+    err = np.asarray(err, dtype=float)
+    return float(err.mean() ** 2 / np.mean(err ** 2))
+
+
 def _describe(y, err_a, err_b, n_boot, rng) -> tuple[float, list[tuple[int, float, float]], float]:
     """Point difference, the interval per block length, the share of resamples with a >= b."""
     point = float(fit_percent_columns(y, err_a) - fit_percent_columns(y, err_b))
@@ -147,7 +158,7 @@ def main() -> int:
     lines = [f"python benchmarks/simulation_fit_uncertainty.py   (moving-block bootstrap, "
              f"{args.boot} resamples, seed {args.seed}, {100 * (1 - ALPHA):.0f} % intervals)",
              "set            output  enginebench  better peer            difference   "
-             "interval (L)                         P(eb >= peer)"]
+             "interval (L)                         P(eb >= peer)  level share (eb / peer)"]
     print(*lines, sep="\n", flush=True)
     tally = {"short": [0, 0], "pass": [0, 0]}   # [resolved, not resolved]
     peer_tally = [0, 0]
@@ -178,8 +189,10 @@ def main() -> int:
             resolved = all(lo > 0 or hi < 0 for _, lo, hi in rows)
             tally[kind][0 if resolved else 1] += 1
             ints = "  ".join(f"[{lo:7.1f}, {hi:7.1f}] ({b})" for b, lo, hi in rows)
+            level = (level_share(err_ours[:, j]), level_share(errs[best][:, j]))
             lines.append(f"{name:<14} y{j + 1:<5} {f_ours:10.1f}  {f_peer:7.1f} {best:<12} "
-                         f"{point:+9.1f}   {ints}   {share:.2f}  {kind}")
+                         f"{point:+9.1f}   {ints}   {share:.2f}  {kind:<5}  "
+                         f"{level[0]:.2f} / {level[1]:.2f}")
             print(lines[-1], flush=True)
             if "n4sid" in errs:
                 pt, prow, _ = _describe(yv[:, j], errs["n4sid"][:, j], errs["SIPPY"][:, j],

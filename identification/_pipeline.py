@@ -53,7 +53,7 @@ from ._settings import IdentifySettings
 __all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
            "advance_terms", "TermSelection", "select_terms", "canonical_variates",
            "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
-           "refit_for_simulation", "build_model", "schedule_delays"]
+           "refit_for_simulation", "simulation_aic", "build_model", "schedule_delays"]
 
 # Fewest samples left after removing the delays.
 _MIN_SAMPLES = 100
@@ -416,6 +416,29 @@ def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
                           n_samples=refined.n_samples, refinement=refined.refinement)
 
 
+def simulation_aic(err: np.ndarray, n_par: int) -> float:
+    """``N ln det S + 2 tau M``: the AIC of a simulation error with its effective samples.
+
+    Parameters
+    ----------
+    err : (N, p) ndarray
+        The simulation error (from a zero state, as the model runs).
+    n_par : int
+        ``M``, the parameters scored.
+
+    Returns
+    -------
+    float
+        With ``S = err^T err / N`` and ``tau`` the error's autocorrelation time
+        (:func:`~._criteria.autocorrelation_time`: a coloured error holds ``N / tau``
+        effective samples, and this is their AIC times ``tau``); inf when ``S`` is singular.
+    """
+    sign, ld = np.linalg.slogdet(err.T @ err / err.shape[0])
+    if sign <= 0:
+        return float("inf")
+    return float(err.shape[0] * ld + 2.0 * autocorrelation_time(err) * n_par)
+
+
 def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
                       selection: TermSelection) -> StateSpaceEstimate | None:
     """The CVA estimate minimising the AIC of its simulation error over the stable orders.
@@ -429,18 +452,13 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
     the noise); SIPPY's CVA picks its order by the simulation error too, with ``tau = 1``.
     """
     y, w = advanced.y, selection.w
-    n_t, p = y.shape
-    m = w.shape[1]
+    p, m = y.shape[1], w.shape[1]
     best, best_val = None, np.inf
     for est in orders.estimates:
         if np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
             continue
         ys = lti_states(est.Phi, w @ est.G.T) @ est.H.T + w @ est.A.T
-        e = y - ys
-        sign, ld = np.linalg.slogdet(e.T @ e / n_t)
-        if sign <= 0:
-            continue
-        val = n_t * ld + 2.0 * autocorrelation_time(e) * est.order * (p + m)
+        val = simulation_aic(y - ys, est.order * (p + m))
         if val < best_val:
             best, best_val = est, val
     return best
@@ -497,13 +515,11 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                              R=0.5 * (r + r.T), riccati=est.riccati)
     # the criterion scores the simulation as the model will run it: from a zero state, with
     # the error's effective samples (as _simulation_order)
-    n_t, p = advanced.y.shape
+    p = advanced.y.shape[1]
     n, m = est.order, selection.w.shape[1]
     w = selection.w
     err = advanced.y - (lti_states(est.Phi, w @ g.T) @ est.H.T + w @ a.T)
-    sign, ld = np.linalg.slogdet(err.T @ err / n_t)
-    n_par = n * (p + m) + p * int(np.sum(selection.feedthrough))
-    aic = n_t * ld + 2.0 * autocorrelation_time(err) * n_par if sign > 0 else float("inf")
+    aic = simulation_aic(err, n * (p + m) + p * int(np.sum(selection.feedthrough)))
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
                           refinement=None, focus="simulation", simulation_aic=float(aic),

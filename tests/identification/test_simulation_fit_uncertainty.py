@@ -73,3 +73,11 @@ def test_input_shift_in_identification_standard_deviations(script):
     u = np.concatenate([np.zeros((100, 2)) + [[1.0, 0.0]], np.zeros((50, 2)) + [[1.0, 3.0]]])
     u[:100] += np.array([[0.0, 1.0]]) * np.where(np.arange(100) % 2, 1.0, -1.0)[:, None]
     np.testing.assert_allclose(script.input_shift(u, 100), [0.0, 3.0])
+
+
+def test_level_share_splits_the_error_into_its_mean_and_the_rest(script):
+    assert script.level_share(np.full(50, 2.0)) == pytest.approx(1.0)
+    e = np.where(np.arange(100) % 2, 1.0, -1.0)
+    assert script.level_share(e) == pytest.approx(0.0)
+    # mean 1, deviations +-1: |e|^2 / N = 2, the mean's part 1
+    assert script.level_share(e + 1.0) == pytest.approx(0.5)

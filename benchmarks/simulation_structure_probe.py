@@ -22,11 +22,6 @@ better peer, and the last column counts them (of 18).
   p = 5/20     the past lag fixed (today: ARX AIC)
   CVA's G      today's order and structure, but always CVA's own G and D
   x0 = 0       the re-estimate of G and D without the initial-state nuisance
-  full OE      today's model, then all of ``(Phi, G, H, D, x0)`` refined on the weighted
-               simulation error by Levenberg-Marquardt (analytic Jacobian: the ``Phi``
-               columns are the ``G`` columns of :func:`~identification._output_error.\
-simulation_regressors` driven by the simulated state; 30 iterations, steps that leave
-               the unit circle refused), as MATLAB's ``ssest`` with ``Focus`` simulation
   ridge G      today's order and structure, G = argmin |W e|^2 + lam |G - G_CVA|^2 with lam
                on a grid (0 ... 1e6, in units of the Gram's mean diagonal) chosen by the same
                hold-out as today's choice (which is lam = 0 against lam = inf)
@@ -39,8 +34,7 @@ future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 ``identification._pipeline._gain_holdout`` and "x0 = 0"
 ``identification._pipeline.fit_output_error``, "AICc" ``identification._pipeline.simulation_aic``
 (identify has no option for them): a probe, not an API.
-The script first checks the full-OE Jacobian against central differences and prints the
-largest difference.
+(The full output-error refinement of every parameter is ``benchmarks/simulation_oe_probe.py``.)
 
 Run:  python benchmarks/simulation_structure_probe.py
       (needs ../shared/data/daisy; ~2 minutes; output: benchmarks/simulation_structure_probe.out.txt)
@@ -91,115 +85,6 @@ def alternate_h_g(model, y: np.ndarray, u: np.ndarray, rounds: int = 30):
         h = coef[:, :n]
     fit = fit_output_error(model.Phi, h, yc, w, feedthrough=fa)
     return dataclasses.replace(model, G=fit.G, H=h, A=fit.A)
-
-
-def _oe_unpack(theta, n, m, p, fidx):
-    """``(Phi, G, H, A, x0)`` from the stacked parameters (each matrix column-major)."""
-    c = 0
-    out = []
-    for rows, cols in ((n, n), (n, m), (p, n)):
-        out.append(theta[c: c + rows * cols].reshape(rows, cols, order="F"))
-        c += rows * cols
-    a = np.zeros((p, m))
-    a[:, fidx] = theta[c: c + p * fidx.size].reshape(p, fidx.size, order="F")
-    c += p * fidx.size
-    return (*out, a, theta[c: c + n])
-
-
-def _oe_simulate(phi, g, h, a, x0, w):
-    from identification._filter import lti_states
-
-    xs = lti_states(phi, w @ g.T, x0)
-    return xs, xs @ h.T + w @ a.T
-
-
-def _oe_jacobian(phi, h, w, xs, fidx):
-    """``d y_s / d theta``, (N, p, k): the Phi and G columns are simulation regressors."""
-    from identification._output_error import simulation_regressors
-
-    n_t, p, n = w.shape[0], h.shape[0], phi.shape[0]
-    reg = simulation_regressors(phi, h, np.column_stack([xs, w]), initial_state=True)
-    jh = np.zeros((n_t, p, p * n))
-    for k in range(n):
-        for r in range(p):
-            jh[:, r, r + p * k] = xs[:, k]
-    ja = np.zeros((n_t, p, p * fidx.size))
-    for q, f in enumerate(fidx):
-        for r in range(p):
-            ja[:, r, r + p * q] = w[:, f]
-    n_pg = reg.shape[2] - n
-    return np.concatenate([reg[:, :, :n_pg], jh, ja, reg[:, :, n_pg:]], axis=2)
-
-
-def full_output_error(model, y: np.ndarray, u: np.ndarray, iterations: int = 30):
-    """``model`` with ``(Phi, G, H, A)`` refined on the weighted simulation error (LM)."""
-    import scipy.linalg
-
-    from identification._output_error import initial_state_fit, output_weights
-
-    w = model.model_inputs(u)[model.max_delay:]
-    yc = (y - model.output_offset)[model.max_delay:]
-    fidx = np.flatnonzero(np.any(model.A != 0, axis=0))
-    n, m, p = model.Phi.shape[0], w.shape[1], yc.shape[1]
-    wt = output_weights(yc)
-    _, ys = _oe_simulate(model.Phi, model.G, model.H, model.A, np.zeros(n), w)
-    x0, _ = initial_state_fit(model.Phi, model.H, yc - ys, wt)
-    theta = np.concatenate([model.Phi.ravel("F"), model.G.ravel("F"), model.H.ravel("F"),
-                            model.A[:, fidx].ravel("F"), x0])
-
-    def cost(th):
-        phi, g, h, a, x0_ = _oe_unpack(th, n, m, p, fidx)
-        if n and np.max(np.abs(np.linalg.eigvals(phi))) >= 1.0:
-            return math.inf, None, None
-        xs_, ys_ = _oe_simulate(phi, g, h, a, x0_, w)
-        e_ = (yc - ys_) * wt
-        return float(np.sum(e_ ** 2)), xs_, e_
-
-    c, xs, e = cost(theta)
-    lam = 1e-3
-    for _ in range(iterations):
-        phi, _, h, _, _ = _oe_unpack(theta, n, m, p, fidx)
-        jac = (_oe_jacobian(phi, h, w, xs, fidx) * wt[None, :, None]).reshape(-1, theta.size)
-        gram, rhs = jac.T @ jac, jac.T @ e.reshape(-1)
-        d = np.where(np.diag(gram) > 0, np.diag(gram), 1.0)
-        for _ in range(10):
-            step = scipy.linalg.lstsq(gram + lam * np.diag(d), rhs, check_finite=False)[0]
-            c2, xs2, e2 = cost(theta + step)
-            if c2 < c:
-                theta, c, xs, e, lam = theta + step, c2, xs2, e2, max(lam / 3.0, 1e-9)
-                break
-            lam *= 10.0
-        else:
-            break
-    phi, g, h, a, _ = _oe_unpack(theta, n, m, p, fidx)
-    return dataclasses.replace(model, Phi=phi, G=g, H=h, A=a)
-
-
-def _check_oe_jacobian() -> float:
-    """Largest |analytic - central difference| of the full-OE Jacobian on a random system.
-
-    The Jacobian's entries there are of order 10 (up to about 40).
-    """
-    rng = np.random.default_rng(0)
-    n, m, p, n_t = 3, 2, 2, 200
-    fidx = np.array([1])
-    phi = np.diag([0.9, 0.5, -0.3]) + 0.05 * rng.standard_normal((n, n))
-    a = np.zeros((p, m))
-    a[:, 1] = rng.standard_normal(p)
-    theta = np.concatenate([phi.ravel("F"), rng.standard_normal(n * m + p * n), a[:, 1],
-                            rng.standard_normal(n)])
-    w = rng.standard_normal((n_t, m))
-    parts = _oe_unpack(theta, n, m, p, fidx)
-    xs, _ = _oe_simulate(*parts, w)
-    jac = _oe_jacobian(parts[0], parts[2], w, xs, fidx).reshape(n_t * p, -1)
-    worst = 0.0
-    for k in range(theta.size):
-        d = np.zeros_like(theta)
-        d[k] = 1e-6
-        up = _oe_simulate(*_oe_unpack(theta + d, n, m, p, fidx), w)[1]
-        down = _oe_simulate(*_oe_unpack(theta - d, n, m, p, fidx), w)[1]
-        worst = max(worst, float(np.max(np.abs(jac[:, k] - ((up - down) / 2e-6).ravel()))))
-    return worst
 
 
 def ridge_gain(chosen, advanced, selection, cva_estimate):
@@ -299,8 +184,6 @@ def main() -> int:
 
             with replaced(ident, "refit_for_simulation", cva_g):
                 return sim(run(y[:nt]))
-        if variant == "full OE":
-            return sim(full_output_error(run(y[:nt]), y[:nt], u[:nt]))
         if variant == "ridge G":
             refit = ident.refit_for_simulation
 
@@ -347,10 +230,8 @@ def main() -> int:
         return sim(run(y[:nt]))
 
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
-                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "full OE", "ridge G", "AICc"]
-    lines = [f"full-OE Jacobian against central differences (random 3-state system): largest "
-             f"difference {_check_oe_jacobian():.1e}",
-             f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
+                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G", "AICc"]
+    lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
         " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))
     print("\n".join(lines), flush=True)

@@ -536,8 +536,9 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
     (:func:`~._output_error.holdout_cost`, weighted as the fit).  The re-estimate is kept
     unless CVA's ``G`` scores lower: the least-squares ``G`` fits the identification data's
     simulation error by construction, and can fit its noise (on CD_player_arm and
-    powerplant CVA's ``G`` simulates fresh data better).  A held-out part shorter than
-    ``10 (n + 1)`` samples keeps the re-estimate without the test.  ``regressors`` are the
+    powerplant CVA's ``G`` simulates fresh data better).  A held-out part of fewer than
+    ``10 (n + 1)`` values (``p`` outputs times its samples: the score fits the ``n`` values of
+    its initial state to them) keeps the re-estimate without the test.  ``regressors`` are the
     whole record's :func:`~._output_error.simulation_regressors` (their first rows serve
     the shorter fit).
 
@@ -549,7 +550,7 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
     """
     n_t = y.shape[0]
     cut = n_t - int(HOLDOUT_FRACTION * n_t)
-    if n_t - cut < 10 * (est.order + 1):
+    if y.shape[1] * (n_t - cut) < 10 * (est.order + 1):
         return {"kept": "output_error", "holdout_samples": 0}
     w = selection.w
     early = fit_output_error(est.Phi, est.H, y[:cut], w[:cut], feedthrough=selection.feedthrough,

@@ -204,10 +204,21 @@ def test_gain_holdout_keeps_the_g_that_simulates_the_last_quarter_better():
         assert check["holdout_cost"] == pytest.approx(by_hand, rel=1e-9)
         assert check["kept"] == min(by_hand, key=by_hand.get)
     assert check["kept"] == "output_error"
-    # 100 samples: a quarter of 25 is under 10 (n + 1) = 40, so no test and the re-estimate
+    # 100 samples of one output: a quarter of 25 values is under 10 (n + 1) = 40, so no test
+    # and the re-estimate
     short = _gain_holdout(est, weights, y[:100], SimpleNamespace(w=w[:100], feedthrough=fa),
                           simulation_regressors(truth.Phi, truth.H, w[:100], feedthrough=fa))
     assert short == {"kept": "output_error", "holdout_samples": 0}
+    # the same samples seen by two outputs (H and A stacked): 50 values, so the test runs
+    # (the count is of values, as the initial-state fit sees them)
+    est2 = StateSpaceEstimate(Phi=truth.Phi, G=g, H=np.vstack([truth.H, truth.H]),
+                              A=np.vstack([truth.A, truth.A]), K=np.hstack([truth.K, truth.K]) / 2,
+                              R=np.eye(2), riccati=True)
+    y2 = np.column_stack([y[:100], y[:100]])
+    two = _gain_holdout(est2, np.concatenate([weights, weights]), y2,
+                        SimpleNamespace(w=w[:100], feedthrough=fa),
+                        simulation_regressors(est2.Phi, est2.H, w[:100], feedthrough=fa))
+    assert two["holdout_samples"] == 25 and set(two["holdout_cost"]) == {"output_error", "cva"}
 
 
 def test_a_mode_the_outputs_do_not_see_gets_no_gain():

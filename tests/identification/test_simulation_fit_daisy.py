@@ -57,8 +57,7 @@ PEERS = {
 #: (name, output index) -> enginebench's measured figure where it falls short
 SHORT = {
     ("steamgen", 0): 80.1,
-    ("powerplant", 1): -188.9,
-    ("powerplant", 2): 30.2,
+    ("powerplant", 2): -2.6,
 }
 
 _cache: dict[str, tuple[np.ndarray, float]] = {}

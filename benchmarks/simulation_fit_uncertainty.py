@@ -15,8 +15,8 @@ errors (the comparison is paired), both fits recomputed on each resample (the me
 too).  Printed per set: how far the validation inputs' means lie from the identification
 means, in identification standard deviations (an extrapolation a linear model may not
 carry).  Printed per output: the two figures, their difference, its 90 % percentile interval
-for ``L = ceil(N^(1/3))`` and ``L = ceil(N^(1/2))``, and the share of resamples in which
-enginebench is at or above the peer, and for each of the two the share of the squared error
+for ``L = ceil(N^(1/3))`` and ``L = ceil(N^(1/2))``, the share of the first's resamples in
+which enginebench is at or above the peer, and for each of the two the share of the squared error
 that is its mean (the level it misses).  A shortfall whose interval holds 0 is one the
 validation record does not resolve; the same is printed for passes, and for n4sid against
 SIPPY, so the reader sees how often the peers' own per-output ordering is resolved.
@@ -128,16 +128,26 @@ def level_share(err: np.ndarray) -> float:
 
 
 def _describe(y, err_a, err_b, n_boot, rng) -> tuple[float, list[tuple[int, float, float]], float]:
-    """Point difference, the interval per block length, the share of resamples with a >= b."""
+    """Point difference, ``(L, lo, hi)`` per block length, the share of resamples with a >= b.
+
+    The share is of the first block length's resamples, ``L = ceil(N^(1/3))``.
+    """
     point = float(fit_percent_columns(y, err_a) - fit_percent_columns(y, err_b))
     n = y.size
-    rows, share = [], math.nan
-    for block in (math.ceil(n ** (1 / 3)), math.ceil(n ** 0.5)):
-        d = fit_difference(y, err_a, err_b, block, n_boot, rng)
-        lo, hi = np.quantile(d, [ALPHA / 2, 1 - ALPHA / 2])
-        rows.append((block, float(lo), float(hi)))
-        share = float(np.mean(d >= 0)) if math.isnan(share) else share
-    return point, rows, share
+    blocks = (math.ceil(n ** (1 / 3)), math.ceil(n ** 0.5))
+    draws = [fit_difference(y, err_a, err_b, block, n_boot, rng) for block in blocks]
+    rows = [(block, *map(float, np.quantile(d, [ALPHA / 2, 1 - ALPHA / 2])))
+            for block, d in zip(blocks, draws)]
+    return point, rows, float(np.mean(draws[0] >= 0))
+
+
+def _resolved(rows: list[tuple[int, float, float]]) -> bool:
+    """Every interval excludes 0."""
+    return all(lo > 0 or hi < 0 for _, lo, hi in rows)
+
+
+def _intervals(rows: list[tuple[int, float, float]]) -> str:
+    return "  ".join(f"[{lo:7.1f}, {hi:7.1f}] ({b})" for b, lo, hi in rows)
 
 
 def main() -> int:
@@ -186,20 +196,18 @@ def main() -> int:
             point, rows, share = _describe(yv[:, j], err_ours[:, j], errs[best][:, j],
                                            args.boot, rng)
             kind = "pass" if round(f_ours, 1) >= round(f_peer, 1) else "short"
-            resolved = all(lo > 0 or hi < 0 for _, lo, hi in rows)
-            tally[kind][0 if resolved else 1] += 1
-            ints = "  ".join(f"[{lo:7.1f}, {hi:7.1f}] ({b})" for b, lo, hi in rows)
+            tally[kind][0 if _resolved(rows) else 1] += 1
             level = (level_share(err_ours[:, j]), level_share(errs[best][:, j]))
             lines.append(f"{name:<14} y{j + 1:<5} {f_ours:10.1f}  {f_peer:7.1f} {best:<12} "
-                         f"{point:+9.1f}   {ints}   {share:.2f}  {kind:<5}  "
+                         f"{point:+9.1f}   {_intervals(rows)}   {share:.2f}  {kind:<5}  "
                          f"{level[0]:.2f} / {level[1]:.2f}")
             print(lines[-1], flush=True)
             if "n4sid" in errs:
                 pt, prow, _ = _describe(yv[:, j], errs["n4sid"][:, j], errs["SIPPY"][:, j],
                                         args.boot, rng)
-                peer_tally[0 if all(lo > 0 or hi < 0 for _, lo, hi in prow) else 1] += 1
+                peer_tally[0 if _resolved(prow) else 1] += 1
                 lines.append(f"{'':<14} {'':<6} n4sid - SIPPY (default threads) {pt:+9.1f}   "
-                             + "  ".join(f"[{lo:7.1f}, {hi:7.1f}] ({b})" for b, lo, hi in prow))
+                             + _intervals(prow))
                 print(lines[-1], flush=True)
     for kind in ("short", "pass"):
         res, unres = tally[kind]

@@ -87,6 +87,21 @@ def alternate_h_g(model, y: np.ndarray, u: np.ndarray, rounds: int = 30):
     return dataclasses.replace(model, G=fit.G, H=h, A=fit.A)
 
 
+def after_refit(ident, change):
+    """``ident.refit_for_simulation`` followed by ``change(out, advanced, selection, cva_est)``.
+
+    ``cva_est`` is CVA's own estimate at the order the refit kept.
+    """
+    refit = ident.refit_for_simulation
+
+    def wrapped(chosen, advanced, selection, res, orders=None):
+        out = refit(chosen, advanced, selection, res, orders)
+        cva_est = next(e for e in orders.estimates if e.order == out.order)
+        return change(out, advanced, selection, cva_est)
+
+    return wrapped
+
+
 def ridge_gain(chosen, advanced, selection, cva_estimate):
     """G shrunk toward CVA's by the lam whose hold-out cost is lowest (``ridge G``)."""
     import scipy.linalg
@@ -173,34 +188,21 @@ def main() -> int:
 
             with replaced(ident, "canonical_variates", with_horizon):
                 return sim(run(y[:nt]))
-        if variant == "CVA's G":
-            refit = ident.refit_for_simulation
-
-            def cva_g(chosen, advanced, selection, res, orders=None):
-                out = refit(chosen, advanced, selection, res, orders)
-                cva_est = next(e for e in orders.estimates if e.order == out.order)
+        if variant in ("CVA's G", "ridge G"):
+            def cva_g(out, advanced, selection, cva_est):
                 est = dataclasses.replace(out.estimate, G=cva_est.G, A=cva_est.A)
                 return dataclasses.replace(out, estimate=est)
 
-            with replaced(ident, "refit_for_simulation", cva_g):
-                return sim(run(y[:nt]))
-        if variant == "ridge G":
-            refit = ident.refit_for_simulation
-
-            def ridged(chosen, advanced, selection, res, orders=None):
-                out = refit(chosen, advanced, selection, res, orders)
-                cva_est = next(e for e in orders.estimates if e.order == out.order)
-                return ridge_gain(out, advanced, selection, cva_est)
-
-            with replaced(ident, "refit_for_simulation", ridged):
+            change = cva_g if variant == "CVA's G" else ridge_gain
+            with replaced(ident, "refit_for_simulation", after_refit(ident, change)):
                 return sim(run(y[:nt]))
         if variant == "AICc":
             def aicc(err, n_par):
-                n_e = err.size / pipeline.autocorrelation_time(err)
+                tau = pipeline.autocorrelation_time(err)
+                n_e = err.size / tau
                 if n_e <= n_par + 1:
                     return math.inf
                 sign, ld = np.linalg.slogdet(err.T @ err / err.shape[0])
-                tau = pipeline.autocorrelation_time(err)
                 return (err.shape[0] * ld + 2.0 * tau * n_par * n_e / (n_e - n_par - 1)
                         if sign > 0 else math.inf)
 

@@ -479,6 +479,9 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     better (``_gain_holdout``; ``simulation_gain`` records which and why).
     An unstable ``Phi`` has no simulation error to minimise: then an
     :class:`IdentificationWarning` and ``chosen`` unchanged (``focus`` stays "prediction").
+    So does a refit whose one-step innovations have no positive definite covariance (``G``
+    blown up): then CVA's estimate at the order chosen, ``focus`` "prediction" and
+    ``simulation_aic`` inf (the other delay structure, if any, wins).
     """
     est = _simulation_order(orders, advanced, selection) if orders is not None else None
     if est is not None and est.order != chosen.order:
@@ -508,7 +511,7 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
         warnings.warn(
             f"focus='simulation': the order-{est.order} refit's one-step innovations have no "
             "positive definite covariance, so G was not re-estimated on the simulation "
-            "error; the model keeps the prediction-focus estimate", IdentificationWarning,
+            f"error; the model keeps CVA's order-{est.order} estimate", IdentificationWarning,
             stacklevel=3)
         return chosen
     new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K,

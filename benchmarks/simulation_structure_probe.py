@@ -25,6 +25,8 @@ better peer, and the last column counts them (of 18).
   ridge G      today's order and structure, G = argmin |W e|^2 + lam |G - G_CVA|^2 with lam
                on a grid (0 ... 1e6, in units of the Gram's mean diagonal) chosen by the same
                hold-out as today's choice (which is lam = 0 against lam = inf)
+  hold-out 0   the G test scoring the held-out quarter from a zero state (today:
+               from the initial state that fits it best)
   AICc         the simulation AIC with the small-sample factor ``N_e / (N_e - M - 1)`` on
                its penalty, ``N_e = N p / tau``
 
@@ -32,7 +34,8 @@ The criterion variants replace ``identification._pipeline.autocorrelation_time``
 future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 ``identification._identify.refit_for_simulation``, "always OE G"
 ``identification._pipeline._gain_holdout`` and "x0 = 0"
-``identification._pipeline.fit_output_error``, "AICc" ``identification._pipeline.simulation_aic``
+``identification._pipeline.fit_output_error``, "hold-out 0"
+``identification._pipeline.holdout_cost``, "AICc" ``identification._pipeline.simulation_aic``
 (identify has no option for them): a probe, not an API.
 (The full output-error refinement of every parameter is ``benchmarks/simulation_oe_probe.py``.)
 
@@ -196,6 +199,15 @@ def main() -> int:
             change = cva_g if variant == "CVA's G" else ridge_gain
             with replaced(ident, "refit_for_simulation", after_refit(ident, change)):
                 return sim(run(y[:nt]))
+        if variant == "hold-out 0":
+            from identification._filter import lti_states
+
+            def zero_state_cost(phi, h, g, a, y_h, w_h, weights):
+                resid = y_h - lti_states(phi, w_h @ g.T) @ h.T - w_h @ a.T
+                return float(np.sum((resid * weights) ** 2))
+
+            with replaced(pipeline, "holdout_cost", zero_state_cost):
+                return sim(run(y[:nt]))
         if variant == "AICc":
             def aicc(err, n_par):
                 tau = pipeline.autocorrelation_time(err)
@@ -232,7 +244,7 @@ def main() -> int:
         return sim(run(y[:nt]))
 
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
-                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G", "AICc"]
+                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G", "hold-out 0", "AICc"]
     lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
         " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))

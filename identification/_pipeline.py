@@ -149,7 +149,7 @@ def schedule_delays(data: ChannelData, terms: Terms, spec: ScheduleSpec,
     trim = sch.reach
     if data.y.shape[0] - trim < _MIN_SAMPLES:
         raise DataError(f"delay schedule: too few samples: {data.y.shape[0] - trim} after its "
-                        f"start-up of {trim}")
+                        f"start-up of {trim}; identification needs at least {_MIN_SAMPLES}")
     u = data.u.copy()
     for c in sch.inputs:
         j = data.input_names.index(c)
@@ -269,7 +269,7 @@ def advance_terms(terms: Terms, delays: ChannelDelays, data: ChannelData) -> Del
     adv = remove_delays(terms.z, terms.y, terms.basis, delays.delays, data.input_names)
     if adv.n_samples < _MIN_SAMPLES:
         raise DataError(f"too few samples: {adv.n_samples} after removing delays of up to "
-                        f"{adv.trim}")
+                        f"{adv.trim}; identification needs at least {_MIN_SAMPLES}")
     return adv
 
 

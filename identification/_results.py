@@ -215,5 +215,6 @@ def _simulation_focus_line(info: Mapping[str, Any]) -> str:
                  f"squared error: CVA's {cost.get('cva', float('nan')):.4g}, re-estimate "
                  f"{cost.get('output_error', float('nan')):.4g})")
     else:
-        line += "; G re-estimated on the simulation error (too few samples for the hold-out test)"
+        line += ("; G re-estimated on the simulation error (the held-out quarter too short for "
+                 "the hold-out test)")
     return line

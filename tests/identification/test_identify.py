@@ -190,6 +190,10 @@ def test_bad_data():
         identify(y[:400], u, output_names=["y"], input_names=["a", "b"], delays="none")
     with pytest.raises(DataError, match=r"channel\(s\) \['c'\] not in the data"):
         identify({"y": y[:, 0], "a": u[:, 0]}, output_names=["y"], input_names=["a", "c"])
+    # a record too short names what it has and what identification needs
+    with pytest.raises(DataError, match=r"too few samples: 60 after removing delays of up to 0; "
+                                        r"identification needs at least 100"):
+        identify(y[:60], u[:60], output_names=["y"], input_names=["a", "b"], delays="none")
 
 
 def test_saved_identified_model_round_trips(open_loop, tmp_path):

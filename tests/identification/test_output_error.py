@@ -267,3 +267,15 @@ def test_a_refit_without_a_positive_definite_innovation_covariance_keeps_the_est
                        delays=[1] * len(names), focus="simulation")
     assert res.model.info["focus"] == "prediction"
     assert np.all(np.isfinite(res.model.G))
+
+
+def test_summary_line_of_a_quarter_too_short_for_the_hold_out_test():
+    from identification._results import _simulation_focus_line
+
+    line = _simulation_focus_line({"simulation_gain": {"kept": "output_error",
+                                                       "holdout_samples": 0}})
+    assert line.endswith("G re-estimated on the simulation error (the held-out quarter too "
+                         "short for the hold-out test)")
+    tested = _simulation_focus_line({"simulation_gain": {
+        "kept": "cva", "holdout_samples": 32, "holdout_cost": {"cva": 8.9, "output_error": 18.0}}})
+    assert "G CVA's (held-out last 32 samples" in tested and "CVA's 8.9, re-estimate 18" in tested

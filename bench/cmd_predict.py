@@ -115,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
     Dataset(channels=tuple(names), data=np.column_stack([t, y, y_hat]), metadata=meta).write(out_path)
     if args.json:
         print(json.dumps({"outputs": list(model.output_names), "horizon": horizon,
-                          "initial_state": args.initial_state, "fit_percent": fits, "variance_ratio": ratios,
+                          "initial_state": args.initial_state, "fit_percent": fits,
+                          "variance_ratio": ratios,
                           "n_samples": int(ds.n_samples), "notes": notes,
                           "output_file": str(out_path)}, indent=1, allow_nan=False))
         return 0

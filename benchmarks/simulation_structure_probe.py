@@ -200,10 +200,10 @@ def main() -> int:
             with replaced(ident, "refit_for_simulation", after_refit(ident, change)):
                 return sim(run(y[:nt]))
         if variant == "hold-out 0":
-            from identification._filter import lti_states
+            from identification._output_error import zero_state_simulation
 
             def zero_state_cost(phi, h, g, a, y_h, w_h, weights):
-                resid = y_h - lti_states(phi, w_h @ g.T) @ h.T - w_h @ a.T
+                resid = y_h - zero_state_simulation(phi, g, h, a, w_h)
                 return float(np.sum((resid * weights) ** 2))
 
             with replaced(pipeline, "holdout_cost", zero_state_cost):
@@ -243,8 +243,9 @@ def main() -> int:
                 return sim(run(y[:nt]))
         return sim(run(y[:nt]))
 
-    variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.", "f = 10", "f = 20",
-                "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G", "hold-out 0", "AICc"]
+    variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.",
+                "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
+                "hold-out 0", "AICc"]
     lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
         " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))

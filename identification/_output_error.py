@@ -29,7 +29,7 @@ from ._errors import IdentificationError
 from ._filter import lti_states
 
 __all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error", "holdout_cost",
-           "output_weights", "initial_state_fit", "HOLDOUT_FRACTION"]
+           "output_weights", "initial_state_fit", "zero_state_simulation", "HOLDOUT_FRACTION"]
 
 #: The share of the identification data that :func:`holdout_cost` holds out (the last part).
 HOLDOUT_FRACTION = 0.25
@@ -235,9 +235,30 @@ def holdout_cost(phi: np.ndarray, h: np.ndarray, g: np.ndarray, a: np.ndarray, y
     weights : (p,) ndarray
         ``W = diag(weights)``: the fit's ``1 / std(y_i)``.
     """
-    resid = y - (lti_states(phi, w @ g.T) @ h.T if phi.shape[0] else 0.0) - w @ a.T
-    _, resid = initial_state_fit(phi, h, resid, weights)
+    _, resid = initial_state_fit(phi, h, y - zero_state_simulation(phi, g, h, a, w), weights)
     return float(np.sum((resid * weights) ** 2))
+
+
+def zero_state_simulation(phi: np.ndarray, g: np.ndarray, h: np.ndarray, a: np.ndarray,
+                          w: np.ndarray) -> np.ndarray:
+    """``y_s(t) = H x(t) + A w(t)``, ``x(t+1) = Phi x(t) + G w(t)``, ``x(0) = 0``.
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+    g : (n, m) ndarray
+    h : (p, n) ndarray
+    a : (p, m) ndarray
+    w : (N, m) ndarray
+        Model inputs.
+
+    Returns
+    -------
+    (N, p) ndarray
+        The noise-free simulation (``A w`` alone for ``n = 0``).
+    """
+    direct = w @ a.T
+    return direct + lti_states(phi, w @ g.T) @ h.T if phi.shape[0] else direct
 
 
 def output_weights(y: np.ndarray) -> np.ndarray:

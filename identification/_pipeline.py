@@ -36,14 +36,13 @@ from ._data import ChannelData
 from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays, remove_delays,
                       term_delays)
 from ._errors import DataError, IdentifiabilityWarning, IdentificationError, IdentificationWarning
-from ._filter import lti_states
 from ._feedback import FeedbackCheck, detect_feedback, warn_fed_back
 from ._linalg import dependent_terms
 from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
 from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
 from ._output_error import (HOLDOUT_FRACTION, fit_output_error, holdout_cost,
-                            simulation_regressors)
+                            simulation_regressors, zero_state_simulation)
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._schedule import fractional_delay, scheduled_terms
@@ -457,7 +456,7 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
     for est in orders.estimates:
         if np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
             continue
-        ys = lti_states(est.Phi, w @ est.G.T) @ est.H.T + w @ est.A.T
+        ys = zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
         val = simulation_aic(y - ys, est.order * (p + m))
         if val < best_val:
             best, best_val = est, val
@@ -520,8 +519,7 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     # the error's effective samples (as _simulation_order)
     p = advanced.y.shape[1]
     n, m = est.order, selection.w.shape[1]
-    w = selection.w
-    err = advanced.y - (lti_states(est.Phi, w @ g.T) @ est.H.T + w @ a.T)
+    err = advanced.y - zero_state_simulation(est.Phi, g, est.H, a, selection.w)
     aic = simulation_aic(err, n * (p + m) + p * int(np.sum(selection.feedthrough)))
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,

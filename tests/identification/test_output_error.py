@@ -279,3 +279,16 @@ def test_summary_line_of_a_quarter_too_short_for_the_hold_out_test():
     tested = _simulation_focus_line({"simulation_gain": {
         "kept": "cva", "holdout_samples": 32, "holdout_cost": {"cva": 8.9, "output_error": 18.0}}})
     assert "G CVA's (held-out last 32 samples" in tested and "CVA's 8.9, re-estimate 18" in tested
+
+
+def test_zero_state_simulation_is_the_state_recursion():
+    from identification._output_error import zero_state_simulation
+
+    x0 = np.zeros(3)
+    truth, w, y = _noise_free_record(200, np.random.default_rng(4), x0)
+    np.testing.assert_allclose(zero_state_simulation(truth.Phi, truth.G, truth.H, truth.A, w),
+                               y, atol=1e-12)
+    # no states: the direct term alone
+    a = np.ones((1, w.shape[1]))
+    np.testing.assert_allclose(zero_state_simulation(np.zeros((0, 0)), np.zeros((0, w.shape[1])),
+                                                     np.zeros((1, 0)), a, w), w @ a.T)

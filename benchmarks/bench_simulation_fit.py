@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import io
 import math
 import os
@@ -61,16 +62,35 @@ SETS = {
 }
 
 
-def load(name: str) -> tuple[np.ndarray, np.ndarray, int]:
-    """``(u, y, n_train)`` of a shared set; the first two thirds identify."""
+@functools.lru_cache(maxsize=None)
+def _recorded(name: str) -> np.ndarray:
     data = np.loadtxt(DAISY / f"{name}.dat")
+    data.setflags(write=False)  # shared between calls: slices of it are only read
+    return data
+
+
+def load(name: str, y_train: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(u, y, n_train)`` of a shared set; the first two thirds identify.
+
+    ``y_train``, ``(n_train, p)``: identification outputs to use instead of the recorded ones
+    (a replicate record, ``benchmarks/simulation_fit_reidentification.py``); the validation
+    third is always the recorded one.
+    """
+    data = _recorded(name)
     uc, yc = SETS[name]
-    return data[:, uc], data[:, yc], 2 * data.shape[0] // 3
+    u, y, nt = data[:, uc], data[:, yc], 2 * data.shape[0] // 3
+    if y_train is not None:
+        y_train = np.asarray(y_train, dtype=float)
+        if y_train.shape != (nt, len(yc)):
+            raise ValueError(f"y_train must have shape {(nt, len(yc))} for {name}; got "
+                             f"{y_train.shape}")
+        y = np.concatenate([y_train, y[nt:]])
+    return u, y, nt
 
 
-def enginebench_fit(name: str, focus: str) -> dict:
+def enginebench_fit(name: str, focus: str, y_train: np.ndarray | None = None) -> dict:
     """Simulation and one-step fit of ``identify(..., focus=focus)`` on the validation third."""
-    u, y, nt = load(name)
+    u, y, nt = load(name, y_train)
     ins = [f"u{i + 1}" for i in range(u.shape[1])]
     outs = [f"y{i + 1}" for i in range(y.shape[1])]
     t0 = time.perf_counter()
@@ -95,13 +115,13 @@ def _simulate(a, b, c, d, u):
     return out
 
 
-def _centred(name: str):
-    u, y, nt = load(name)
+def _centred(name: str, y_train: np.ndarray | None = None):
+    u, y, nt = load(name, y_train)
     um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
     return u[:nt] - um, y[:nt] - ym, u[nt:] - um, y[nt:] - ym
 
 
-def sippy_fit(name: str, threads: int | None = None) -> dict:
+def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None = None) -> dict:
     """SIPPY's CVA; ``threads`` limits the BLAS threads (None: the default pool).
 
     Its AIC order is not stable in the BLAS thread count on every set (powerplant: n = 9 with
@@ -110,7 +130,7 @@ def sippy_fit(name: str, threads: int | None = None) -> dict:
     from sippy_unipi.OLSims_methods import select_order_SIM
     from threadpoolctl import threadpool_limits
 
-    ui, yi, uv, yv = _centred(name)
+    ui, yi, uv, yv = _centred(name, y_train)
     t0 = time.perf_counter()
     limit = threadpool_limits(limits=threads) if threads else contextlib.nullcontext()
     with limit, contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
@@ -123,8 +143,9 @@ def sippy_fit(name: str, threads: int | None = None) -> dict:
             "seconds": seconds}
 
 
-def n4sid_fit(name: str) -> dict:
-    ui, yi, uv, yv = _centred(name)
+def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
+    """SLICOT n4sid through Octave (see the module docstring); ``y_train`` as in :func:`load`."""
+    ui, yi, uv, yv = _centred(name, y_train)
     p, m = yi.shape[1], ui.shape[1]
     # 20 block rows (SIPPY's f), fewer where the record is too short for them (n4sid's own
     # default, (N + 1) / (2 (m + p + 1)), is the most it allows)

@@ -1,0 +1,363 @@
+"""How much the DaISy simulation fits move with the identification record's noise (#13).
+
+Run:  python benchmarks/simulation_fit_reidentification.py [--sets powerplant] [--reps 100]
+
+``benchmarks/simulation_fit_uncertainty.py`` asks what the *validation* third resolves, the
+models held fixed.  This asks the other half: each method's model is itself a statistic of
+one identification record, so its validation fit would differ on another record of the same
+plant.  Replicate identification records come from the sieve bootstrap (Buehlmann 1997;
+Kreiss 1992): a long ARX fitted by least squares to the identification two thirds,
+
+    y(t) = c + sum_{j=1..k} A_j y(t - j) + sum_{j=0..k} B_j u(t - j) + e(t),
+
+its lag ``k`` by AIC (``N ln det S + 2 M``) among the lags whose AR part is stable; each
+replicate keeps the recorded inputs and the first ``k`` recorded outputs, and runs the ARX
+on residual rows drawn with replacement (centred; rows, so the outputs' noise correlation is
+kept).  The sieve is neither method's model class (a state-space model of order ``k p``
+with a full noise model), and its lag grows with the record, as the bootstrap's consistency
+needs.
+
+On each replicate the three methods identify as ``benchmarks/bench_simulation_fit.py`` does
+(enginebench ``focus="simulation"``; SIPPY CVA with one BLAS thread, so that its AIC order
+does not depend on the thread pool; SLICOT n4sid through Octave, skipped on steamgen where it
+does not finish in 180 s) and are scored on the *recorded* validation third, zero state, fit %
+as there.  Printed per output: the recorded-record figures, each method's replicate median
+and 10-90 % range, where the recorded figure lies in its own method's replicate distribution
+(its percentile: a recorded figure near 100 is a lucky record for that method), and the share
+of replicates in which enginebench is at or above the better peer of that replicate (to 0.1,
+as the benchmark counts).  Per set: the share in which every output passes.  Over all sets:
+the distribution of the count of outputs at or above the better peer (replicate ``r`` of
+every set together is one draw of the count: the sets are independent).
+
+What the replicates cannot say: the sieve is linear and time-invariant, so each method's
+replicate median measures it on an LTI plant with the ARX's dynamics, which the real plant
+is only approximately (the sieve's own validation fit is printed as that reference).  The
+spread of the figures is the part to read.
+
+Draws from ``numpy.random.default_rng(seed)`` (``--seed``, 2026), one stream per set in the
+order of ``--sets``.  Writes ``benchmarks/simulation_fit_reidentification.out.txt`` on a full run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))
+
+import bench_simulation_fit as bench  # noqa: E402
+
+OUT = Path(__file__).with_suffix(".out.txt")
+#: Largest sieve lag tried (fewer where the record leaves under 3 rows per coefficient).
+MAX_SIEVE_LAG = 30
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class Sieve:
+    """A least-squares ARX of ``y`` on its past and ``u``'s present and past; immutable.
+
+    Attributes
+    ----------
+    lag : int
+        ``k``.
+    ar : (k, p, p) ndarray
+        ``A_1 .. A_k``.
+    exo : (k + 1, p, m) ndarray
+        ``B_0 .. B_k``.
+    constant : (p,) ndarray
+    residuals : (N - k, p) ndarray
+        ``e(t)``, ``t = k .. N - 1``.
+    aic : dict of int to float
+        ``N_e ln det S + 2 M`` per lag tried (``N_e = N - k``); ``inf`` for an unstable AR part.
+    """
+
+    lag: int
+    ar: np.ndarray
+    exo: np.ndarray
+    constant: np.ndarray
+    residuals: np.ndarray
+    aic: dict
+
+
+def lagged_design(y: np.ndarray, u: np.ndarray, lag: int) -> np.ndarray:
+    """Regressors ``[y(t-1) .. y(t-k), u(t) .. u(t-k), 1]`` for ``t = k .. N - 1``.
+
+    Parameters
+    ----------
+    y : (N, p) ndarray
+    u : (N, m) ndarray
+    lag : int
+        ``k >= 1``.
+
+    Returns
+    -------
+    (N - k, k p + (k + 1) m + 1) ndarray
+    """
+    n = y.shape[0]
+    cols = [y[lag - j: n - j] for j in range(1, lag + 1)]
+    cols += [u[lag - j: n - j] for j in range(lag + 1)]
+    return np.hstack(cols + [np.ones((n - lag, 1))])
+
+
+def companion_radius(ar: np.ndarray) -> float:
+    """Spectral radius of the AR part ``y(t) = sum_j A_j y(t - j)``.
+
+    Parameters
+    ----------
+    ar : (k, p, p) ndarray
+
+    Returns
+    -------
+    float
+    """
+    k, p, _ = ar.shape
+    comp = np.zeros((k * p, k * p))
+    comp[:p] = np.hstack(list(ar))
+    comp[p:, :-p] = np.eye((k - 1) * p)
+    return float(np.max(np.abs(np.linalg.eigvals(comp))))
+
+
+def fit_sieve(y: np.ndarray, u: np.ndarray, max_lag: int = MAX_SIEVE_LAG) -> Sieve:
+    """The ARX of least AIC among lags ``1 .. max_lag`` with a stable AR part.
+
+    Parameters
+    ----------
+    y : (N, p) ndarray
+    u : (N, m) ndarray
+    max_lag : int
+        Lowered until every lag leaves at least 3 rows per coefficient of one output's
+        regression.
+
+    Returns
+    -------
+    Sieve
+
+    Raises
+    ------
+    ValueError
+        No lag has a stable AR part, or the record is too short for lag 1.
+    """
+    y = np.asarray(y, dtype=float)
+    u = np.asarray(u, dtype=float)
+    n, p = y.shape
+    m = u.shape[1]
+    aic: dict[int, float] = {}
+    best = None
+    for k in range(1, max_lag + 1):
+        width = k * p + (k + 1) * m + 1
+        if n - k < 3 * width:
+            break
+        x = lagged_design(y, u, k)
+        theta, *_ = np.linalg.lstsq(x, y[k:], rcond=None)
+        resid = y[k:] - x @ theta
+        ar = theta[: k * p].T.reshape(p, k, p).transpose(1, 0, 2)
+        if companion_radius(ar) >= 1.0:
+            aic[k] = math.inf
+            continue
+        sign, logdet = np.linalg.slogdet(resid.T @ resid / (n - k))
+        aic[k] = (n - k) * logdet + 2.0 * width * p if sign > 0 else math.inf
+        if math.isfinite(aic[k]) and (best is None or aic[k] < aic[best[0]]):
+            exo = theta[k * p: k * p + (k + 1) * m].T.reshape(p, k + 1, m).transpose(1, 0, 2)
+            best = (k, ar, exo, theta[-1], resid)
+    if best is None:
+        raise ValueError(f"no sieve lag in 1..{max_lag} with a stable AR part fits a record of "
+                         f"{n} samples")
+    k, ar, exo, const, resid = best
+    return Sieve(lag=k, ar=ar, exo=exo, constant=const, residuals=resid, aic=aic)
+
+
+def sieve_outputs(sieve: Sieve, y_start: np.ndarray, u: np.ndarray,
+                  noise: np.ndarray) -> np.ndarray:
+    """Run the sieve ARX on ``u`` and ``noise`` from the first ``k`` outputs ``y_start``.
+
+    Parameters
+    ----------
+    sieve : Sieve
+    y_start : (k, p) ndarray
+    u : (N, m) ndarray
+    noise : (R, N - k, p) ndarray
+        ``e(t)`` for ``t = k .. N - 1`` of ``R`` records.
+
+    Returns
+    -------
+    (R, N, p) ndarray
+        ``R`` output records; the first ``k`` samples are ``y_start``.
+
+    Notes
+    -----
+    The recursion runs over time with the ``R`` records as one matrix (``N`` is at most the
+    identification two thirds of a DaISy set, 6400 samples); the input part, the same in
+    every record, is computed once for all ``t`` (a sum of ``k + 1`` shifted products).
+    """
+    k = sieve.lag
+    n = u.shape[0]
+    r, _, p = noise.shape
+    forced = sieve.constant + sum(u[k - j: n - j] @ sieve.exo[j].T for j in range(k + 1))
+    out = np.empty((r, n, p))
+    out[:, :k] = y_start
+    stacked = np.hstack(list(sieve.ar))          # (p, k p): [A_1 .. A_k]
+    for t in range(k, n):
+        past = out[:, t - 1:: -1][:, :k] if t == k else out[:, t - 1: t - k - 1: -1]
+        out[:, t] = past.reshape(r, k * p) @ stacked.T + forced[t - k] + noise[:, t - k]
+    return out
+
+
+def replicate_records(sieve: Sieve, y: np.ndarray, u: np.ndarray, reps: int,
+                      rng: np.random.Generator) -> np.ndarray:
+    """``reps`` sieve-bootstrap identification records of ``(y, u)``.
+
+    Parameters
+    ----------
+    sieve : Sieve
+        Fitted to ``(y, u)``.
+    y : (N, p) ndarray
+    u : (N, m) ndarray
+    reps : int
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (reps, N, p) ndarray
+        Residual rows drawn with replacement from the centred residuals.
+    """
+    resid = sieve.residuals - sieve.residuals.mean(axis=0)
+    draws = rng.integers(0, resid.shape[0], size=(reps, resid.shape[0]))
+    return sieve_outputs(sieve, y[: sieve.lag], u, resid[draws])
+
+
+def sieve_validation_fit(sieve: Sieve, y: np.ndarray, u: np.ndarray, n_train: int) -> np.ndarray:
+    """Fit % of the sieve's noise-free simulation of the validation part.
+
+    The simulation starts at the first identification sample from the recorded ``y`` there and
+    runs on the whole record's inputs, so the validation part begins in the state the
+    identification inputs left (the peers start there from a zero state instead).
+
+    Returns
+    -------
+    (p,) ndarray
+    """
+    from identification import fit_percent
+
+    zero = np.zeros((1, y.shape[0] - sieve.lag, y.shape[1]))
+    sim = sieve_outputs(sieve, y[: sieve.lag], u, zero)[0]
+    return np.atleast_1d(fit_percent(y[n_train:], sim[n_train:]))
+
+
+def _summary(v: np.ndarray) -> str:
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return f"{'-':>22}"
+    q = np.percentile(v, [10, 50, 90])
+    return f"{_num(q[1]):>7} [{_num(q[0]):>7}, {_num(q[2]):>7}]"
+
+
+def _num(x: float) -> str:
+    return f"{x:.1f}" if abs(x) < 1e4 else f"{x:.0e}"
+
+
+def _percentile_of(value: float, sample: np.ndarray) -> float:
+    sample = sample[np.isfinite(sample)]
+    return 100.0 * float(np.mean(sample <= value)) if sample.size else math.nan
+
+
+def _fits(fn, reps: np.ndarray, p: int) -> tuple[np.ndarray, int]:
+    """``(R, p)`` fits of ``fn(y_train)`` over the replicates (NaN where it raised), failures."""
+    out = np.full((reps.shape[0], p), np.nan)
+    failed = 0
+    for i, rec in enumerate(reps):
+        try:
+            out[i] = np.atleast_1d(fn(rec)["sim"])
+        except Exception:  # a method that fails on a replicate: counted and printed
+            failed += 1
+    return out, failed
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sets", default=",".join(bench.SETS))
+    ap.add_argument("--reps", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=2026)
+    args = ap.parse_args()
+    if not bench.DAISY.is_dir():
+        print("the shared DaISy data (../shared/data/daisy) are not present; nothing to do")
+        return 0
+    try:
+        import sippy_unipi  # noqa: F401  (installed?)
+    except ImportError:
+        print("sippy_unipi is not installed (pip install 'enginebench[compare]'); nothing to do")
+        return 0
+    octave = shutil.which("octave") is not None
+    rng = np.random.default_rng(args.seed)
+    lines = [f"python benchmarks/simulation_fit_reidentification.py   (sieve bootstrap, "
+             f"{args.reps} replicate identification records per set, seed {args.seed})",
+             "fit % on the recorded validation third; replicates: median [10 %, 90 %]; pct: the "
+             "recorded figure's percentile among its own method's replicates",
+             "set            output  method        recorded   replicates                pct"
+             "    P(eb >= better peer)"]
+    print(*lines, sep="\n", flush=True)
+    counts = []
+    t_all = time.perf_counter()
+    for name in args.sets.split(","):
+        u, y, nt = bench.load(name)
+        sieve = fit_sieve(y[:nt], u[:nt])
+        reps = replicate_records(sieve, y[:nt], u[:nt], args.reps, rng)
+        t0 = time.perf_counter()
+        methods = {"enginebench": lambda rec: bench.enginebench_fit(name, "simulation", rec),
+                   "SIPPY 1 thr": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
+        if octave and name != "steamgen":
+            methods["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
+        recorded = {k: np.atleast_1d(fn(None)["sim"]) for k, fn in methods.items()}
+        p = y.shape[1]
+        fits, failed = {}, {}
+        for k, fn in methods.items():
+            fits[k], failed[k] = _fits(fn, reps, p)
+        peers = np.stack([fits[k] for k in methods if k != "enginebench"])
+        better = np.round(np.nanmax(peers, axis=0), 1)        # (R, p); NaN if every peer failed
+        ours = np.round(fits["enginebench"], 1)
+        passed = np.where(np.isnan(better), ~np.isnan(ours), ours >= better)
+        passed &= ~np.isnan(ours)
+        counts.append(passed.sum(axis=1))
+        ref = np.array2string(sieve_validation_fit(sieve, y, u, nt), precision=1,
+                              floatmode="fixed")
+        fails = ", ".join(f"{k} {v}" for k, v in failed.items() if v) or "none"
+        lines.append(f"{name}: sieve lag {sieve.lag}; the sieve's own validation fit {ref}; "
+                     f"failed fits: {fails}; {time.perf_counter() - t0:.0f} s")
+        print(lines[-1], flush=True)
+        for j in range(p):
+            for k in methods:
+                col = fits[k][:, j]
+                tail = (f"   {np.mean(passed[:, j]):.2f}" if k == "enginebench" else "")
+                lines.append(f"{name:<14} y{j + 1:<5} {k:<12} {_num(recorded[k][j]):>8}   "
+                             f"{_summary(col)}   {_percentile_of(recorded[k][j], col):5.0f}"
+                             + tail)
+                print(lines[-1], flush=True)
+        lines.append(f"{name}: every output at or above the better peer in "
+                     f"{np.mean(passed.all(axis=1)):.2f} of the replicates")
+        print(lines[-1], flush=True)
+    total = np.sum(counts, axis=0)
+    n_out = sum(bench.load(name)[1].shape[1] for name in args.sets.split(","))
+    q = np.percentile(total, [10, 50, 90])
+    lines.append(f"outputs at or above the better peer, of {n_out}, over the replicates: median "
+                 f"{q[1]:.0f}, 10-90 % {q[0]:.0f}-{q[2]:.0f}, mean {total.mean():.1f}; all "
+                 f"{n_out} in {np.mean(total == n_out):.2f}, >= {n_out - 2} in "
+                 f"{np.mean(total >= n_out - 2):.2f}")
+    lines.append(f"({time.perf_counter() - t_all:.0f} s)")
+    print(*lines[-2:], sep="\n")
+    if args.sets != ",".join(bench.SETS):
+        print(f"(a partial run: {OUT.name} not rewritten)")
+        return 0
+    OUT.write_text("\n".join(lines) + "\n")
+    print(f"wrote {OUT.relative_to(ROOT.parent)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

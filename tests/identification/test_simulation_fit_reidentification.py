@@ -1,0 +1,139 @@
+"""The sieve bootstrap of ``benchmarks/simulation_fit_reidentification.py`` (#13).
+
+Oracles: the lagged design by construction; the companion radius of ARs with known roots;
+a known ARX recovered by the sieve; the sieve run on its own residuals gives back the record
+exactly; the sieve refitted on a long replicate gives back the sieve (the bootstrap world's
+truth); the bootstrap spread of an estimate matches a Monte Carlo over fresh records of the
+true system.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: A stable 2-output, 1-input ARX(2): y(t) = A1 y(t-1) + A2 y(t-2) + B0 u(t) + B1 u(t-1) + e(t)
+A1 = np.array([[0.6, 0.2], [-0.1, 0.5]])
+A2 = np.array([[-0.2, 0.0], [0.05, -0.1]])
+B0 = np.array([[0.0], [0.4]])
+B1 = np.array([[1.0], [0.3]])
+NOISE_SD = np.array([0.3, 0.2])
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location(
+        "simulation_fit_reidentification",
+        ROOT / "benchmarks" / "simulation_fit_reidentification.py")
+    module = importlib.util.module_from_spec(spec)
+    # a dataclass looks its module up by name while it is built
+    sys.modules[spec.name] = module
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        sys.modules.pop(spec.name, None)
+
+
+def true_record(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    u = rng.standard_normal((n, 1))
+    e = rng.standard_normal((n, 2)) * NOISE_SD
+    y = np.zeros((n, 2))
+    for t in range(2, n):
+        y[t] = A1 @ y[t - 1] + A2 @ y[t - 2] + B0 @ u[t] + B1 @ u[t - 1] + e[t]
+    return y, u
+
+
+def test_lagged_design_rows_by_construction(script):
+    y = np.arange(20.0).reshape(10, 2)
+    u = 100 + np.arange(10.0).reshape(10, 1)
+    x = script.lagged_design(y, u, 2)
+    assert x.shape == (8, 2 * 2 + 3 * 1 + 1)
+    t = 5  # row t - k
+    np.testing.assert_array_equal(x[t - 2], np.r_[y[t - 1], y[t - 2], u[t], u[t - 1], u[t - 2],
+                                                  1.0])
+
+
+def test_companion_radius_of_known_roots(script):
+    assert script.companion_radius(np.array([[[0.5]]])) == pytest.approx(0.5)
+    # y(t) = 1.5 y(t-1) - 0.56 y(t-2): roots 0.8 and 0.7
+    assert script.companion_radius(np.array([[[1.5]], [[-0.56]]])) == pytest.approx(0.8)
+    # two decoupled outputs, roots 0.9 and -0.3
+    ar = np.array([[[0.9, 0.0], [0.0, -0.3]]])
+    assert script.companion_radius(ar) == pytest.approx(0.9)
+
+
+def test_sieve_recovers_a_known_arx(script):
+    y, u = true_record(6000, np.random.default_rng(3))
+    sieve = script.fit_sieve(y, u, max_lag=8)
+    assert sieve.lag >= 2
+    np.testing.assert_allclose(sieve.ar[0], A1, atol=0.03)
+    np.testing.assert_allclose(sieve.ar[1], A2, atol=0.03)
+    np.testing.assert_allclose(sieve.exo[0], B0, atol=0.03)
+    np.testing.assert_allclose(sieve.exo[1], B1, atol=0.03)
+    np.testing.assert_allclose(sieve.residuals.std(axis=0), NOISE_SD, rtol=0.05)
+    # AIC chose among the lags it tried: the chosen one is the least finite value
+    finite = {k: v for k, v in sieve.aic.items() if np.isfinite(v)}
+    assert min(finite, key=finite.get) == sieve.lag
+
+
+def test_sieve_on_its_own_residuals_gives_back_the_record(script):
+    y, u = true_record(500, np.random.default_rng(4))
+    sieve = script.fit_sieve(y, u, max_lag=5)
+    again = script.sieve_outputs(sieve, y[: sieve.lag], u, sieve.residuals[None])
+    np.testing.assert_allclose(again[0], y, atol=1e-9)
+
+
+def test_replicates_are_reproducible_and_refit_to_the_sieve(script):
+    y, u = true_record(3000, np.random.default_rng(5))
+    sieve = script.fit_sieve(y, u, max_lag=4)
+    reps = script.replicate_records(sieve, y, u, 3, np.random.default_rng(11))
+    assert reps.shape == (3, *y.shape)
+    np.testing.assert_array_equal(reps, script.replicate_records(sieve, y, u, 3,
+                                                                 np.random.default_rng(11)))
+    assert not np.allclose(reps[0], reps[1])
+    np.testing.assert_array_equal(reps[:, : sieve.lag], np.broadcast_to(y[: sieve.lag],
+                                                                       (3, sieve.lag, 2)))
+    # in the bootstrap world the sieve is the truth: refitted at its lag, it comes back
+    refit = script.fit_sieve(reps[0], u, max_lag=sieve.lag)
+    k = min(refit.lag, sieve.lag)
+    np.testing.assert_allclose(refit.ar[:k], sieve.ar[:k], atol=0.06)
+    np.testing.assert_allclose(refit.exo[:k + 1], sieve.exo[:k + 1], atol=0.06)
+
+
+def test_bootstrap_spread_matches_fresh_records(script):
+    """The sieve bootstrap's s.d. of an estimate against a Monte Carlo of the true system."""
+    def estimate(y: np.ndarray, u: np.ndarray) -> float:
+        # least-squares B1[0, 0] of the correct ARX(2) (the input's effect at lag 1)
+        x = script.lagged_design(y, u, 2)
+        return float(np.linalg.lstsq(x, y[2:], rcond=None)[0][5, 0])
+
+    rng = np.random.default_rng(6)
+    fresh = [estimate(*true_record(400, rng)) for _ in range(300)]
+    y, u = true_record(400, np.random.default_rng(7))
+    sieve = script.fit_sieve(y, u, max_lag=6)
+    reps = script.replicate_records(sieve, y, u, 300, np.random.default_rng(8))
+    boot = [estimate(r, u) for r in reps]
+    ratio = np.std(boot) / np.std(fresh)
+    assert 0.8 < ratio < 1.25
+
+
+def test_an_unstable_or_short_record_is_refused(script):
+    rng = np.random.default_rng(9)
+    u = rng.standard_normal((8, 1))
+    with pytest.raises(ValueError, match="no sieve lag"):
+        script.fit_sieve(np.cumsum(rng.standard_normal((8, 2)), axis=0), u)
+    # an exploding record: every lag's AR part is unstable
+    n = 400
+    y = np.zeros((n, 1))
+    y[0] = 1.0
+    for t in range(1, n):
+        y[t] = 1.02 * y[t - 1] + 0.01 * rng.standard_normal()
+    with pytest.raises(ValueError, match="stable AR part"):
+        script.fit_sieve(y, rng.standard_normal((n, 1)), max_lag=3)

@@ -25,9 +25,12 @@ as there.  Printed per output: the recorded-record figures, each method's replic
 and 10-90 % range, where the recorded figure lies in its own method's replicate distribution
 (its percentile: a recorded figure near 100 is a lucky record for that method), and the share
 of replicates in which enginebench is at or above the better peer of that replicate (to 0.1,
-as the benchmark counts).  Per set: the share in which every output passes.  Over all sets:
-the distribution of the count of outputs at or above the better peer (replicate ``r`` of
-every set together is one draw of the count: the sets are independent).
+as the benchmark counts).  Per set: the share in which every output passes.  Over all sets,
+for each method in turn (enginebench first: #13's count), the distribution of the count of
+outputs where it is at or above the better of the other two (replicate ``r`` of every set
+together is one draw of the count: the sets are independent), with its count on the recorded
+record -- so the reader sees how often "every output at or above the better of two others"
+holds for any of the three.
 
 What the replicates cannot say: the sieve is linear and time-invariant, so each method's
 replicate median measures it on an LTI plant with the ARX's dynamics, which the real plant
@@ -46,6 +49,7 @@ import math
 import shutil
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -251,6 +255,30 @@ def sieve_validation_fit(sieve: Sieve, y: np.ndarray, u: np.ndarray, n_train: in
     return np.atleast_1d(fit_percent(y[n_train:], sim[n_train:]))
 
 
+def at_or_above_the_others(fits: dict, candidate: str) -> np.ndarray:
+    """Where ``candidate``'s fit is at or above the best of the other methods', to 0.1.
+
+    Parameters
+    ----------
+    fits : dict of str to (R, p) ndarray
+        Fit % per method, NaN where a method failed.
+    candidate : str
+
+    Returns
+    -------
+    (R, p) bool ndarray
+        False where the candidate failed; True where it did not and every other method did.
+    """
+    mine = np.round(fits[candidate], 1)
+    others = [np.round(v, 1) for k, v in fits.items() if k != candidate]
+    if not others:
+        return ~np.isnan(mine)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # all-NaN columns: every other failed
+        best = np.nanmax(np.stack(others), axis=0)
+    return ~np.isnan(mine) & (np.isnan(best) | (mine >= best))
+
+
 def _summary(v: np.ndarray) -> str:
     v = v[np.isfinite(v)]
     if not v.size:
@@ -303,7 +331,7 @@ def main() -> int:
              "set            output  method        recorded   replicates                pct"
              "    P(eb >= better peer)"]
     print(*lines, sep="\n", flush=True)
-    counts = []
+    tallies: dict[str, dict] = {}
     t_all = time.perf_counter()
     for name in args.sets.split(","):
         u, y, nt = bench.load(name)
@@ -319,12 +347,13 @@ def main() -> int:
         fits, failed = {}, {}
         for k, fn in methods.items():
             fits[k], failed[k] = _fits(fn, reps, p)
-        peers = np.stack([fits[k] for k in methods if k != "enginebench"])
-        better = np.round(np.nanmax(peers, axis=0), 1)        # (R, p); NaN if every peer failed
-        ours = np.round(fits["enginebench"], 1)
-        passed = np.where(np.isnan(better), ~np.isnan(ours), ours >= better)
-        passed &= ~np.isnan(ours)
-        counts.append(passed.sum(axis=1))
+        passed = at_or_above_the_others(fits, "enginebench")
+        for k in methods:
+            tally = tallies.setdefault(k, {"outputs": 0, "replicates": 0, "recorded": 0})
+            tally["outputs"] += p
+            tally["replicates"] = tally["replicates"] + at_or_above_the_others(fits, k).sum(1)
+            rec = {kk: v[None] for kk, v in recorded.items()}
+            tally["recorded"] += int(at_or_above_the_others(rec, k).sum())
         ref = np.array2string(sieve_validation_fit(sieve, y, u, nt), precision=1,
                               floatmode="fixed")
         fails = ", ".join(f"{k} {v}" for k, v in failed.items() if v) or "none"
@@ -342,15 +371,17 @@ def main() -> int:
         lines.append(f"{name}: every output at or above the better peer in "
                      f"{np.mean(passed.all(axis=1)):.2f} of the replicates")
         print(lines[-1], flush=True)
-    total = np.sum(counts, axis=0)
-    n_out = sum(bench.load(name)[1].shape[1] for name in args.sets.split(","))
-    q = np.percentile(total, [10, 50, 90])
-    lines.append(f"outputs at or above the better peer, of {n_out}, over the replicates: median "
-                 f"{q[1]:.0f}, 10-90 % {q[0]:.0f}-{q[2]:.0f}, mean {total.mean():.1f}; all "
-                 f"{n_out} in {np.mean(total == n_out):.2f}, >= {n_out - 2} in "
-                 f"{np.mean(total >= n_out - 2):.2f}")
+    lines.append("each method at or above the better of the other two (one, on steamgen), "
+                 "counted over its outputs; recorded record | replicates:")
+    for k, tally in tallies.items():
+        total, n_out = tally["replicates"], tally["outputs"]
+        q = np.percentile(total, [10, 50, 90])
+        lines.append(f"  {k:<12} of {n_out}: recorded {tally['recorded']:2d} | median {q[1]:.0f}, "
+                     f"10-90 % {q[0]:.0f}-{q[2]:.0f}, mean {total.mean():.1f}; all {n_out} in "
+                     f"{np.mean(total == n_out):.2f}, >= {n_out - 2} in "
+                     f"{np.mean(total >= n_out - 2):.2f}")
     lines.append(f"({time.perf_counter() - t_all:.0f} s)")
-    print(*lines[-2:], sep="\n")
+    print(*lines[-len(tallies) - 2:], sep="\n")
     if args.sets != ",".join(bench.SETS):
         print(f"(a partial run: {OUT.name} not rewritten)")
         return 0

@@ -137,3 +137,17 @@ def test_an_unstable_or_short_record_is_refused(script):
         y[t] = 1.02 * y[t - 1] + 0.01 * rng.standard_normal()
     with pytest.raises(ValueError, match="stable AR part"):
         script.fit_sieve(y, rng.standard_normal((n, 1)), max_lag=3)
+
+
+def test_at_or_above_the_others_to_a_tenth(script):
+    nan = np.nan
+    fits = {"a": np.array([[50.04, 10.0, nan, 5.0]]),
+            "b": np.array([[50.0, 20.0, 1.0, nan]]),
+            "c": np.array([[49.0, 30.0, 2.0, nan]])}
+    # 50.04 rounds to 50.0 (a tie passes); a failed candidate never passes; others all failed
+    np.testing.assert_array_equal(script.at_or_above_the_others(fits, "a"),
+                                  [[True, False, False, True]])
+    np.testing.assert_array_equal(script.at_or_above_the_others(fits, "c"),
+                                  [[False, True, True, False]])
+    np.testing.assert_array_equal(script.at_or_above_the_others({"a": fits["a"]}, "a"),
+                                  [[True, True, False, True]])

@@ -18,7 +18,12 @@ validation third (:func:`identification.fit_percent`), the simulation from a zer
   the default BLAS threads and with one (its AIC order moves with them on powerplant).
 
 The peers get the identification data less its means and are simulated from a zero state on
-the validation data less the same means (the centring enginebench does itself).  A peer that
+the validation data less the same means (the centring enginebench does itself).  Each model is
+also scored from the initial state that fits the validation outputs best ("x0 fitted": the
+default of MATLAB's ``compare``, ``InitialCondition 'e'``; least squares on ``H Phi^t x0``,
+each output weighted by 1 / std, the same rule for every method), which takes the start-up
+transient of a record that does not start at rest out of the score; the counts are printed
+for both.  The test's ``PEERS`` (and #13's acceptance) are the zero-state figures.  A peer that
 is not installed is skipped with a line saying so.  Writes the table to
 ``benchmarks/bench_simulation_fit.out.txt`` (not on a partial run: ``--sets`` or
 ``--skip-peers``).
@@ -46,6 +51,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from identification import fit_percent, identify  # noqa: E402
+from identification._output_error import initial_state_fit, output_weights  # noqa: E402
 
 DAISY = ROOT.parent / "shared" / "data" / "daisy"
 OUT = Path(__file__).with_suffix(".out.txt")
@@ -101,7 +107,9 @@ def enginebench_fit(name: str, focus: str, y_train: np.ndarray | None = None) ->
     seconds = time.perf_counter() - t0
     yv, uv = y[nt:], u[nt:]
     y_sim = res.model.predict(yv, uv, horizon=math.inf)
+    x0 = res.model.fit_initial_state(yv, uv)
     return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim,
+            "sim_x0": fit_percent(yv, res.model.predict(yv, uv, horizon=math.inf, x0=x0)),
             "one": fit_percent(yv, res.model.predict(yv, uv, horizon=1)),
             "order": res.order, "seconds": seconds, "delays": list(res.delays.values())}
 
@@ -113,6 +121,16 @@ def _simulate(a, b, c, d, u):
         out[t] = c @ x + d @ u[t]
         x = a @ x + b @ u[t]
     return out
+
+
+def _fitted_state_fit(a: np.ndarray, c: np.ndarray, yv: np.ndarray, y_sim: np.ndarray):
+    """Fit % of the simulation from the initial state that fits ``yv`` best (compare's 'e').
+
+    ``y_sim`` is the zero-state simulation; the state is fitted as enginebench's
+    ``InnovationsModel.fit_initial_state`` fits its own (each output weighted by 1 / std).
+    """
+    left = initial_state_fit(a, c, yv - y_sim, output_weights(yv))[1]
+    return fit_percent(yv, yv - left)
 
 
 def _centred(name: str, y_train: np.ndarray | None = None):
@@ -140,7 +158,7 @@ def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None 
     seconds = time.perf_counter() - t0
     y_sim = _simulate(a, b, c, d, uv)
     return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": a.shape[0],
-            "seconds": seconds}
+            "sim_x0": _fitted_state_fit(a, c, yv, y_sim), "seconds": seconds}
 
 
 def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
@@ -177,7 +195,8 @@ def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
         c = np.loadtxt(t / "c.txt").reshape(p, n)
         d = np.loadtxt(t / "d.txt").reshape(p, -1)[:, :m]
     y_sim = _simulate(a.reshape(n, n), b, c, d, uv)
-    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": n, "seconds": seconds}
+    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": n, "seconds": seconds,
+            "sim_x0": _fitted_state_fit(a.reshape(n, n), c, yv, y_sim)}
 
 
 def _fmt(v) -> str:
@@ -210,14 +229,17 @@ def main() -> int:
     lines = ["set        focus       sim fit % per output (order, s)            one-step fit %"]
     ours: dict[tuple[str, str], np.ndarray] = {}
     best_peer: dict[str, np.ndarray] = {}
+    ours_x0: dict[tuple[str, str], np.ndarray] = {}
+    best_peer_x0: dict[str, np.ndarray] = {}
     for name in args.sets.split(","):
         for focus in ("prediction", "simulation"):
             try:
                 r = enginebench_fit(name, focus)
                 ours[name, focus] = np.atleast_1d(r["sim"])
+                ours_x0[name, focus] = np.atleast_1d(r["sim_x0"])
                 lines.append(f"{name:<14} enginebench {focus:<10} sim {_fmt(r['sim'])} "
                              f"(n = {r['order']}, delays {r['delays']}, {r['seconds']:.2f} s) | "
-                             f"one-step {_fmt(r['one'])}")
+                             f"one-step {_fmt(r['one'])} | x0 fitted {_fmt(r['sim_x0'])}")
             except Exception as exc:  # report and go on: the table says which set failed
                 lines.append(f"{name:<14} enginebench {focus:<10} FAILED: "
                              f"{type(exc).__name__}: {exc}")
@@ -227,19 +249,24 @@ def main() -> int:
                 r = fn(name)
                 sim = np.atleast_1d(r["sim"])
                 best_peer[name] = np.maximum(best_peer.get(name, sim), sim)
+                sim_x0 = np.atleast_1d(r["sim_x0"])
+                best_peer_x0[name] = np.maximum(best_peer_x0.get(name, sim_x0), sim_x0)
                 lines.append(f"{name:<14} {label:<22} sim {_fmt(r['sim'])} "
-                             f"(n = {r['order']}, {r['seconds']:.2f} s)")
+                             f"(n = {r['order']}, {r['seconds']:.2f} s) | "
+                             f"x0 fitted {_fmt(r['sim_x0'])}")
             except Exception as exc:
                 lines.append(f"{name:<14} {label:<22} FAILED: {type(exc).__name__}: {exc}")
             print(lines[-1], flush=True)
     if best_peer:
         for focus in ("prediction", "simulation"):
-            hits = [np.round(ours[k, focus], 1) >= np.round(best_peer[k], 1)
-                    for k in best_peer if (k, focus) in ours]
-            total = sum(h.size for h in hits)
-            lines.append(f"focus {focus}: {sum(int(h.sum()) for h in hits)} of {total} outputs "
-                         "at or above the better peer (as printed, to 0.1)")
-            print(lines[-1])
+            for mine, peer, how in ((ours, best_peer, "zero state"),
+                                    (ours_x0, best_peer_x0, "x0 fitted")):
+                hits = [np.round(mine[k, focus], 1) >= np.round(peer[k], 1)
+                        for k in peer if (k, focus) in mine]
+                total = sum(h.size for h in hits)
+                lines.append(f"focus {focus}, {how}: {sum(int(h.sum()) for h in hits)} of "
+                             f"{total} outputs at or above the better peer (as printed, to 0.1)")
+                print(lines[-1])
     if args.skip_peers or args.sets != ",".join(SETS):
         print(f"(a partial run: {OUT.relative_to(ROOT)} not rewritten)")
         return 0

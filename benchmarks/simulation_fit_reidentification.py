@@ -25,17 +25,24 @@ as there.  Printed per output: the recorded-record figures, each method's replic
 and 10-90 % range, where the recorded figure lies in its own method's replicate distribution
 (its percentile: a recorded figure near 100 is a lucky record for that method), and the share
 of replicates in which enginebench is at or above the better peer of that replicate (to 0.1,
-as the benchmark counts).  Per set: the share in which every output passes.  Over all sets,
+as the benchmark counts), and on each peer's row the share in which it is at or above that
+peer alone.  Per set: the share in which every output passes.  Over all sets,
 for each method in turn (enginebench first: #13's count), the distribution of the count of
 outputs where it is at or above the better of the other two (replicate ``r`` of every set
 together is one draw of the count: the sets are independent), with its count on the recorded
 record -- so the reader sees how often "every output at or above the better of two others"
-holds for any of the three.
+holds for any of the three; and the outputs where enginebench's replicate median is at or
+above both peers' medians.
 
 What the replicates cannot say: the sieve is linear and time-invariant, so each method's
 replicate median measures it on an LTI plant with the ARX's dynamics, which the real plant
 is only approximately (the sieve's own validation fit is printed as that reference).  The
 spread of the figures is the part to read.
+
+Each model is scored twice, as ``bench_simulation_fit.py`` scores it: from a zero state (#13's
+figure; the per-output rows) and from the initial state fitted to the validation outputs
+(MATLAB ``compare``'s default; its replicate median and share on the same rows, and its counts
+in the summary).
 
 Draws from ``numpy.random.default_rng(seed)`` (``--seed``, 2026), one stream per set in the
 order of ``--sets``.  Writes ``benchmarks/simulation_fit_reidentification.out.txt`` on a full run.
@@ -296,15 +303,24 @@ def _percentile_of(value: float, sample: np.ndarray) -> float:
     return 100.0 * float(np.mean(sample <= value)) if sample.size else math.nan
 
 
-def _fits(fn, reps: np.ndarray, p: int) -> tuple[np.ndarray, int]:
-    """``(R, p)`` fits of ``fn(y_train)`` over the replicates (NaN where it raised), failures."""
-    out = np.full((reps.shape[0], p), np.nan)
+SCORES = {"sim": "zero state", "sim_x0": "x0 fitted"}
+
+
+def _fits(fn, reps: np.ndarray, p: int) -> tuple[dict, int]:
+    """``(R, p)`` fits of ``fn(y_train)`` per score of :data:`SCORES` (NaN where it raised).
+
+    Returns the fits and the count of replicates on which ``fn`` raised.
+    """
+    out = {key: np.full((reps.shape[0], p), np.nan) for key in SCORES}
     failed = 0
     for i, rec in enumerate(reps):
         try:
-            out[i] = np.atleast_1d(fn(rec)["sim"])
+            r = fn(rec)
         except Exception:  # a method that fails on a replicate: counted and printed
             failed += 1
+            continue
+        for key in SCORES:
+            out[key][i] = np.atleast_1d(r[key])
     return out, failed
 
 
@@ -332,6 +348,7 @@ def main() -> int:
              "    P(eb >= better peer)"]
     print(*lines, sep="\n", flush=True)
     tallies: dict[str, dict] = {}
+    median_wins = dict.fromkeys(SCORES, 0)
     t_all = time.perf_counter()
     for name in args.sets.split(","):
         u, y, nt = bench.load(name)
@@ -342,18 +359,33 @@ def main() -> int:
                    "SIPPY 1 thr": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
         if octave and name != "steamgen":
             methods["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
-        recorded = {k: np.atleast_1d(fn(None)["sim"]) for k, fn in methods.items()}
         p = y.shape[1]
-        fits, failed = {}, {}
+        by_score, failed = {key: {} for key in SCORES}, {}
+        rec_score = {key: {} for key in SCORES}
         for k, fn in methods.items():
-            fits[k], failed[k] = _fits(fn, reps, p)
+            r = fn(None)
+            for key in SCORES:
+                rec_score[key][k] = np.atleast_1d(r[key])[None]
+            got, failed[k] = _fits(fn, reps, p)
+            for key in SCORES:
+                by_score[key][k] = got[key]
+        for key in SCORES:
+            fits = by_score[key]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)   # a method that always failed
+                medians = {k: np.nanmedian(v, axis=0)[None] for k, v in fits.items()}
+            median_wins[key] += int(at_or_above_the_others(medians, "enginebench").sum())
+            for k in methods:
+                tally = tallies.setdefault((key, k), {"outputs": 0, "replicates": 0,
+                                                      "recorded": 0})
+                tally["outputs"] += p
+                tally["replicates"] = tally["replicates"] + at_or_above_the_others(fits,
+                                                                                   k).sum(1)
+                tally["recorded"] += int(at_or_above_the_others(rec_score[key], k).sum())
+        fits = by_score["sim"]
+        recorded = {k: v[0] for k, v in rec_score["sim"].items()}
         passed = at_or_above_the_others(fits, "enginebench")
-        for k in methods:
-            tally = tallies.setdefault(k, {"outputs": 0, "replicates": 0, "recorded": 0})
-            tally["outputs"] += p
-            tally["replicates"] = tally["replicates"] + at_or_above_the_others(fits, k).sum(1)
-            rec = {kk: v[None] for kk, v in recorded.items()}
-            tally["recorded"] += int(at_or_above_the_others(rec, k).sum())
+        passed_x0 = at_or_above_the_others(by_score["sim_x0"], "enginebench")
         ref = np.array2string(sieve_validation_fit(sieve, y, u, nt), precision=1,
                               floatmode="fixed")
         fails = ", ".join(f"{k} {v}" for k, v in failed.items() if v) or "none"
@@ -363,25 +395,40 @@ def main() -> int:
         for j in range(p):
             for k in methods:
                 col = fits[k][:, j]
-                tail = (f"   {np.mean(passed[:, j]):.2f}" if k == "enginebench" else "")
+                x0_median = _num(float(np.nanmedian(by_score["sim_x0"][k][:, j])))
+                if k == "enginebench":
+                    tail = (f"   {np.mean(passed[:, j]):.2f}   x0 fitted: median {x0_median:>6}, "
+                            f"P {np.mean(passed_x0[:, j]):.2f}")
+                else:   # enginebench against this peer alone, same replicates, to 0.1
+                    duel = at_or_above_the_others({"eb": fits["enginebench"], k: fits[k]}, "eb")
+                    tail = (f"   {'':4}   x0 fitted: median {x0_median:>6}; zero state: "
+                            f"P(eb >= {k}) {np.mean(duel[:, j]):.2f}")
                 lines.append(f"{name:<14} y{j + 1:<5} {k:<12} {_num(recorded[k][j]):>8}   "
                              f"{_summary(col)}   {_percentile_of(recorded[k][j], col):5.0f}"
                              + tail)
                 print(lines[-1], flush=True)
         lines.append(f"{name}: every output at or above the better peer in "
-                     f"{np.mean(passed.all(axis=1)):.2f} of the replicates")
+                     f"{np.mean(passed.all(axis=1)):.2f} of the replicates "
+                     f"({np.mean(passed_x0.all(axis=1)):.2f} with x0 fitted)")
         print(lines[-1], flush=True)
-    lines.append("each method at or above the better of the other two (one, on steamgen), "
-                 "counted over its outputs; recorded record | replicates:")
-    for k, tally in tallies.items():
-        total, n_out = tally["replicates"], tally["outputs"]
-        q = np.percentile(total, [10, 50, 90])
-        lines.append(f"  {k:<12} of {n_out}: recorded {tally['recorded']:2d} | median {q[1]:.0f}, "
-                     f"10-90 % {q[0]:.0f}-{q[2]:.0f}, mean {total.mean():.1f}; all {n_out} in "
-                     f"{np.mean(total == n_out):.2f}, >= {n_out - 2} in "
-                     f"{np.mean(total >= n_out - 2):.2f}")
+    first = len(lines)
+    for key, how in SCORES.items():
+        lines.append(f"{how}: each method at or above the better of the other two (one, on "
+                     "steamgen), counted over its outputs; recorded record | replicates:")
+        for (score, k), tally in tallies.items():
+            if score != key:
+                continue
+            total, n_out = tally["replicates"], tally["outputs"]
+            q = np.percentile(total, [10, 50, 90])
+            lines.append(f"  {k:<12} of {n_out}: recorded {tally['recorded']:2d} | median "
+                         f"{q[1]:.0f}, 10-90 % {q[0]:.0f}-{q[2]:.0f}, mean {total.mean():.1f}; "
+                         f"all {n_out} in {np.mean(total == n_out):.2f}, >= {n_out - 2} in "
+                         f"{np.mean(total >= n_out - 2):.2f}")
+        lines.append(f"  outputs where enginebench's replicate median is at or above both "
+                     f"peers' medians: {median_wins[key]} of "
+                     f"{tallies[key, 'enginebench']['outputs']}")
     lines.append(f"({time.perf_counter() - t_all:.0f} s)")
-    print(*lines[-len(tallies) - 2:], sep="\n")
+    print(*lines[first:], sep="\n")
     if args.sets != ",".join(bench.SETS):
         print(f"(a partial run: {OUT.name} not rewritten)")
         return 0

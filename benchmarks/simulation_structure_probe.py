@@ -39,12 +39,18 @@ future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 (identify has no option for them): a probe, not an API.
 (The full output-error refinement of every parameter is ``benchmarks/simulation_oe_probe.py``.)
 
-Run:  python benchmarks/simulation_structure_probe.py
+Run:  python benchmarks/simulation_structure_probe.py [--variants today,BIC]
       (needs ../shared/data/daisy; ~2 minutes; output: benchmarks/simulation_structure_probe.out.txt)
+      python benchmarks/simulation_structure_probe.py --replicates 30
+      (each variant on 30 sieve-bootstrap identification records per set,
+      ``benchmarks/simulation_fit_reidentification.py``'s, against the peers identified on the
+      same records: a far less noisy comparison than the one recorded record; ~20 minutes;
+      output: benchmarks/simulation_structure_probe.replicates.out.txt)
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import dataclasses
 import math
@@ -58,6 +64,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "identification"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import bench_simulation_fit as bench  # noqa: E402
 
 
 @contextlib.contextmanager
@@ -155,11 +164,9 @@ def main() -> int:
         print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
         return 0
 
-    def fits(name: str, variant: str) -> np.ndarray:
-        data = np.loadtxt(DAISY / f"{name}.dat")
+    def fits(name: str, variant: str, y_train: np.ndarray | None = None) -> np.ndarray:
+        u, y, nt = bench.load(name, y_train)
         uc, yc = LAYOUT[name]
-        u, y = data[:, uc], data[:, yc]
-        nt = 2 * data.shape[0] // 3
         ins = [f"u{i + 1}" for i in range(len(uc))]
 
         def run(yi: np.ndarray, **kw):
@@ -243,9 +250,17 @@ def main() -> int:
                 return sim(run(y[:nt]))
         return sim(run(y[:nt]))
 
+    args = parse_args()
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.",
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
                 "hold-out 0", "AICc"]
+    if args.variants:
+        unknown = sorted(set(args.variants.split(",")) - set(variants))
+        if unknown:
+            sys.exit(f"--variants: unknown {unknown}; expected some of {variants}")
+        variants = [v for v in variants if v in args.variants.split(",")]
+    if args.replicates:
+        return on_replicates(fits, variants, list(PEERS), args)
     lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
         " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))
@@ -266,8 +281,75 @@ def main() -> int:
         lines.append(f"{variant:11s} " + " | ".join(cells)
                      + f"   {hits:2d}  {time.perf_counter() - t0:5.1f} s")
         print(lines[-1], flush=True)
+    if args.variants:
+        print("(a partial run: the .out.txt not rewritten)")
+        return 0
     out = Path(__file__).with_suffix(".out.txt")
     out.write_text("python benchmarks/simulation_structure_probe.py\n" + "\n".join(lines) + "\n")
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
+def parse_args() -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variants", default="", help="comma-separated subset (default: all)")
+    ap.add_argument("--replicates", type=int, default=0,
+                    help="score each variant on this many sieve-bootstrap identification "
+                         "records per set instead of the recorded one")
+    ap.add_argument("--seed", type=int, default=2026)
+    return ap.parse_args()
+
+
+def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
+    """Each variant on ``args.replicates`` sieve replicates per set, against the peers on the same.
+
+    The replicates and the peers' fits on them are those of
+    ``benchmarks/simulation_fit_reidentification.py`` (SIPPY CVA with one thread, n4sid but
+    on steamgen); printed per variant: the median over replicates of enginebench's fit per
+    output, and the count of outputs at or above the better peer (median and mean over the
+    replicates; replicate ``r`` of every set is one draw).
+    """
+    import shutil
+
+    import simulation_fit_reidentification as reid
+
+    rng = np.random.default_rng(args.seed)
+    records, peer_fits = {}, {}
+    for name in names:
+        u, y, nt = bench.load(name)
+        sieve = reid.fit_sieve(y[:nt], u[:nt])
+        records[name] = reid.replicate_records(sieve, y[:nt], u[:nt], args.replicates, rng)
+        peers = {"SIPPY": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
+        if name != "steamgen" and shutil.which("octave"):
+            peers["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
+        peer_fits[name] = {k: reid._fits(fn, records[name], y.shape[1])[0]
+                           for k, fn in peers.items()}
+    lines = [f"python benchmarks/simulation_structure_probe.py --replicates {args.replicates} "
+             f"(seed {args.seed}): median fit per output over the replicates; count of 18 at "
+             "or above the better peer of the same replicate (median, mean)",
+             f"{'variant':11s} " + " | ".join(names)]
+    print(*lines, sep="\n", flush=True)
+    for variant in variants:
+        t0 = time.perf_counter()
+        cells, count = [], 0
+        for name in names:
+            ours = np.full_like(next(iter(peer_fits[name].values())), np.nan)
+            for i, rec in enumerate(records[name]):
+                with contextlib.suppress(Exception):  # a failed fit counts as a miss
+                    ours[i] = fits(name, variant, rec)
+            passed = reid.at_or_above_the_others({"ours": ours, **peer_fits[name]}, "ours")
+            count = count + passed.sum(axis=1)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # a variant failing every time
+                cells.append(" ".join(f"{v:6.1f}" for v in np.nanmedian(ours, axis=0)))
+        lines.append(f"{variant:11s} " + " | ".join(cells) + f"   {np.median(count):4.1f} "
+                     f"{np.mean(count):5.2f}  {time.perf_counter() - t0:5.0f} s")
+        print(lines[-1], flush=True)
+    if args.variants:
+        print("(a partial run: the .out.txt not rewritten)")
+        return 0
+    out = Path(__file__).with_name("simulation_structure_probe.replicates.out.txt")
+    out.write_text("\n".join(lines) + "\n")
     print(f"wrote {out.relative_to(ROOT)}")
     return 0
 

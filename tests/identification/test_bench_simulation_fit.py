@@ -1,0 +1,62 @@
+"""Helpers of ``benchmarks/bench_simulation_fit.py`` (#13): the fitted-state score, replicates.
+
+Oracles: a record that is the model's own free response plus its zero-state simulation scores
+100 % once the initial state is fitted, and less from a zero state; a replicate's outputs
+replace the identification part only.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location(
+        "bench_simulation_fit", ROOT / "benchmarks" / "bench_simulation_fit.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        sys.modules.pop(spec.name, None)
+
+
+def test_fitted_state_recovers_a_record_that_does_not_start_at_rest(bench):
+    rng = np.random.default_rng(0)
+    a = np.array([[0.95, 0.2], [-0.2, 0.95]])
+    b = rng.standard_normal((2, 2))
+    c = rng.standard_normal((3, 2))
+    d = np.zeros((3, 2))
+    u = rng.standard_normal((300, 2))
+    y_sim = bench._simulate(a, b, c, d, u)
+    x0 = np.array([4.0, -3.0])
+    free = np.array([c @ np.linalg.matrix_power(a, t) @ x0 for t in range(300)])
+    y = y_sim + free
+    from identification import fit_percent
+
+    zero_state = fit_percent(y, y_sim)
+    assert np.all(zero_state < 99.0)
+    np.testing.assert_allclose(bench._fitted_state_fit(a, c, y, y_sim), 100.0, atol=1e-6)
+
+
+def test_a_replicate_replaces_the_identification_outputs_only(bench):
+    if not bench.DAISY.is_dir():
+        pytest.skip("the shared DaISy data (../shared/data/daisy) are not present")
+    u, y, nt = bench.load("powerplant")
+    rep = np.arange(nt * y.shape[1], dtype=float).reshape(nt, -1)
+    u2, y2, nt2 = bench.load("powerplant", rep)
+    assert nt2 == nt
+    np.testing.assert_array_equal(u2, u)
+    np.testing.assert_array_equal(y2[:nt], rep)
+    np.testing.assert_array_equal(y2[nt:], y[nt:])
+    with pytest.raises(ValueError, match=r"y_train must have shape \(133, 3\) for powerplant"):
+        bench.load("powerplant", rep[:-1])

@@ -1,6 +1,7 @@
 """How much the DaISy simulation fits move with the identification record's noise (#13).
 
 Run:  python benchmarks/simulation_fit_reidentification.py [--sets powerplant] [--reps 100]
+      [--sieve-criterion bic]   (about 6 minutes)
 
 ``benchmarks/simulation_fit_uncertainty.py`` asks what the *validation* third resolves, the
 models held fixed.  This asks the other half: each method's model is itself a statistic of
@@ -136,8 +137,9 @@ def companion_radius(ar: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(comp))))
 
 
-def fit_sieve(y: np.ndarray, u: np.ndarray, max_lag: int = MAX_SIEVE_LAG) -> Sieve:
-    """The ARX of least AIC among lags ``1 .. max_lag`` with a stable AR part.
+def fit_sieve(y: np.ndarray, u: np.ndarray, max_lag: int = MAX_SIEVE_LAG,
+              criterion: str = "aic") -> Sieve:
+    """The ARX of least AIC (or BIC) among lags ``1 .. max_lag`` with a stable AR part.
 
     Parameters
     ----------
@@ -146,6 +148,8 @@ def fit_sieve(y: np.ndarray, u: np.ndarray, max_lag: int = MAX_SIEVE_LAG) -> Sie
     max_lag : int
         Lowered until every lag leaves at least 3 rows per coefficient of one output's
         regression.
+    criterion : {"aic", "bic"}
+        ``N_e ln det S + c M`` with ``c = 2`` or ``ln N_e`` (stored in ``Sieve.aic``).
 
     Returns
     -------
@@ -174,7 +178,8 @@ def fit_sieve(y: np.ndarray, u: np.ndarray, max_lag: int = MAX_SIEVE_LAG) -> Sie
             aic[k] = math.inf
             continue
         sign, logdet = np.linalg.slogdet(resid.T @ resid / (n - k))
-        aic[k] = (n - k) * logdet + 2.0 * width * p if sign > 0 else math.inf
+        penalty = 2.0 if criterion == "aic" else math.log(n - k)
+        aic[k] = (n - k) * logdet + penalty * width * p if sign > 0 else math.inf
         if math.isfinite(aic[k]) and (best is None or aic[k] < aic[best[0]]):
             exo = theta[k * p: k * p + (k + 1) * m].T.reshape(p, k + 1, m).transpose(1, 0, 2)
             best = (k, ar, exo, theta[-1], resid)
@@ -329,6 +334,9 @@ def main() -> int:
     ap.add_argument("--sets", default=",".join(bench.SETS))
     ap.add_argument("--reps", type=int, default=100)
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--sieve-criterion", choices=("aic", "bic"), default="aic",
+                    help="the sieve lag's criterion (bic: a shorter sieve, to see how much "
+                         "the figures depend on it; the .out.txt is written for aic only)")
     args = ap.parse_args()
     if not bench.DAISY.is_dir():
         print("the shared DaISy data (../shared/data/daisy) are not present; nothing to do")
@@ -341,6 +349,7 @@ def main() -> int:
     octave = shutil.which("octave") is not None
     rng = np.random.default_rng(args.seed)
     lines = [f"python benchmarks/simulation_fit_reidentification.py   (sieve bootstrap, "
+             f"lag by {args.sieve_criterion.upper()}, "
              f"{args.reps} replicate identification records per set, seed {args.seed})",
              "fit % on the recorded validation third; replicates: median [10 %, 90 %]; pct: the "
              "recorded figure's percentile among its own method's replicates",
@@ -352,7 +361,7 @@ def main() -> int:
     t_all = time.perf_counter()
     for name in args.sets.split(","):
         u, y, nt = bench.load(name)
-        sieve = fit_sieve(y[:nt], u[:nt])
+        sieve = fit_sieve(y[:nt], u[:nt], criterion=args.sieve_criterion)
         reps = replicate_records(sieve, y[:nt], u[:nt], args.reps, rng)
         t0 = time.perf_counter()
         methods = {"enginebench": lambda rec: bench.enginebench_fit(name, "simulation", rec),
@@ -429,7 +438,7 @@ def main() -> int:
                      f"{tallies[key, 'enginebench']['outputs']}")
     lines.append(f"({time.perf_counter() - t_all:.0f} s)")
     print(*lines[first:], sep="\n")
-    if args.sets != ",".join(bench.SETS):
+    if args.sets != ",".join(bench.SETS) or args.sieve_criterion != "aic":
         print(f"(a partial run: {OUT.name} not rewritten)")
         return 0
     OUT.write_text("\n".join(lines) + "\n")

@@ -6,22 +6,15 @@ never a test's to judge (its timings depend on the machine and its load).
 
 from __future__ import annotations
 
-import importlib.util
 import re
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from benchmark_scripts import benchmark_module
 
 
 def test_benchmark_script_reports_both_timings(capsys: pytest.CaptureFixture[str]) -> None:
-    spec = importlib.util.spec_from_file_location("bench_cosim",
-                                                  ROOT / "benchmarks" / "bench_cosim.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.main(["--repeat", "1"])
+    with benchmark_module("bench_cosim") as module:
+        module.main(["--repeat", "1"])
     out = capsys.readouterr().out
     a = re.search(r"\(a\) .*: (\d+) samples in ([\d.]+) s", out)
     b = re.search(r"\(b\) .*: +(\d+) points +in ([\d.]+) s", out)

@@ -349,13 +349,9 @@ def test_interpolate_gaps_csv_against_numpy(own, tmp_path, capsys):
 @pytest.mark.slow  # three paper-sized files and asammdf imported in fresh interpreters: ~4 s
 def test_benchmark_script_runs_and_reads_bit_identically(capsys):
     """benchmarks/bench_read_mdf.py keeps running (its timings are its own to print)."""
-    import importlib.util
+    from benchmark_scripts import benchmark_module
 
-    root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location("bench_read_mdf",
-                                                  root / "benchmarks" / "bench_read_mdf.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert module.main(["--repeat", "1"]) == 0
+    with benchmark_module("bench_read_mdf") as module:
+        assert module.main(["--repeat", "1"]) == 0
     out = capsys.readouterr().out
     assert out.count("bit-identical: True") == 3 and "sample time 0.01 s" in out, out

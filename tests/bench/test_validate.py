@@ -323,14 +323,11 @@ def test_the_surrogate_as_an_fmu(surrogate_file: Path, cache: Path, tmp_path: Pa
 
 def test_the_benchmark_script_runs(surrogate_file: Path, capsys) -> None:
     """benchmarks/bench_validate.py keeps running (a benchmark nothing runs rots)."""
-    import importlib.util
+    from benchmark_scripts import benchmark_module
 
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_validate.py"
-    spec = importlib.util.spec_from_file_location("bench_validate", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert module.main(["--scenario", str(surrogate_file), "--runs", "2", "--workers", "1",
-                        "--executors", "local"]) == 0
+    with benchmark_module("bench_validate") as module:
+        status = module.main(["--scenario", str(surrogate_file), "--runs", "2",
+                              "--workers", "1", "--executors", "local"])
+    assert status == 0
     out = capsys.readouterr().out
     assert "runs/s" in out and "identical comparisons across executors and workers: True" in out

@@ -7,27 +7,15 @@ replace the identification part only.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from benchmark_scripts import benchmark_module
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location(
-        "bench_simulation_fit", ROOT / "benchmarks" / "bench_simulation_fit.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
+    with benchmark_module("bench_simulation_fit") as module:
         yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 def test_fitted_state_recovers_a_record_that_does_not_start_at_rest(bench):

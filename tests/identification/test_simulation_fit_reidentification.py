@@ -9,14 +9,10 @@ true system.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from benchmark_scripts import benchmark_module
 
-ROOT = Path(__file__).resolve().parents[2]
 
 #: A stable 2-output, 1-input ARX(2): y(t) = A1 y(t-1) + A2 y(t-2) + B0 u(t) + B1 u(t-1) + e(t)
 A1 = np.array([[0.6, 0.2], [-0.1, 0.5]])
@@ -28,17 +24,8 @@ NOISE_SD = np.array([0.3, 0.2])
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location(
-        "simulation_fit_reidentification",
-        ROOT / "benchmarks" / "simulation_fit_reidentification.py")
-    module = importlib.util.module_from_spec(spec)
-    # a dataclass looks its module up by name while it is built
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
+    with benchmark_module("simulation_fit_reidentification") as module:
         yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 def true_record(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -7,22 +7,15 @@ and blocks of one the bootstrap spread of a fit matches a Monte Carlo over fresh
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from benchmark_scripts import benchmark_module
 
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location(
-        "simulation_fit_uncertainty", ROOT / "benchmarks" / "simulation_fit_uncertainty.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    with benchmark_module("simulation_fit_uncertainty") as module:
+        yield module
 
 
 def test_blocks_are_runs_of_consecutive_indices(script):

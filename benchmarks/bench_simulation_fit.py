@@ -199,6 +199,38 @@ def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
             "sim_x0": _fitted_state_fit(a.reshape(n, n), c, yv, y_sim)}
 
 
+def write_figures(path: Path, lines: list[str], complete: bool) -> None:
+    """``lines`` into ``path`` when the run was ``complete``; else say it was left as it was.
+
+    The file is written beside ``path`` and renamed over it, so an interrupted run never
+    leaves a half-written table.  Shared by the DaISy scripts of #13.
+    """
+    shown = path.relative_to(ROOT)
+    if not complete:
+        print(f"(a partial run: {shown} not rewritten)")
+        return
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.",
+                                     delete=False, encoding="utf-8") as tmp:
+        tmp.write("\n".join(lines) + "\n")
+    os.replace(tmp.name, path)
+    print(f"wrote {shown}")
+
+
+def missing_for_peers() -> str | None:
+    """What a script that compares with SIPPY lacks here: the DaISy data or SIPPY (None: nothing).
+
+    For ``simulation_fit_uncertainty.py`` and ``simulation_fit_reidentification.py``, which
+    need both (this script runs without SIPPY and says so).
+    """
+    if not DAISY.is_dir():
+        return "the shared DaISy data (../shared/data/daisy) are not present"
+    try:
+        import sippy_unipi  # noqa: F401  (installed?)
+    except ImportError:
+        return "sippy_unipi is not installed (pip install 'enginebench[compare]')"
+    return None
+
+
 def _fmt(v) -> str:
     # a diverging simulation (an unstable model) prints as its order of magnitude
     return " / ".join(f"{x:.1f}" if abs(x) < 1e4 else f"{x:.1e}" for x in np.atleast_1d(v))
@@ -267,11 +299,8 @@ def main() -> int:
                 lines.append(f"focus {focus}, {how}: {sum(int(h.sum()) for h in hits)} of "
                              f"{total} outputs at or above the better peer (as printed, to 0.1)")
                 print(lines[-1])
-    if args.skip_peers or args.sets != ",".join(SETS):
-        print(f"(a partial run: {OUT.relative_to(ROOT)} not rewritten)")
-        return 0
-    OUT.write_text("python benchmarks/bench_simulation_fit.py\n" + "\n".join(lines) + "\n")
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    write_figures(OUT, ["python benchmarks/bench_simulation_fit.py", *lines],
+                  complete=not args.skip_peers and args.sets == ",".join(SETS))
     return 0
 
 

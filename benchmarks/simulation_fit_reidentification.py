@@ -338,13 +338,9 @@ def main() -> int:
                     help="the sieve lag's criterion (bic: a shorter sieve, to see how much "
                          "the figures depend on it; the .out.txt is written for aic only)")
     args = ap.parse_args()
-    if not bench.DAISY.is_dir():
-        print("the shared DaISy data (../shared/data/daisy) are not present; nothing to do")
-        return 0
-    try:
-        import sippy_unipi  # noqa: F401  (installed?)
-    except ImportError:
-        print("sippy_unipi is not installed (pip install 'enginebench[compare]'); nothing to do")
+    missing = bench.missing_for_peers()
+    if missing:
+        print(f"{missing}; nothing to do")
         return 0
     octave = shutil.which("octave") is not None
     rng = np.random.default_rng(args.seed)
@@ -438,11 +434,8 @@ def main() -> int:
                      f"{tallies[key, 'enginebench']['outputs']}")
     lines.append(f"({time.perf_counter() - t_all:.0f} s)")
     print(*lines[first:], sep="\n")
-    if args.sets != ",".join(bench.SETS) or args.sieve_criterion != "aic":
-        print(f"(a partial run: {OUT.name} not rewritten)")
-        return 0
-    OUT.write_text("\n".join(lines) + "\n")
-    print(f"wrote {OUT.relative_to(ROOT.parent)}")
+    bench.write_figures(OUT, lines, complete=(args.sets == ",".join(bench.SETS)
+                                              and args.sieve_criterion == "aic"))
     return 0
 
 

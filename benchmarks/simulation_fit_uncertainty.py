@@ -156,13 +156,9 @@ def main() -> int:
     ap.add_argument("--boot", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=2026)
     args = ap.parse_args()
-    if not bench.DAISY.is_dir():
-        print("the shared DaISy data (../shared/data/daisy) are not present; nothing to do")
-        return 0
-    try:
-        import sippy_unipi  # noqa: F401  (installed?)
-    except ImportError:
-        print("sippy_unipi is not installed (pip install 'enginebench[compare]'); nothing to do")
+    missing = bench.missing_for_peers()
+    if missing:
+        print(f"{missing}; nothing to do")
         return 0
     rng = np.random.default_rng(args.seed)
     lines = [f"python benchmarks/simulation_fit_uncertainty.py   (moving-block bootstrap, "
@@ -215,11 +211,7 @@ def main() -> int:
                      f"lengths on {res}, holds 0 on {unres}")
     lines.append(f"n4sid against SIPPY: resolved on {peer_tally[0]} of {sum(peer_tally)} outputs")
     print(*lines[-3:], sep="\n")
-    if args.sets != ",".join(bench.SETS):
-        print(f"(a partial run: {OUT.name} not rewritten)")
-        return 0
-    OUT.write_text("\n".join(lines) + "\n")
-    print(f"wrote {OUT.relative_to(ROOT.parent)}")
+    bench.write_figures(OUT, lines, complete=args.sets == ",".join(bench.SETS))
     return 0
 
 

@@ -281,12 +281,9 @@ def main() -> int:
         lines.append(f"{variant:11s} " + " | ".join(cells)
                      + f"   {hits:2d}  {time.perf_counter() - t0:5.1f} s")
         print(lines[-1], flush=True)
-    if args.variants:
-        print("(a partial run: the .out.txt not rewritten)")
-        return 0
-    out = Path(__file__).with_suffix(".out.txt")
-    out.write_text("python benchmarks/simulation_structure_probe.py\n" + "\n".join(lines) + "\n")
-    print(f"wrote {out.relative_to(ROOT)}")
+    bench.write_figures(Path(__file__).with_suffix(".out.txt"),
+                        ["python benchmarks/simulation_structure_probe.py", *lines],
+                        complete=not args.variants)
     return 0
 
 
@@ -345,12 +342,8 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
         lines.append(f"{variant:11s} " + " | ".join(cells) + f"   {np.median(count):4.1f} "
                      f"{np.mean(count):5.2f}  {time.perf_counter() - t0:5.0f} s")
         print(lines[-1], flush=True)
-    if args.variants:
-        print("(a partial run: the .out.txt not rewritten)")
-        return 0
-    out = Path(__file__).with_name("simulation_structure_probe.replicates.out.txt")
-    out.write_text("\n".join(lines) + "\n")
-    print(f"wrote {out.relative_to(ROOT)}")
+    bench.write_figures(Path(__file__).with_name("simulation_structure_probe.replicates.out.txt"),
+                        lines, complete=not args.variants)
     return 0
 
 

@@ -48,3 +48,15 @@ def test_a_replicate_replaces_the_identification_outputs_only(bench):
     np.testing.assert_array_equal(y2[nt:], y[nt:])
     with pytest.raises(ValueError, match=r"y_train must have shape \(133, 3\) for powerplant"):
         bench.load("powerplant", rep[:-1])
+
+
+def test_figures_are_written_whole_or_not_at_all(bench, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(bench, "ROOT", tmp_path)
+    out = tmp_path / "table.out.txt"
+    out.write_text("old\n")
+    bench.write_figures(out, ["a", "b"], complete=False)
+    assert out.read_text() == "old\n"
+    assert "partial run: table.out.txt not rewritten" in capsys.readouterr().out
+    bench.write_figures(out, ["a", "b"], complete=True)
+    assert out.read_text() == "a\nb\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.out.txt"]  # no temporary left

@@ -138,3 +138,43 @@ def test_at_or_above_the_others_to_a_tenth(script):
                                   [[False, True, True, False]])
     np.testing.assert_array_equal(script.at_or_above_the_others({"a": fits["a"]}, "a"),
                                   [[True, True, False, True]])
+
+
+@pytest.mark.slow
+def test_replicate_validation_fits_spread_as_fresh_records_do(script):
+    """The benchmark's statistic end to end: enginebench's validation fit on sieve replicates
+    of one identification record against a Monte Carlo over fresh records of the truth.
+
+    The bootstrap world is the sieve fitted to one record, so its spread varies from record
+    to record (interquartile ratios 0.7-1.3 over four records, measured); pooled over four
+    records it matches the Monte Carlo's, and the medians agree.
+    """
+    import math
+    import warnings
+
+    from identification import fit_percent, identify
+
+    def validation_fit(y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = identify(y, u, output_names=["a", "b"], input_names=["u"],
+                             basis="linear", delays="auto", focus="simulation").model
+        return fit_percent(yv, model.predict(yv, uv, horizon=math.inf))
+
+    yv, uv = true_record(300, np.random.default_rng(99))
+    rng = np.random.default_rng(10)
+    fresh = np.array([validation_fit(*true_record(400, rng)) for _ in range(120)])
+    boot = []
+    for seed in range(4):
+        y, u = true_record(400, np.random.default_rng(50 + seed))
+        sieve = script.fit_sieve(y, u, max_lag=6)
+        reps = script.replicate_records(sieve, y, u, 30, np.random.default_rng(70 + seed))
+        boot += [validation_fit(r, u) for r in reps]
+    boot = np.array(boot)
+
+    def iqr(a: np.ndarray) -> np.ndarray:
+        return np.subtract(*np.percentile(a, [75, 25], axis=0))
+
+    ratio = iqr(boot) / iqr(fresh)
+    assert np.all((ratio > 0.7) & (ratio < 1.4)), ratio
+    np.testing.assert_allclose(np.median(boot, axis=0), np.median(fresh, axis=0), atol=1.0)

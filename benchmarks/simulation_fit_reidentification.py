@@ -329,6 +329,29 @@ def _fits(fn, reps: np.ndarray, p: int) -> tuple[dict, int]:
     return out, failed
 
 
+def _identify_all(methods: dict, reps: np.ndarray, p: int) -> tuple[dict, dict, dict]:
+    """Every method on the recorded record and on every replicate, per score of :data:`SCORES`.
+
+    Returns
+    -------
+    recorded : dict of score to dict of method to (1, p) ndarray
+    replicates : dict of score to dict of method to (R, p) ndarray
+        NaN where the method raised.
+    failed : dict of method to int
+        Replicates on which it raised.
+    """
+    recorded: dict = {key: {} for key in SCORES}
+    replicates: dict = {key: {} for key in SCORES}
+    failed = {}
+    for k, fn in methods.items():
+        r = fn(None)
+        got, failed[k] = _fits(fn, reps, p)
+        for key in SCORES:
+            recorded[key][k] = np.atleast_1d(r[key])[None]
+            replicates[key][k] = got[key]
+    return recorded, replicates, failed
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default=",".join(bench.SETS))
@@ -352,7 +375,7 @@ def main() -> int:
              "set            output  method        recorded   replicates                pct"
              "    P(eb >= better peer)"]
     print(*lines, sep="\n", flush=True)
-    tallies: dict[str, dict] = {}
+    tallies: dict[tuple[str, str], dict] = {}   # (score, method) -> counts
     median_wins = dict.fromkeys(SCORES, 0)
     t_all = time.perf_counter()
     for name in args.sets.split(","):
@@ -365,15 +388,7 @@ def main() -> int:
         if octave and name != "steamgen":
             methods["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
         p = y.shape[1]
-        by_score, failed = {key: {} for key in SCORES}, {}
-        rec_score = {key: {} for key in SCORES}
-        for k, fn in methods.items():
-            r = fn(None)
-            for key in SCORES:
-                rec_score[key][k] = np.atleast_1d(r[key])[None]
-            got, failed[k] = _fits(fn, reps, p)
-            for key in SCORES:
-                by_score[key][k] = got[key]
+        rec_score, by_score, failed = _identify_all(methods, reps, p)
         for key in SCORES:
             fits = by_score[key]
             with warnings.catch_warnings():

@@ -18,7 +18,7 @@ once the start-up transient is taken out.
 
 Run:  python benchmarks/simulation_split_probe.py [--sets steamgen,CD_player_arm,...]
       (needs ../shared/data/daisy and sippy_unipi; ~30 s; output:
-      benchmarks/simulation_split_probe.out.txt)
+      benchmarks/simulation_split_probe.out.txt, on a run of every set)
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def main() -> int:
     import identification._pipeline as pipeline
     from simulation_structure_probe import replaced
 
-    from bench_simulation_fit import DAISY, SETS, _simulate
+    from bench_simulation_fit import DAISY, SETS, _simulate, write_figures
     from sippy_unipi.OLSims_methods import select_order_SIM
 
     from identification import fit_percent, identify
@@ -141,10 +141,9 @@ def main() -> int:
                              + " / ".join(f"{x:6.1f}" for x in ours(s, fitted_state=True)))
                 print(block[-1], flush=True)
     lines += windows + restarts
-    out = Path(__file__).with_suffix(".out.txt")
-    out.write_text(f"python benchmarks/simulation_split_probe.py --sets {args.sets}\n"
-                   + "\n".join(lines) + "\n")
-    print(f"wrote {out.relative_to(ROOT)}")
+    write_figures(Path(__file__).with_suffix(".out.txt"),
+                  [f"python benchmarks/simulation_split_probe.py --sets {args.sets}", *lines],
+                  complete=args.sets == ap.get_default("sets"))
     return 0
 
 

@@ -51,7 +51,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from identification import fit_percent, identify  # noqa: E402
-from identification._output_error import initial_state_fit, output_weights  # noqa: E402
+from identification._output_error import (  # noqa: E402
+    initial_state_fit, output_weights, zero_state_simulation)
 
 DAISY = ROOT.parent / "shared" / "data" / "daisy"
 OUT = Path(__file__).with_suffix(".out.txt")
@@ -114,15 +115,6 @@ def enginebench_fit(name: str, focus: str, y_train: np.ndarray | None = None) ->
             "order": res.order, "seconds": seconds, "delays": list(res.delays.values())}
 
 
-def _simulate(a, b, c, d, u):
-    x = np.zeros(a.shape[0])
-    out = np.empty((u.shape[0], c.shape[0]))
-    for t in range(u.shape[0]):
-        out[t] = c @ x + d @ u[t]
-        x = a @ x + b @ u[t]
-    return out
-
-
 def _fitted_state_fit(a: np.ndarray, c: np.ndarray, yv: np.ndarray, y_sim: np.ndarray):
     """Fit % of the simulation from the initial state that fits ``yv`` best (compare's 'e').
 
@@ -156,7 +148,7 @@ def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None 
         a, b, c, d, *_ = select_order_SIM(yi.T.copy(), ui.T.copy(), f=20, weights="CVA",
                                           method="AIC", orders=[1, 19])
     seconds = time.perf_counter() - t0
-    y_sim = _simulate(a, b, c, d, uv)
+    y_sim = zero_state_simulation(a, b, c, d, uv)
     return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": a.shape[0],
             "sim_x0": _fitted_state_fit(a, c, yv, y_sim), "seconds": seconds}
 
@@ -194,7 +186,7 @@ def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
         b = np.loadtxt(t / "b.txt").reshape(n, -1)[:, :m]
         c = np.loadtxt(t / "c.txt").reshape(p, n)
         d = np.loadtxt(t / "d.txt").reshape(p, -1)[:, :m]
-    y_sim = _simulate(a.reshape(n, n), b, c, d, uv)
+    y_sim = zero_state_simulation(a.reshape(n, n), b, c, d, uv)
     return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": n, "seconds": seconds,
             "sim_x0": _fitted_state_fit(a.reshape(n, n), c, yv, y_sim)}
 

@@ -76,10 +76,11 @@ def main() -> int:
     import identification._pipeline as pipeline
     from simulation_structure_probe import replaced
 
-    from bench_simulation_fit import DAISY, SETS, _simulate, write_figures
+    from bench_simulation_fit import DAISY, SETS, write_figures
     from sippy_unipi.OLSims_methods import select_order_SIM
 
     from identification import fit_percent, identify
+    from identification._output_error import zero_state_simulation
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default="steamgen,CD_player_arm,powerplant,dryer2,glassfurnace")
@@ -107,7 +108,8 @@ def main() -> int:
                                                               x0=x0)))
 
         def peer(s: int) -> np.ndarray:
-            return np.atleast_1d(fit_percent(y[s:] - ym, _simulate(a, b, c, d, u[s:] - um)))
+            sim = zero_state_simulation(a, b, c, d, u[s:] - um)
+            return np.atleast_1d(fit_percent(y[s:] - ym, sim))
 
         return res.order, ours, a.shape[0], peer
 

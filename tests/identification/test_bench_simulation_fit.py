@@ -25,7 +25,7 @@ def test_fitted_state_recovers_a_record_that_does_not_start_at_rest(bench):
     c = rng.standard_normal((3, 2))
     d = np.zeros((3, 2))
     u = rng.standard_normal((300, 2))
-    y_sim = bench._simulate(a, b, c, d, u)
+    y_sim = bench.zero_state_simulation(a, b, c, d, u)
     x0 = np.array([4.0, -3.0])
     free = np.array([c @ np.linalg.matrix_power(a, t) @ x0 for t in range(300)])
     y = y_sim + free

@@ -319,7 +319,7 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
         peers = {"SIPPY": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
         if name != "steamgen" and shutil.which("octave"):
             peers["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
-        peer_fits[name] = {k: reid._fits(fn, records[name], y.shape[1])[0]
+        peer_fits[name] = {k: reid._fits(fn, records[name], y.shape[1])[0]["sim"]
                            for k, fn in peers.items()}
     lines = [f"python benchmarks/simulation_structure_probe.py --replicates {args.replicates} "
              f"(seed {args.seed}): median fit per output over the replicates; count of 18 at "

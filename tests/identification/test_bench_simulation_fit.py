@@ -60,3 +60,19 @@ def test_figures_are_written_whole_or_not_at_all(bench, tmp_path, monkeypatch, c
     bench.write_figures(out, ["a", "b"], complete=True)
     assert out.read_text() == "a\nb\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table.out.txt"]  # no temporary left
+
+
+@pytest.mark.slow
+def test_structure_probe_runs_on_replicates(bench, monkeypatch, capsys):
+    """``simulation_structure_probe.py --replicates`` keeps running (it broke once unnoticed)."""
+    missing = bench.missing_for_peers()
+    if missing:
+        pytest.skip(missing)
+    monkeypatch.setattr("sys.argv", ["simulation_structure_probe.py", "--variants", "today",
+                                     "--replicates", "1"])
+    with benchmark_module("simulation_structure_probe") as probe:
+        assert probe.main() == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("today"))
+    assert row.count("|") == 4 and "nan" not in row, row
+    assert "partial run" in out   # one variant: the replicates table is left as it was

@@ -221,7 +221,7 @@ def sieve_outputs(sieve: Sieve, y_start: np.ndarray, u: np.ndarray,
     out[:, :k] = y_start
     stacked = np.hstack(list(sieve.ar))          # (p, k p): [A_1 .. A_k]
     for t in range(k, n):
-        past = out[:, t - 1:: -1][:, :k] if t == k else out[:, t - 1: t - k - 1: -1]
+        past = out[:, t - k: t][:, ::-1]            # y(t-1) .. y(t-k)
         out[:, t] = past.reshape(r, k * p) @ stacked.T + forced[t - k] + noise[:, t - k]
     return out
 

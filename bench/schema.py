@@ -50,7 +50,8 @@ class _Required:
 REQUIRED: Any = _Required()
 
 _SCALAR_TYPES = ("int", "float", "bool", "str")
-_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list", "str_list", "range_map", "str_map")
+_TYPES = _SCALAR_TYPES + ("mapping", "list", "float_list", "str_list", "range_map", "str_map",
+                          "names")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -61,13 +62,16 @@ class Field:
     ----------
     name : str
         The YAML key.
-    type : {'int', 'float', 'bool', 'str', 'mapping', 'list', 'float_list'}
+    type : {'int', 'float', 'bool', 'str', 'mapping', 'list', 'float_list', 'str_list', \
+            'range_map', 'str_map', 'names'}
         ``float`` accepts YAML ints too; ``bool`` and ``int`` are never mixed.  ``mapping`` is
         validated by ``schema``; ``list`` is a list of mappings each validated by ``schema``;
         ``float_list`` is a list of numbers (each checked against the range); ``str_list`` a list
         of strings (each checked against ``choices`` / ``pattern``); ``range_map`` a mapping from
         names to ``[low, high]`` number pairs with ``low <= high`` (a dict of tuples);
-        ``str_map`` a mapping from names to strings (a dict).
+        ``str_map`` a mapping from names to strings (a dict); ``names`` channel names, either
+        one comma-separated string (``TPS, fpw``) or a list of strings (``[TPS, fpw]``), read
+        as the comma-separated string (so both spell the same scenario).
     description : str
         One line for the README table.
     default : object, optional
@@ -352,6 +356,8 @@ class _Walker:
             return self.range_map(node, f, field_path)
         if f.type == "str_map":
             return self.str_map(node, f, field_path)
+        if f.type == "names":
+            return self.names(node, f, field_path)
         if f.type in ("list", "float_list", "str_list"):
             if not isinstance(node, yaml.SequenceNode):
                 raise self.fail(f"expected a list; got {_describe(node)}", node, field_path)
@@ -396,6 +402,25 @@ class _Walker:
             self.mark(sub, key_node)
             out[key] = self.scalar(value_node, f, sub, "str")
         return out
+
+    def names(self, node: yaml.Node, f: Field, field_path: str) -> str:
+        """A ``names`` field: a comma-separated string, or a list of names joined into one."""
+        if isinstance(node, yaml.ScalarNode):
+            return self.scalar(node, f, field_path, "str")
+        if not isinstance(node, yaml.SequenceNode):
+            raise self.fail(f"expected comma-separated names or a list of names; got "
+                            f"{_describe(node)}", node, field_path)
+        if not node.value:
+            raise self.fail("expected at least one name; got an empty list", node, field_path)
+        out = []
+        for i, item in enumerate(node.value):
+            sub = f"{field_path}[{i}]"
+            self.mark(sub, item)
+            name = self.scalar(item, f, sub, "str")
+            if "," in name or not name.strip():
+                raise self.fail(f"expected one channel name; got {item.value!r}", item, sub)
+            out.append(name.strip())
+        return ",".join(out)
 
     def nested(self, node: yaml.Node, schema: Section | Choice | None, field_path: str) -> Any:
         if isinstance(schema, Choice):

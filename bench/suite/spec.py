@@ -137,8 +137,9 @@ class DelayScheduleSpec:
         if self.inputs != "all":
             names = [s.strip() for s in self.inputs.split(",")]
             if any(not n for n in names) or len(set(names)) != len(names):
-                raise FieldCheckError("inputs", f"expected 'all' or comma-separated distinct "
-                                                f"input names; got {self.inputs!r}")
+                raise FieldCheckError("inputs", f"expected 'all' or distinct input names "
+                                                f"(comma-separated or a list); got "
+                                                f"{self.inputs!r}")
         feats = [f.strip() for f in self.features]
         if any(not f for f in feats):
             raise FieldCheckError("features", "a feature is empty")
@@ -225,8 +226,9 @@ class IdentifySpec:
         for key in ("output", "inputs"):
             names = [s.strip() for s in getattr(self, key).split(",")]
             if any(not n for n in names) or len(set(names)) != len(names):
-                raise FieldCheckError(key, f"expected comma-separated distinct channel names; "
-                                           f"got {getattr(self, key)!r}")
+                raise FieldCheckError(key, f"expected distinct channel names "
+                                           f"(comma-separated or a list); got "
+                                           f"{getattr(self, key)!r}")
         both = set(self.output_names) & set(self.input_names)
         if both:
             raise FieldCheckError("inputs", f"channel(s) {sorted(both)} given both as output "
@@ -245,9 +247,9 @@ DELAY_SCHEDULE_SECTION = Section(
                 "monitor (C or Python) and `enginebench export` (the model and the monitor FMU) "
                 "read it.",
     fields=(
-        Field(name="inputs", type="str", default="all",
-              description="the scheduled inputs, comma-separated, or `all` (every input of "
-                          "`identify.inputs`)"),
+        Field(name="inputs", type="names", default="all",
+              description="the scheduled inputs, comma-separated or a list, or `all` (every "
+                          "input of `identify.inputs`)"),
         Field(name="features", type="str_list", min_items=1,
               description="expressions over the inputs, e.g. `[120/rpm, 1/maf]` (the grammar "
                           "of `terms`)"),
@@ -261,10 +263,10 @@ IDENTIFY_SECTION = Section(
     description="Identification of the baseline model, named and defaulted as on `enginebench "
                 "identify`.",
     fields=(
-        Field(name="output", type="str", default="afr", description="output channel(s), "
-              "comma-separated"),
-        Field(name="inputs", type="str", default=DEFAULT_INPUTS,
-              description="input channels, comma-separated"),
+        Field(name="output", type="names", default="afr", description="output channel(s), "
+              "comma-separated or a list"),
+        Field(name="inputs", type="names", default=DEFAULT_INPUTS,
+              description="input channels, comma-separated or a list"),
         Field(name="basis", type="str", default="quadratic",
               choices=("linear", "quadratic", "cubic", "cross", "auto"),
               description="input basis"),

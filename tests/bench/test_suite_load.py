@@ -525,3 +525,40 @@ def test_plant_without_kind_or_fmu(tmp_path: Path, capsys: pytest.CaptureFixture
     m = run_error(capsys, tmp_path / "out", str(tmp_path / "p.yaml"))
     line = line_of((tmp_path / "p.yaml").read_text(), "plant:")
     assert_at(m, tmp_path / "p.yaml", line, "plant.kind", "missing key 'kind'")
+
+
+# ------------------------------------------------------- channel-name lists
+def test_channel_names_as_a_list_are_the_comma_separated_string(tmp_path: Path) -> None:
+    """``identify.inputs``/``output`` and ``delay_schedule.inputs`` take a YAML list too: the
+    same identification (so the same cached model) as the comma-separated spelling."""
+    schedule = "  delay_schedule: {{inputs: {s}, features: [120/rpm]}}\n"
+    as_text = BASE + ("identify:\n  output: afr\n  inputs: 'TPS,fpw,maf,rpm'\n"
+                      + schedule.format(s="'fpw,maf'"))
+    as_list = BASE + ("identify:\n  output: [afr]\n  inputs:\n    - TPS\n    - fpw\n"
+                      "    - maf\n    - rpm\n" + schedule.format(s="[fpw, maf]"))
+    write(tmp_path, {"text.yaml": as_text, "list.yaml": as_list})
+    (a,) = load_runs(tmp_path / "text.yaml")
+    (b,) = load_runs(tmp_path / "list.yaml")
+    assert b.identify.input_names == ("TPS", "fpw", "maf", "rpm")
+    assert b.identify.delay_schedule.input_names == ("fpw", "maf")
+    assert a.identify == b.identify
+    assert b.lines["identify.inputs[2]"][1] == line_of(as_list, "- maf")
+
+
+@pytest.mark.parametrize("identify, needle, field, fragment", [
+    ("  inputs: []\n", "inputs: []", "identify.inputs", "at least one name"),
+    ("  inputs: [TPS, {a: 1}]\n", "inputs:", "identify.inputs[1]", "expected str"),
+    ("  inputs: ['TPS,fpw', maf]\n", "inputs:", "identify.inputs[0]", "one channel name"),
+    ("  inputs: [fpw, maf, fpw]\n", "inputs:", "identify.inputs", "distinct"),
+    ("  inputs: {TPS: 1}\n", "inputs:", "identify.inputs", "or a list of names"),
+    ("  output: [afr]\n  inputs: [TPS, afr]\n", "inputs:", "identify.inputs", "both as output"),
+    ("  inputs: [TPS, fpw]\n  delay_schedule: {inputs: [fpw, TPS, fpw], features: [1/fpw]}\n",
+     "delay_schedule", "identify.delay_schedule.inputs", "distinct"),
+], ids=["empty", "not-a-name", "comma-in-item", "repeated", "mapping", "output-as-input",
+        "schedule-repeated"])
+def test_bad_channel_name_lists(tmp_path: Path, identify: str, needle: str, field: str,
+                                fragment: str, capsys: pytest.CaptureFixture[str]) -> None:
+    text = BASE + "identify:\n" + identify
+    write(tmp_path, {"v.yaml": text})
+    m = run_error(capsys, tmp_path / "out", str(tmp_path / "v.yaml"))
+    assert_at(m, tmp_path / "v.yaml", line_of(text, needle), field, fragment)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import zipfile
 from pathlib import Path
 
@@ -231,7 +230,7 @@ RENAMES = {"afr": "AFR_meas", "TPS": "throttle", "seed": "noise_seed"}
 
 
 def test_a_user_fmu_with_a_map_runs_a_scenario(tmp_path: Path, bench, capsys) -> None:
-    fmu = _renamed_engine(tmp_path, RENAMES)
+    _renamed_engine(tmp_path, RENAMES)
     mapping = ", ".join(f"{k}: {v}" for k, v in RENAMES.items())
     body = f"{SHORT}faults: []\n"
     (tmp_path / "mine.yaml").write_text(

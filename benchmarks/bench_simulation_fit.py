@@ -76,15 +76,23 @@ def _recorded(name: str) -> np.ndarray:
     return data
 
 
-def load(name: str, y_train: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+def load(name: str, y_train: np.ndarray | None = None,
+         outputs: list[int] | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """``(u, y, n_train)`` of a shared set; the first two thirds identify.
 
     ``y_train``, ``(n_train, p)``: identification outputs to use instead of the recorded ones
     (a replicate record, ``benchmarks/simulation_fit_reidentification.py``); the validation
-    third is always the recorded one.
+    third is always the recorded one.  ``outputs``: the set's outputs to keep (0-based; None:
+    all), for one-output problems (``benchmarks/simulation_fit_single_output.py``);
+    ``y_train`` then has those columns.
     """
     data = _recorded(name)
     uc, yc = SETS[name]
+    if outputs is not None:
+        if not outputs or any(not 0 <= i < len(yc) for i in outputs):
+            raise ValueError(f"outputs must be indices in 0..{len(yc) - 1} for {name}; got "
+                             f"{outputs}")
+        yc = [yc[i] for i in outputs]
     u, y, nt = data[:, uc], data[:, yc], 2 * data.shape[0] // 3
     if y_train is not None:
         y_train = np.asarray(y_train, dtype=float)
@@ -95,9 +103,13 @@ def load(name: str, y_train: np.ndarray | None = None) -> tuple[np.ndarray, np.n
     return u, y, nt
 
 
-def enginebench_fit(name: str, focus: str, y_train: np.ndarray | None = None) -> dict:
-    """Simulation and one-step fit of ``identify(..., focus=focus)`` on the validation third."""
-    u, y, nt = load(name, y_train)
+def enginebench_fit(name: str, focus: str, y_train: np.ndarray | None = None,
+                    outputs: list[int] | None = None) -> dict:
+    """Simulation and one-step fit of ``identify(..., focus=focus)`` on the validation third.
+
+    ``y_train`` and ``outputs`` as in :func:`load`.
+    """
+    u, y, nt = load(name, y_train, outputs)
     ins = [f"u{i + 1}" for i in range(u.shape[1])]
     outs = [f"y{i + 1}" for i in range(y.shape[1])]
     t0 = time.perf_counter()
@@ -125,14 +137,18 @@ def _fitted_state_fit(a: np.ndarray, c: np.ndarray, yv: np.ndarray, y_sim: np.nd
     return fit_percent(yv, yv - left)
 
 
-def _centred(name: str, y_train: np.ndarray | None = None):
-    u, y, nt = load(name, y_train)
+def _centred(name: str, y_train: np.ndarray | None = None,
+             outputs: list[int] | None = None):
+    u, y, nt = load(name, y_train, outputs)
     um, ym = u[:nt].mean(axis=0), y[:nt].mean(axis=0)
     return u[:nt] - um, y[:nt] - ym, u[nt:] - um, y[nt:] - ym
 
 
-def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None = None) -> dict:
+def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None = None,
+              outputs: list[int] | None = None) -> dict:
     """SIPPY's CVA; ``threads`` limits the BLAS threads (None: the default pool).
+
+    ``y_train`` and ``outputs`` as in :func:`load`.
 
     Its AIC order is not stable in the BLAS thread count on every set (powerplant: n = 9 with
     two threads, n = 3 with one), so the benchmark runs it both ways.
@@ -140,7 +156,7 @@ def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None 
     from sippy_unipi.OLSims_methods import select_order_SIM
     from threadpoolctl import threadpool_limits
 
-    ui, yi, uv, yv = _centred(name, y_train)
+    ui, yi, uv, yv = _centred(name, y_train, outputs)
     t0 = time.perf_counter()
     limit = threadpool_limits(limits=threads) if threads else contextlib.nullcontext()
     with limit, contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
@@ -153,9 +169,11 @@ def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None 
             "sim_x0": _fitted_state_fit(a, c, yv, y_sim), "seconds": seconds}
 
 
-def n4sid_fit(name: str, y_train: np.ndarray | None = None) -> dict:
-    """SLICOT n4sid through Octave (see the module docstring); ``y_train`` as in :func:`load`."""
-    ui, yi, uv, yv = _centred(name, y_train)
+def n4sid_fit(name: str, y_train: np.ndarray | None = None,
+              outputs: list[int] | None = None) -> dict:
+    """SLICOT n4sid through Octave (see the module docstring); ``y_train`` and ``outputs`` as
+    in :func:`load`."""
+    ui, yi, uv, yv = _centred(name, y_train, outputs)
     p, m = yi.shape[1], ui.shape[1]
     # 20 block rows (SIPPY's f), fewer where the record is too short for them (n4sid's own
     # default, (N + 1) / (2 (m + p + 1)), is the most it allows)

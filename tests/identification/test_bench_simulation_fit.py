@@ -50,6 +50,23 @@ def test_a_replicate_replaces_the_identification_outputs_only(bench):
         bench.load("powerplant", rep[:-1])
 
 
+def test_one_output_of_a_set(bench):
+    """``outputs`` keeps those columns of y (simulation_fit_single_output.py's problems)."""
+    if not bench.DAISY.is_dir():
+        pytest.skip("the shared DaISy data (../shared/data/daisy) are not present")
+    u, y, nt = bench.load("powerplant")
+    u1, y1, nt1 = bench.load("powerplant", outputs=[2])
+    assert nt1 == nt and y1.shape == (y.shape[0], 1)
+    np.testing.assert_array_equal(u1, u)
+    np.testing.assert_array_equal(y1[:, 0], y[:, 2])
+    rep = np.ones((nt, 1))
+    np.testing.assert_array_equal(bench.load("powerplant", rep, outputs=[0])[1][:nt], rep)
+    with pytest.raises(ValueError, match=r"outputs must be indices in 0..2 for powerplant"):
+        bench.load("powerplant", outputs=[3])
+    with pytest.raises(ValueError, match=r"y_train must have shape \(133, 1\)"):
+        bench.load("powerplant", np.ones((nt, 3)), outputs=[0])
+
+
 def test_figures_are_written_whole_or_not_at_all(bench, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(bench, "ROOT", tmp_path)
     out = tmp_path / "table.out.txt"

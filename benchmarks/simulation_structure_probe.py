@@ -29,6 +29,16 @@ better peer, and the last column counts them (of 18).
                from the initial state that fits it best)
   AICc         the simulation AIC with the small-sample factor ``N_e / (N_e - M - 1)`` on
                its penalty, ``N_e = N p / tau``
+  OE order     the order by the simulation AIC of the model as delivered: at every stable
+               order both CVA's G and the G re-estimated on the simulation error are scored
+               (today: CVA's G only, the re-estimate afterwards at the order chosen)
+  restarts 2   every in-sample simulation of the criterion (order and structure) restarted
+               from a zero state at the middle of the identification data, as a fresh record
+               starts away from rest
+  transient    the criterion's error covariance plus the expected start-up transient of a
+               fresh record as long as the identification data, ``sum_t H Phi^t P Phi'^t H'
+               / N`` over its ``N`` samples with ``P`` the covariance of the input-driven
+               states, for the order and the structure (the delivered G)
 
 The criterion variants replace ``identification._pipeline.autocorrelation_time``, the
 future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
@@ -36,7 +46,10 @@ future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 ``identification._pipeline._gain_holdout`` and "x0 = 0"
 ``identification._pipeline.fit_output_error``, "hold-out 0"
 ``identification._pipeline.holdout_cost``, "AICc" ``identification._pipeline.simulation_aic``
-(identify has no option for them): a probe, not an API.
+"OE order" and "transient" ``identification._pipeline._simulation_order`` (and "transient"
+``identification._identify.refit_for_simulation``), "restarts 2"
+``identification._pipeline.zero_state_simulation`` (identify has no option for them): a
+probe, not an API.
 (The full output-error refinement of every parameter is ``benchmarks/simulation_oe_probe.py``.)
 
 Run:  python benchmarks/simulation_structure_probe.py [--variants today,BIC]
@@ -46,6 +59,11 @@ Run:  python benchmarks/simulation_structure_probe.py [--variants today,BIC]
       ``benchmarks/simulation_fit_reidentification.py``'s, against the peers identified on the
       same records: a far less noisy comparison than the one recorded record; ~20 minutes;
       output: benchmarks/simulation_structure_probe.replicates.out.txt)
+      python benchmarks/simulation_structure_probe.py --single-output [--replicates 20]
+      (each output of each set alone, the 18 one-output problems of
+      ``benchmarks/simulation_fit_single_output.py``, against the peers identified on the same
+      one-output records; output: ``...single_output.out.txt`` and
+      ``...single_output.replicates.out.txt``; "per output" does not apply)
 """
 
 from __future__ import annotations
@@ -153,6 +171,124 @@ def ridge_gain(chosen, advanced, selection, cva_estimate):
     return dataclasses.replace(chosen, estimate=new)
 
 
+def order_as_delivered(orders, advanced, selection):
+    """``OE order``: the stable order whose CVA G or re-estimated G has the least simulation AIC."""
+    import identification._pipeline as pipeline
+
+    y, w = advanced.y, selection.w
+    p, m = y.shape[1], w.shape[1]
+    n_direct = p * int(np.sum(selection.feedthrough))
+    best, best_val = None, np.inf
+    for est in orders.estimates:
+        if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
+            continue
+        gains = [(est.G, est.A)]
+        with contextlib.suppress(Exception):  # a rank-deficient re-estimate: CVA's G only
+            fit = pipeline.fit_output_error(est.Phi, est.H, y, w,
+                                            feedthrough=selection.feedthrough)
+            gains.append((fit.G, fit.A))
+        for g, a in gains:
+            err = y - pipeline.zero_state_simulation(est.Phi, g, est.H, a, w)
+            val = pipeline.simulation_aic(err, est.order * (p + m) + n_direct)
+            if val < best_val:
+                best, best_val = est, val
+    return best
+
+
+def restarted_simulation(pieces: int):
+    """``restarts 2``: the zero-state simulation restarted from zero at ``pieces`` even cuts."""
+    from identification._output_error import zero_state_simulation
+
+    def simulate(phi, g, h, a, w):
+        cuts = np.linspace(0, w.shape[0], pieces + 1).astype(int)
+        return np.concatenate([zero_state_simulation(phi, g, h, a, w[lo:hi])
+                               for lo, hi in zip(cuts[:-1], cuts[1:])])
+
+    return simulate
+
+
+def transient_energy(est, w: np.ndarray, horizon: int) -> np.ndarray:
+    """``T = sum_{t<horizon} H Phi^t P Phi'^t H'``: a fresh record's expected start-up error.
+
+    A record that starts where the model's state is ``x`` and is simulated from a zero state
+    is off by ``H Phi^t x``; with ``x`` of covariance ``P``, the covariance of the model's
+    input-driven states (estimated on the second half of ``w``'s simulation, past its own
+    start-up), the summed outer product of that error has the mean ``T``.
+
+    Parameters
+    ----------
+    est : StateSpaceEstimate
+        ``Phi`` (stable), ``G``, ``H``.
+    w : (N, m) ndarray
+        Model inputs.
+    horizon : int
+
+    Returns
+    -------
+    (p, p) ndarray
+    """
+    import scipy.linalg
+
+    from identification._filter import lti_states
+
+    p = est.H.shape[0]
+    if not est.order:
+        return np.zeros((p, p))
+    xs = lti_states(est.Phi, w @ est.G.T)[w.shape[0] // 2:]
+    lyap = scipy.linalg.solve_discrete_lyapunov(est.Phi, xs.T @ xs / xs.shape[0])
+    tail = np.linalg.matrix_power(est.Phi, horizon)
+    return est.H @ (lyap - tail @ lyap @ tail.T) @ est.H.T
+
+
+def transient_aic(err: np.ndarray, n_par: int, est, w: np.ndarray) -> float:
+    """``transient``: the simulation AIC of ``S + T / N`` (:func:`transient_energy` over the
+    ``N`` samples of ``err``): the error a fresh record of that length would show from a
+    zero state, start-up included."""
+    import identification._pipeline as pipeline
+
+    n_t = err.shape[0]
+    s = err.T @ err / n_t + transient_energy(est, w, n_t) / n_t
+    sign, ld = np.linalg.slogdet(s)
+    return float(n_t * ld + 2.0 * pipeline.autocorrelation_time(err) * n_par) if sign > 0 \
+        else math.inf
+
+
+def transient_order(orders, advanced, selection):
+    """``transient``: today's order rule with :func:`transient_aic` (CVA's G)."""
+    import identification._pipeline as pipeline
+
+    y, w = advanced.y, selection.w
+    p, m = y.shape[1], w.shape[1]
+    best, best_val = None, np.inf
+    for est in orders.estimates:
+        if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
+            continue
+        err = y - pipeline.zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
+        val = transient_aic(err, est.order * (p + m), est, w)
+        if val < best_val:
+            best, best_val = est, val
+    return best
+
+
+def transient_refit(ident):
+    """``transient``: today's refit, its structure criterion rescored by :func:`transient_aic`."""
+    import identification._pipeline as pipeline
+
+    refit = ident.refit_for_simulation
+
+    def wrapped(chosen, advanced, selection, res, orders=None):
+        out = refit(chosen, advanced, selection, res, orders)
+        if out.focus != "simulation":
+            return out
+        est, y, w = out.estimate, advanced.y, selection.w
+        p, m = y.shape[1], w.shape[1]
+        err = y - pipeline.zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
+        n_par = est.order * (p + m) + p * int(np.sum(selection.feedthrough))
+        return dataclasses.replace(out, simulation_aic=transient_aic(err, n_par, est, w))
+
+    return wrapped
+
+
 def main() -> int:
     import identification._identify as ident
     import identification._pipeline as pipeline
@@ -164,8 +300,9 @@ def main() -> int:
         print(f"the shared DaISy data ({DAISY}) are not present; nothing to do")
         return 0
 
-    def fits(name: str, variant: str, y_train: np.ndarray | None = None) -> np.ndarray:
-        u, y, nt = bench.load(name, y_train)
+    def fits(name: str, variant: str, y_train: np.ndarray | None = None,
+             outputs: list[int] | None = None) -> np.ndarray:
+        u, y, nt = bench.load(name, y_train, outputs)
         uc, yc = LAYOUT[name]
         ins = [f"u{i + 1}" for i in range(len(uc))]
 
@@ -215,6 +352,16 @@ def main() -> int:
 
             with replaced(pipeline, "holdout_cost", zero_state_cost):
                 return sim(run(y[:nt]))
+        if variant == "OE order":
+            with replaced(pipeline, "_simulation_order", order_as_delivered):
+                return sim(run(y[:nt]))
+        if variant == "restarts 2":
+            with replaced(pipeline, "zero_state_simulation", restarted_simulation(2)):
+                return sim(run(y[:nt]))
+        if variant == "transient":
+            with replaced(pipeline, "_simulation_order", transient_order), \
+                    replaced(ident, "refit_for_simulation", transient_refit(ident)):
+                return sim(run(y[:nt]))
         if variant == "AICc":
             def aicc(err, n_par):
                 tau = pipeline.autocorrelation_time(err)
@@ -253,38 +400,77 @@ def main() -> int:
     args = parse_args()
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.",
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
-                "hold-out 0", "AICc"]
+                "hold-out 0", "AICc", "OE order", "restarts 2", "transient"]
     if args.variants:
         unknown = sorted(set(args.variants.split(",")) - set(variants))
         if unknown:
             sys.exit(f"--variants: unknown {unknown}; expected some of {variants}")
         variants = [v for v in variants if v in args.variants.split(",")]
+    if args.single_output:
+        variants = [v for v in variants if v != "per output"]
+
+        def scored(name: str, variant: str, y_train: np.ndarray | None = None) -> np.ndarray:
+            # each output identified alone; y_train (a replicate) has all the set's outputs
+            return np.concatenate([
+                fits(name, variant, None if y_train is None else y_train[:, [i]], [i])
+                for i in range(len(bench.SETS[name][1]))])
+    else:
+        scored = fits
     if args.replicates:
-        return on_replicates(fits, variants, list(PEERS), args)
+        return on_replicates(scored, variants, list(PEERS), args)
+    peer_table = one_output_peers(list(PEERS)) if args.single_output else {
+        name: [v for v, _ in peers] for name, peers in PEERS.items()}
     lines = [f"{'variant':11s} " + " | ".join(PEERS) + "   at/above peer (of 18), seconds"]
     lines.append(f"{'peer':11s} " + " | ".join(
-        " ".join(f"{v:6.1f}" for v, _ in peers) for peers in PEERS.values()))
+        " ".join(f"{v:6.1f}" for v in peers) for peers in peer_table.values()))
     print("\n".join(lines), flush=True)
     for variant in variants:
         t0 = time.perf_counter()
         cells, hits = [], 0
-        for name, peers in PEERS.items():
+        for name, peers in peer_table.items():
             try:
-                got = fits(name, variant)
+                got = scored(name, variant)
             except Exception as exc:  # a variant may not apply to a set (a past lag too long)
                 cells.append(f"{type(exc).__name__}")
                 continue
-            ok = [g >= round(p, 1) - 1e-9 for g, (p, _) in zip(np.round(got, 1), peers)]
+            ok = [g >= round(p, 1) - 1e-9 for g, p in zip(np.round(got, 1), peers)]
             hits += sum(ok)
             cells.append(" ".join(f"{g:6.1f}{'*' if o else ' '}" if abs(g) < 1e4 else
                                   f"{g:6.0e}{'*' if o else ' '}" for g, o in zip(got, ok)))
         lines.append(f"{variant:11s} " + " | ".join(cells)
                      + f"   {hits:2d}  {time.perf_counter() - t0:5.1f} s")
         print(lines[-1], flush=True)
-    bench.write_figures(Path(__file__).with_suffix(".out.txt"),
-                        ["python benchmarks/simulation_structure_probe.py", *lines],
+    flag = " --single-output" if args.single_output else ""
+    bench.write_figures(_out_path(args.single_output, replicates=False),
+                        [f"python benchmarks/simulation_structure_probe.py{flag}", *lines],
                         complete=not args.variants)
     return 0
+
+
+def _out_path(single_output: bool, replicates: bool) -> Path:
+    stem = Path(__file__).stem + (".single_output" if single_output else "")
+    return Path(__file__).with_name(stem + (".replicates" if replicates else "") + ".out.txt")
+
+
+def one_output_peers(names: list[str]) -> dict[str, list[float]]:
+    """Per set, each output's better peer when identified alone (SIPPY both ways, n4sid)."""
+    import shutil
+
+    table = {}
+    for name in names:
+        best = []
+        for i in range(len(bench.SETS[name][1])):
+            calls = [lambda: bench.sippy_fit(name, threads=1, outputs=[i]),
+                     lambda: bench.sippy_fit(name, outputs=[i])]
+            if shutil.which("octave"):
+                calls.append(lambda: bench.n4sid_fit(name, outputs=[i]))
+            figures = []
+            for call in calls:
+                with contextlib.suppress(Exception):  # n4sid's time-out on steamgen
+                    figures.append(float(np.atleast_1d(call()["sim"])[0]))
+            best.append(max(figures) if figures else math.nan)
+        table[name] = best
+    return table
 
 
 def parse_args() -> argparse.Namespace:
@@ -293,6 +479,9 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--replicates", type=int, default=0,
                     help="score each variant on this many sieve-bootstrap identification "
                          "records per set instead of the recorded one")
+    ap.add_argument("--single-output", action="store_true",
+                    help="each output of each set identified alone (the 18 one-output "
+                         "problems), against the peers identified on the same")
     ap.add_argument("--seed", type=int, default=2026)
     return ap.parse_args()
 
@@ -304,10 +493,9 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
     ``benchmarks/simulation_fit_reidentification.py`` (SIPPY CVA with one thread, n4sid but
     on steamgen); printed per variant: the median over replicates of enginebench's fit per
     output, and the count of outputs at or above the better peer (median and mean over the
-    replicates; replicate ``r`` of every set is one draw).
+    replicates; replicate ``r`` of every set is one draw).  With ``--single-output`` every
+    output of a replicate is identified alone, by enginebench and by the peers.
     """
-    import shutil
-
     import simulation_fit_reidentification as reid
 
     rng = np.random.default_rng(args.seed)
@@ -316,14 +504,12 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
         u, y, nt = bench.load(name)
         sieve = reid.fit_sieve(y[:nt], u[:nt])
         records[name] = reid.replicate_records(sieve, y[:nt], u[:nt], args.replicates, rng)
-        peers = {"SIPPY": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
-        if name != "steamgen" and shutil.which("octave"):
-            peers["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
-        peer_fits[name] = {k: reid._fits(fn, records[name], y.shape[1])[0]["sim"]
-                           for k, fn in peers.items()}
-    lines = [f"python benchmarks/simulation_structure_probe.py --replicates {args.replicates} "
-             f"(seed {args.seed}): median fit per output over the replicates; count of 18 at "
-             "or above the better peer of the same replicate (median, mean)",
+        peer_fits[name] = (_one_output_peer_fits(name, records[name]) if args.single_output
+                           else _peer_fits(name, records[name], None))
+    flag = " --single-output" if args.single_output else ""
+    lines = [f"python benchmarks/simulation_structure_probe.py{flag} --replicates "
+             f"{args.replicates} (seed {args.seed}): median fit per output over the replicates; "
+             "count of 18 at or above the better peer of the same replicate (median, mean)",
              f"{'variant':11s} " + " | ".join(names)]
     print(*lines, sep="\n", flush=True)
     for variant in variants:
@@ -342,9 +528,29 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
         lines.append(f"{variant:11s} " + " | ".join(cells) + f"   {np.median(count):4.1f} "
                      f"{np.mean(count):5.2f}  {time.perf_counter() - t0:5.0f} s")
         print(lines[-1], flush=True)
-    bench.write_figures(Path(__file__).with_name("simulation_structure_probe.replicates.out.txt"),
-                        lines, complete=not args.variants)
+    bench.write_figures(_out_path(args.single_output, replicates=True), lines,
+                        complete=not args.variants)
     return 0
+
+
+def _peer_fits(name: str, records: np.ndarray, outputs: list[int] | None) -> dict:
+    """``{"SIPPY": (R, p), "n4sid": (R, p)}`` zero-state fits on the replicate records
+    (SIPPY with one thread; n4sid not on steamgen, nor without Octave)."""
+    import shutil
+
+    import simulation_fit_reidentification as reid
+
+    peers = {"SIPPY": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec,
+                                                  outputs=outputs)}
+    if name != "steamgen" and shutil.which("octave"):
+        peers["n4sid"] = lambda rec: bench.n4sid_fit(name, rec, outputs=outputs)
+    return {k: reid._fits(fn, records, records.shape[2])[0]["sim"] for k, fn in peers.items()}
+
+
+def _one_output_peer_fits(name: str, records: np.ndarray) -> dict:
+    """:func:`_peer_fits` of each output alone, side by side as the set's columns."""
+    per_output = [_peer_fits(name, records[:, :, [i]], [i]) for i in range(records.shape[2])]
+    return {k: np.concatenate([p[k] for p in per_output], axis=1) for k in per_output[0]}
 
 
 if __name__ == "__main__":

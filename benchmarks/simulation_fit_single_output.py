@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shutil
 import sys
 import time
@@ -37,15 +38,19 @@ from simulation_fit_reidentification import at_or_above_the_others  # noqa: E402
 OUT = Path(__file__).with_suffix(".out.txt")
 
 
-def _methods(name: str, output: int) -> dict:
-    """Label -> a call returning the fit dict of that method on ``output`` of ``name`` alone."""
+def methods(name: str, output: int) -> dict:
+    """Label -> a call returning the fit dict of that method on ``output`` of ``name`` alone.
+
+    The peers' labels are :data:`PEERS` (those installed here); the structure probe's
+    ``--single-output`` takes its peers from here too.
+    """
     one = [output]
     methods = {
         "enginebench simulation": lambda: bench.enginebench_fit(name, "simulation", outputs=one),
         "enginebench prediction": lambda: bench.enginebench_fit(name, "prediction", outputs=one),
         "SIPPY CVA, 1 thread": lambda: bench.sippy_fit(name, threads=1, outputs=one),
     }
-    if bench.os.cpu_count() and bench.os.cpu_count() > 1:
+    if (os.cpu_count() or 1) > 1:
         methods["SIPPY CVA"] = lambda: bench.sippy_fit(name, outputs=one)
     if shutil.which("octave"):
         methods["SLICOT n4sid"] = lambda: bench.n4sid_fit(name, outputs=one)
@@ -90,7 +95,7 @@ def main() -> int:
     for name in names:
         for output in range(len(bench.SETS[name][1])):
             got: dict[str, dict | None] = {}
-            for label, fit in _methods(name, output).items():
+            for label, fit in methods(name, output).items():
                 try:
                     got[label] = fit()
                 except Exception as exc:  # the table says which method failed where
@@ -106,8 +111,8 @@ def main() -> int:
             peer = [float(np.atleast_1d(r["sim"])[0]) for k, r in got.items()
                     if k in PEERS and r is not None]
             best = round(max(peer), 1) if peer else math.nan
-            mark = {k: (r is not None and peer and
-                        round(float(np.atleast_1d(r["sim"])[0]), 1) >= best)
+            mark = {k: r is not None and bool(peer)
+                    and round(float(np.atleast_1d(r["sim"])[0]), 1) >= best
                     for k, r in got.items() if k.startswith("enginebench")}
             n_problems += 1
             for k in stars:

@@ -453,21 +453,19 @@ def _out_path(single_output: bool, replicates: bool) -> Path:
 
 
 def one_output_peers(names: list[str]) -> dict[str, list[float]]:
-    """Per set, each output's better peer when identified alone (SIPPY both ways, n4sid)."""
-    import shutil
+    """Per set, each output's better peer when identified alone: the best zero-state fit of
+    the peer runs of ``simulation_fit_single_output.methods`` (SIPPY both ways, n4sid)."""
+    import simulation_fit_single_output as single
 
     table = {}
     for name in names:
         best = []
         for i in range(len(bench.SETS[name][1])):
-            calls = [lambda: bench.sippy_fit(name, threads=1, outputs=[i]),
-                     lambda: bench.sippy_fit(name, outputs=[i])]
-            if shutil.which("octave"):
-                calls.append(lambda: bench.n4sid_fit(name, outputs=[i]))
             figures = []
-            for call in calls:
-                with contextlib.suppress(Exception):  # n4sid's time-out on steamgen
-                    figures.append(float(np.atleast_1d(call()["sim"])[0]))
+            for label, fit in single.methods(name, i).items():
+                if label in single.PEERS:
+                    with contextlib.suppress(Exception):  # n4sid's time-out on steamgen
+                        figures.append(float(np.atleast_1d(fit()["sim"])[0]))
             best.append(max(figures) if figures else math.nan)
         table[name] = best
     return table

@@ -171,6 +171,17 @@ def ridge_gain(chosen, advanced, selection, cva_estimate):
     return dataclasses.replace(chosen, estimate=new)
 
 
+def least_stable(orders, score):
+    """The estimate of ``orders`` with a stable ``Phi`` (or order 0) of least finite
+    ``score(est)``, the first among equals; None when there is none (as
+    ``identification._pipeline._simulation_order``)."""
+    stable = [est for est in orders.estimates
+              if not est.order or np.max(np.abs(np.linalg.eigvals(est.Phi))) < 1.0]
+    values = [score(est) for est in stable]
+    finite = [i for i, v in enumerate(values) if np.isfinite(v)]
+    return stable[min(finite, key=values.__getitem__)] if finite else None
+
+
 def order_as_delivered(orders, advanced, selection):
     """``OE order``: the stable order whose CVA G or re-estimated G has the least simulation AIC."""
     import identification._pipeline as pipeline
@@ -178,21 +189,18 @@ def order_as_delivered(orders, advanced, selection):
     y, w = advanced.y, selection.w
     p, m = y.shape[1], w.shape[1]
     n_direct = p * int(np.sum(selection.feedthrough))
-    best, best_val = None, np.inf
-    for est in orders.estimates:
-        if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
-            continue
+
+    def score(est) -> float:
         gains = [(est.G, est.A)]
         with contextlib.suppress(Exception):  # a rank-deficient re-estimate: CVA's G only
             fit = pipeline.fit_output_error(est.Phi, est.H, y, w,
                                             feedthrough=selection.feedthrough)
             gains.append((fit.G, fit.A))
-        for g, a in gains:
-            err = y - pipeline.zero_state_simulation(est.Phi, g, est.H, a, w)
-            val = pipeline.simulation_aic(err, est.order * (p + m) + n_direct)
-            if val < best_val:
-                best, best_val = est, val
-    return best
+        return min(pipeline.simulation_aic(y - pipeline.zero_state_simulation(est.Phi, g, est.H,
+                                                                              a, w),
+                                           est.order * (p + m) + n_direct) for g, a in gains)
+
+    return least_stable(orders, score)
 
 
 def restarted_simulation(pieces: int):
@@ -259,15 +267,9 @@ def transient_order(orders, advanced, selection):
 
     y, w = advanced.y, selection.w
     p, m = y.shape[1], w.shape[1]
-    best, best_val = None, np.inf
-    for est in orders.estimates:
-        if est.order and np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
-            continue
-        err = y - pipeline.zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
-        val = transient_aic(err, est.order * (p + m), est, w)
-        if val < best_val:
-            best, best_val = est, val
-    return best
+    return least_stable(orders, lambda est: transient_aic(
+        y - pipeline.zero_state_simulation(est.Phi, est.G, est.H, est.A, w),
+        est.order * (p + m), est, w))
 
 
 def transient_refit(ident):

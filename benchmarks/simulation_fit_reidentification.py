@@ -329,6 +329,20 @@ def _fits(fn, reps: np.ndarray, p: int) -> tuple[dict, int]:
     return out, failed
 
 
+def peer_methods(name: str, octave: bool, outputs: list[int] | None = None) -> dict:
+    """The peers re-identified on each replicate: label -> ``fit(y_train)`` dict.
+
+    SIPPY CVA with one BLAS thread (its order is then deterministic); n4sid through Octave
+    when ``octave``, not on steamgen (it does not finish there).  ``outputs`` as in
+    ``bench_simulation_fit.load`` (the structure probe's one-output problems).
+    """
+    methods = {"SIPPY 1 thr": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec,
+                                                          outputs=outputs)}
+    if octave and name != "steamgen":
+        methods["n4sid"] = lambda rec: bench.n4sid_fit(name, rec, outputs=outputs)
+    return methods
+
+
 def _identify_all(methods: dict, reps: np.ndarray, p: int) -> tuple[dict, dict, dict]:
     """Every method on the recorded record and on every replicate, per score of :data:`SCORES`.
 
@@ -384,9 +398,7 @@ def main() -> int:
         reps = replicate_records(sieve, y[:nt], u[:nt], args.reps, rng)
         t0 = time.perf_counter()
         methods = {"enginebench": lambda rec: bench.enginebench_fit(name, "simulation", rec),
-                   "SIPPY 1 thr": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec)}
-        if octave and name != "steamgen":
-            methods["n4sid"] = lambda rec: bench.n4sid_fit(name, rec)
+                   **peer_methods(name, octave)}
         p = y.shape[1]
         rec_score, by_score, failed = _identify_all(methods, reps, p)
         for key in SCORES:

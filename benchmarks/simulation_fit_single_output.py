@@ -102,10 +102,8 @@ def main() -> int:
                     got[label] = None
                     failures.append(f"{name} y{output + 1} {label}: {type(exc).__name__}: {exc}")
             for key in fits:
-                for label in COUNTED:
-                    r = got.get(label, "absent")
-                    if r == "absent":
-                        continue
+                for label in (c for c in COUNTED if c in got):   # n4sid absent without Octave
+                    r = got[label]
                     value = math.nan if r is None else float(np.atleast_1d(r[key])[0])
                     fits[key].setdefault(label, []).append(value)
             peer = [float(np.atleast_1d(r["sim"])[0]) for k, r in got.items()

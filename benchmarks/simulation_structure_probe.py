@@ -534,16 +534,13 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
 
 
 def _peer_fits(name: str, records: np.ndarray, outputs: list[int] | None) -> dict:
-    """``{"SIPPY": (R, p), "n4sid": (R, p)}`` zero-state fits on the replicate records
-    (SIPPY with one thread; n4sid not on steamgen, nor without Octave)."""
+    """Zero-state fits ``(R, p)`` of ``simulation_fit_reidentification.peer_methods`` (SIPPY
+    with one thread; n4sid but on steamgen) on the replicate records."""
     import shutil
 
     import simulation_fit_reidentification as reid
 
-    peers = {"SIPPY": lambda rec: bench.sippy_fit(name, threads=1, y_train=rec,
-                                                  outputs=outputs)}
-    if name != "steamgen" and shutil.which("octave"):
-        peers["n4sid"] = lambda rec: bench.n4sid_fit(name, rec, outputs=outputs)
+    peers = reid.peer_methods(name, shutil.which("octave") is not None, outputs)
     return {k: reid._fits(fn, records, records.shape[2])[0]["sim"] for k, fn in peers.items()}
 
 

@@ -106,7 +106,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--focus", default="prediction", choices=["prediction", "simulation"],
                    help="what G is fitted for: the one-step predictor (default; what the monitor "
                    "scores) or the simulation, by least squares on the simulation error given "
-                   "CVA's Phi and H, the order by the simulation error's AIC")
+                   "CVA's Phi and H, the order by the simulation error's AIC (--criterion)")
     p.add_argument("--delay-schedule", default=None, metavar="FEATURE,FEATURE,...",
                    help="a variable delay of the --schedule-inputs, v(t) = c_1 f_1 + ... + c_k "
                    "f_k samples with the coefficients estimated: features as expressions over "

@@ -45,7 +45,7 @@ STARTS = (2.0 / 3.0, 0.68, 0.70, 0.72, 0.75)
 RESTARTS = 4
 
 
-def restart_order(orders, advanced, selection):
+def restart_order(orders, advanced, selection, criterion="aic"):
     """The stable CVA estimate whose zero-state simulations from ``RESTARTS`` starts fit best.
 
     ``N ln det S + 2 tau n (p + m)`` with ``S`` the covariance of the errors of all restarts

@@ -45,7 +45,7 @@ future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 ``identification._identify.refit_for_simulation``, "always OE G"
 ``identification._pipeline._gain_holdout`` and "x0 = 0"
 ``identification._pipeline.fit_output_error``, "hold-out 0"
-``identification._pipeline.holdout_cost``, "AICc" ``identification._pipeline.simulation_aic``
+``identification._pipeline.holdout_cost``, "AICc" ``identification._pipeline.simulation_criterion``
 "OE order" and "transient" ``identification._pipeline._simulation_order`` (and "transient"
 ``identification._identify.refit_for_simulation``), "restarts 2"
 ``identification._pipeline.zero_state_simulation`` (identify has no option for them): a
@@ -124,8 +124,8 @@ def after_refit(ident, change):
     """
     refit = ident.refit_for_simulation
 
-    def wrapped(chosen, advanced, selection, res, orders=None):
-        out = refit(chosen, advanced, selection, res, orders)
+    def wrapped(chosen, advanced, selection, res, orders=None, criterion="aic"):
+        out = refit(chosen, advanced, selection, res, orders, criterion=criterion)
         cva_est = next(e for e in orders.estimates if e.order == out.order)
         return change(out, advanced, selection, cva_est)
 
@@ -182,7 +182,7 @@ def least_stable(orders, score):
     return stable[min(finite, key=values.__getitem__)] if finite else None
 
 
-def order_as_delivered(orders, advanced, selection):
+def order_as_delivered(orders, advanced, selection, criterion="aic"):
     """``OE order``: the stable order whose CVA G or re-estimated G has the least simulation AIC."""
     import identification._pipeline as pipeline
 
@@ -196,9 +196,9 @@ def order_as_delivered(orders, advanced, selection):
             fit = pipeline.fit_output_error(est.Phi, est.H, y, w,
                                             feedthrough=selection.feedthrough)
             gains.append((fit.G, fit.A))
-        return min(pipeline.simulation_aic(y - pipeline.zero_state_simulation(est.Phi, g, est.H,
-                                                                              a, w),
-                                           est.order * (p + m) + n_direct) for g, a in gains)
+        return min(pipeline.simulation_criterion(
+            y - pipeline.zero_state_simulation(est.Phi, g, est.H, a, w),
+            est.order * (p + m) + n_direct, criterion) for g, a in gains)
 
     return least_stable(orders, score)
 
@@ -261,8 +261,8 @@ def transient_aic(err: np.ndarray, n_par: int, est, w: np.ndarray) -> float:
         else math.inf
 
 
-def transient_order(orders, advanced, selection):
-    """``transient``: today's order rule with :func:`transient_aic` (CVA's G)."""
+def transient_order(orders, advanced, selection, criterion="aic"):
+    """``transient``: today's order rule with :func:`transient_aic` (CVA's G; AIC only)."""
     import identification._pipeline as pipeline
 
     y, w = advanced.y, selection.w
@@ -278,15 +278,15 @@ def transient_refit(ident):
 
     refit = ident.refit_for_simulation
 
-    def wrapped(chosen, advanced, selection, res, orders=None):
-        out = refit(chosen, advanced, selection, res, orders)
+    def wrapped(chosen, advanced, selection, res, orders=None, criterion="aic"):
+        out = refit(chosen, advanced, selection, res, orders, criterion=criterion)
         if out.focus != "simulation":
             return out
         est, y, w = out.estimate, advanced.y, selection.w
         p, m = y.shape[1], w.shape[1]
         err = y - pipeline.zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
         n_par = est.order * (p + m) + p * int(np.sum(selection.feedthrough))
-        return dataclasses.replace(out, simulation_aic=transient_aic(err, n_par, est, w))
+        return dataclasses.replace(out, simulation_criterion=transient_aic(err, n_par, est, w))
 
     return wrapped
 
@@ -365,7 +365,7 @@ def main() -> int:
                     replaced(ident, "refit_for_simulation", transient_refit(ident)):
                 return sim(run(y[:nt]))
         if variant == "AICc":
-            def aicc(err, n_par):
+            def aicc(err, n_par, criterion="aic"):
                 tau = pipeline.autocorrelation_time(err)
                 n_e = err.size / tau
                 if n_e <= n_par + 1:
@@ -374,7 +374,7 @@ def main() -> int:
                 return (err.shape[0] * ld + 2.0 * tau * n_par * n_e / (n_e - n_par - 1)
                         if sign > 0 else math.inf)
 
-            with replaced(pipeline, "simulation_aic", aicc):
+            with replaced(pipeline, "simulation_criterion", aicc):
                 return sim(run(y[:nt]))
         if variant in ("always OE G", "before"):
             def no_test(*args, **kw):

@@ -65,7 +65,9 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         Input terms (see :func:`make_basis`); ``"auto"`` selects groups of
         ``cross`` terms by leaps and bounds with ``criterion`` on the NARX.
     criterion : {"aic", "bic"}
-        For the state order, the past lag and the term selection.
+        For the state order, the past lag and the term selection (and, with
+        ``focus="simulation"``, the simulation-error criterion of the order and the
+        delay structure).
     delays : "auto", "none", sequence of int or mapping of input to int
         Delay of each raw input channel (the first lag at which it acts on
         the outputs, >= 0).  ``"auto"``: sequential likelihood-ratio tests
@@ -139,11 +141,13 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         recomputed from the model's own one-step innovations.  Not applied on
         top of a prediction-error refinement (that fit already minimises the
         one-step error of its own structure).  The order is the one of least
-        simulation-error AIC among the stable CVA orders, and with
+        simulation-error AIC (BIC under ``criterion="bic"``) among the stable CVA
+        orders, and with
         ``delays="auto"`` two structures are identified -- delays tested from
         lag 1 (no direct term) and from lag 0 (a direct term ``A`` where an
         input acts within the sample, as n4sid's ``D``) -- and the one of least
-        in-sample simulation AIC, ``N ln det S + 2 (n (p + m) + p m_A)``, is
+        in-sample simulation AIC, ``N ln det S + 2 tau (n (p + m) + p m_A)`` with
+        ``tau`` the error's autocorrelation time (the 2 is ``ln(N / tau)`` under BIC), is
         kept.  ``model.info["focus"]`` records the focus used.  The monitor
         scores the one-step predictor: give it a ``"prediction"`` model (a
         direct term under output feedback biases the predictor).
@@ -204,13 +208,13 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         timings["schedule"] = time.perf_counter() - t0
     if settings.focus == "simulation" and isinstance(delays, str) and delays == "auto":
         # two structures: delays tested from lag 1 (no direct term, the predictor's) and
-        # from lag 0 (direct terms, as n4sid's D); the in-sample simulation AIC picks one
+        # from lag 0 (direct terms, as n4sid's D); the in-sample simulation criterion picks one
         passes = [_structure_pass(delays, data, terms, feedback, settings, timings, first)
                   for first in (1, 0)]
         if passes[0][0].delays == passes[1][0].delays:
             passes = passes[:1]
         chan, advanced, selection, res, orders, chosen = min(
-            passes, key=lambda ps: ps[5].simulation_aic)
+            passes, key=lambda ps: ps[5].simulation_criterion)
     else:
         chan, advanced, selection, res, orders, chosen = _structure_pass(
             delays, data, terms, feedback, settings, timings, None)
@@ -262,6 +266,7 @@ def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,
     chosen = choose_estimate(orders, refined, chan, advanced)
     if settings.focus == "simulation" and chosen.refinement is None:
         t0 = time.perf_counter()
-        chosen = refit_for_simulation(chosen, advanced, selection, res, orders)
+        chosen = refit_for_simulation(chosen, advanced, selection, res, orders,
+                                      criterion=settings.criterion)
         tick("simulation_focus", t0)
     return chan, advanced, selection, res, orders, chosen

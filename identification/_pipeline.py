@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ._basis import Basis, make_basis
-from ._criteria import autocorrelation_time
+from ._criteria import autocorrelation_time, penalty
 from ._cva import CvaResult, cva
 from ._data import ChannelData
 from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays, remove_delays,
@@ -52,7 +52,7 @@ from ._settings import IdentifySettings
 __all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
            "advance_terms", "TermSelection", "select_terms", "canonical_variates",
            "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
-           "refit_for_simulation", "simulation_aic", "build_model", "schedule_delays"]
+           "refit_for_simulation", "simulation_criterion", "build_model", "schedule_delays"]
 
 # Fewest samples left after removing the delays.
 _MIN_SAMPLES = 100
@@ -374,10 +374,11 @@ class ChosenEstimate:
     refinement : PemRefinement or None
     focus : {"prediction", "simulation"}
         ``"simulation"`` once :func:`refit_for_simulation` replaced ``G`` and ``A``.
-    simulation_aic : float
-        ``N ln det S + 2 tau M_s`` of the refit's in-sample simulation error covariance ``S``
-        (simulated from a zero state, as the model runs), ``M_s = n (p + m) + p m_A``; inf
-        before the refit.
+    simulation_criterion : float
+        ``N ln det S + 2 tau M_s`` (AIC; ``ln(N / tau)`` for the 2 under BIC,
+        :func:`simulation_criterion`) of the refit's in-sample simulation error covariance
+        ``S`` (simulated from a zero state, as the model runs), ``M_s = n (p + m) + p m_A``;
+        inf before the refit.
     simulation_gain : mapping or None
         Which ``G`` the refit kept and the hold-out test behind it (``_gain_holdout``).
     """
@@ -389,7 +390,7 @@ class ChosenEstimate:
     n_samples: int
     refinement: PemRefinement | None
     focus: str = "prediction"
-    simulation_aic: float = float("inf")
+    simulation_criterion: float = float("inf")
     simulation_gain: Mapping[str, Any] | None = None
 
     @property
@@ -415,8 +416,8 @@ def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
                           n_samples=refined.n_samples, refinement=refined.refinement)
 
 
-def simulation_aic(err: np.ndarray, n_par: int) -> float:
-    """``N ln det S + 2 tau M``: the AIC of a simulation error with its effective samples.
+def simulation_criterion(err: np.ndarray, n_par: int, criterion: str = "aic") -> float:
+    """``N ln det S + tau M c``: the AIC or BIC of a simulation error with its effective samples.
 
     Parameters
     ----------
@@ -424,29 +425,35 @@ def simulation_aic(err: np.ndarray, n_par: int) -> float:
         The simulation error (from a zero state, as the model runs).
     n_par : int
         ``M``, the parameters scored.
+    criterion : {"aic", "bic"}
+        The penalty per parameter of the effective samples' criterion:
+        ``c = 2`` (AIC) or ``c = ln(N / tau)`` (BIC).
 
     Returns
     -------
     float
         With ``S = err^T err / N`` and ``tau`` the error's autocorrelation time
-        (:func:`~._criteria.autocorrelation_time`: a coloured error holds ``N / tau``
-        effective samples, and this is their AIC times ``tau``); inf when ``S`` is singular.
+        (:func:`~._criteria.autocorrelation_time`): a coloured error holds ``N / tau``
+        effective samples, and this is their criterion, ``(N / tau) ln det S + c M``, times
+        ``tau``; inf when ``S`` is singular.
     """
     sign, ld = np.linalg.slogdet(err.T @ err / err.shape[0])
     if sign <= 0:
         return float("inf")
-    return float(err.shape[0] * ld + 2.0 * autocorrelation_time(err) * n_par)
+    tau = autocorrelation_time(err)
+    return float(err.shape[0] * ld + tau * penalty(criterion, err.shape[0] / tau) * n_par)
 
 
 def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
-                      selection: TermSelection) -> StateSpaceEstimate | None:
-    """The CVA estimate minimising the AIC of its simulation error over the stable orders.
+                      selection: TermSelection, criterion: str = "aic") -> StateSpaceEstimate | None:
+    """The CVA estimate minimising the AIC (or BIC) of its simulation error over the stable orders.
 
     ``AIC_s(n) = N ln det S_n + 2 tau_n n (p + m)`` with ``S_n`` the covariance of
     ``e_n = y - y_s`` (the CVA estimate simulated from ``x(0) = 0``) and ``tau_n`` its
     autocorrelation time (:func:`~._criteria.autocorrelation_time`): the simulation error is
     coloured, so it holds ``N / tau_n`` effective samples, and the criterion is their AIC
-    times ``tau_n``.  None when no order is stable.  The order that predicts best one step
+    times ``tau_n`` (:func:`simulation_criterion`; with ``criterion="bic"`` the penalty
+    ``2`` is ``ln(N / tau_n)``).  None when no order is stable.  The order that predicts best one step
     ahead often simulates badly (high orders with poles on or outside the unit circle fit
     the noise); SIPPY's CVA picks its order by the simulation error too, with ``tau = 1``.
     """
@@ -457,7 +464,7 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
         if np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
             continue
         ys = zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
-        val = simulation_aic(y - ys, est.order * (p + m))
+        val = simulation_criterion(y - ys, est.order * (p + m), criterion)
         if val < best_val:
             best, best_val = est, val
     return best
@@ -465,7 +472,8 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
 
 def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                          selection: TermSelection, res: CvaResult,
-                         orders: OrderSelection | None = None) -> ChosenEstimate:
+                         orders: OrderSelection | None = None,
+                         criterion: str = "aic") -> ChosenEstimate:
     """``G`` and the feed-through ``A`` re-estimated on the simulation error (focus "simulation").
 
     Given the chosen ``Phi`` and ``H``, :func:`~._output_error.fit_output_error` on the
@@ -480,9 +488,11 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     :class:`IdentificationWarning` and ``chosen`` unchanged (``focus`` stays "prediction").
     So does a refit whose one-step innovations have no positive definite covariance (``G``
     blown up): then CVA's estimate at the order chosen, ``focus`` "prediction" and
-    ``simulation_aic`` inf (the other delay structure, if any, wins).
+    ``simulation_criterion`` inf (the other delay structure, if any, wins).  ``criterion``
+    ("aic" or "bic", the identification's) is the one of the order choice and of the score.
     """
-    est = _simulation_order(orders, advanced, selection) if orders is not None else None
+    est = (_simulation_order(orders, advanced, selection, criterion) if orders is not None
+           else None)
     if est is not None and est.order != chosen.order:
         curve = chosen.criterion_curve
         chosen = ChosenEstimate(estimate=est, order=est.order, criterion_curve=curve,
@@ -520,10 +530,11 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     p = advanced.y.shape[1]
     n, m = est.order, selection.w.shape[1]
     err = advanced.y - zero_state_simulation(est.Phi, g, est.H, a, selection.w)
-    aic = simulation_aic(err, n * (p + m) + p * int(np.sum(selection.feedthrough)))
+    score = simulation_criterion(err, n * (p + m) + p * int(np.sum(selection.feedthrough)),
+                                 criterion)
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
-                          refinement=None, focus="simulation", simulation_aic=float(aic),
+                          refinement=None, focus="simulation", simulation_criterion=float(score),
                           simulation_gain=check)
 
 

@@ -207,7 +207,8 @@ class IdentificationResult:
 def _simulation_focus_line(info: Mapping[str, Any]) -> str:
     """What ``focus="simulation"`` chose: the order's criterion and which ``G`` it kept."""
     gain = info.get("simulation_gain") or {}
-    line = "focus simulation: order by the AIC of the simulation error (effective samples)"
+    crit = str(info.get("criterion", "aic")).upper()
+    line = f"focus simulation: order by the {crit} of the simulation error (effective samples)"
     if gain.get("holdout_samples"):
         cost = gain.get("holdout_cost", {})
         which = "CVA's" if gain.get("kept") == "cva" else "re-estimated on the simulation error"

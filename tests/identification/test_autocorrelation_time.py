@@ -60,13 +60,19 @@ def test_columns_are_averaged_and_constants_ignored():
     assert autocorrelation_time(np.array([1.0, 2.0])) == 1.0
 
 
-def test_simulation_aic_is_the_criterion_written_out():
-    from identification._pipeline import simulation_aic
+def test_simulation_criterion_is_the_criterion_written_out():
+    from identification._pipeline import simulation_criterion
 
     rng = np.random.default_rng(7)
     e = _ar1(0.6, 800, rng, columns=2)
     s = e.T @ e / 800
-    want = 800 * np.log(np.linalg.det(s)) + 2.0 * autocorrelation_time(e) * 13
-    assert simulation_aic(e, 13) == pytest.approx(want, rel=1e-12)
+    tau = autocorrelation_time(e)
+    want = 800 * np.log(np.linalg.det(s)) + 2.0 * tau * 13
+    assert simulation_criterion(e, 13) == pytest.approx(want, rel=1e-12)
+    # BIC of the N / tau effective samples, times tau: the penalty 2 becomes ln(N / tau)
+    want_bic = 800 * np.log(np.linalg.det(s)) + tau * math.log(800 / tau) * 13
+    assert simulation_criterion(e, 13, "bic") == pytest.approx(want_bic, rel=1e-12)
     # a singular error covariance (an output simulated exactly) has no criterion
-    assert simulation_aic(np.column_stack([e[:, 0], np.zeros(800)]), 13) == math.inf
+    singular = np.column_stack([e[:, 0], np.zeros(800)])
+    assert simulation_criterion(singular, 13) == math.inf
+    assert simulation_criterion(singular, 13, "bic") == math.inf

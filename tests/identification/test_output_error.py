@@ -292,3 +292,59 @@ def test_zero_state_simulation_is_the_state_recursion():
     a = np.ones((1, w.shape[1]))
     np.testing.assert_allclose(zero_state_simulation(np.zeros((0, 0)), np.zeros((0, w.shape[1])),
                                                      np.zeros((1, 0)), a, w), w @ a.T)
+
+
+def test_simulation_order_minimises_the_criterion_asked_for():
+    """AIC and BIC of the simulation error pick the order a recomputation by hand picks.
+
+    Two stable candidates (one mode, and the same with a second, weak mode that the data
+    have) and an unstable one, which is never scored.  The noise is orthogonal to the weak
+    mode's signal, so the weak mode lowers ``N ln det S`` by exactly 10: more than AIC's
+    extra penalty ``2 tau (p + m)`` (about 4) and less than BIC's ``ln(N / tau) tau (p + m)``
+    (about 15), and the two criteria disagree.
+    """
+    from types import SimpleNamespace
+
+    from identification._order import StateSpaceEstimate
+    from identification._output_error import zero_state_simulation
+    from identification._pipeline import _simulation_order, simulation_criterion
+
+    def diagonal(poles, gains):
+        k = len(poles)
+        return StateSpaceEstimate(Phi=np.diag(poles), G=np.array(gains, float).reshape(k, 1),
+                                  H=np.ones((1, k)), A=np.zeros((1, 1)), K=np.zeros((k, 1)),
+                                  R=np.eye(1), riccati=False)
+
+    rng = np.random.default_rng(3)
+    n_t = 2000
+    w = rng.standard_normal((n_t, 1))
+    weak = zero_state_simulation(np.diag([-0.5]), np.ones((1, 1)), np.ones((1, 1)),
+                                 np.zeros((1, 1)), w)[:, 0]
+    noise = 0.1 * rng.standard_normal(n_t)
+    noise -= weak * (weak @ noise) / (weak @ weak)
+    gain = math.sqrt(math.expm1(10.0 / n_t) * (noise @ noise) / (weak @ weak))
+    one, two = diagonal([0.8], [1.0]), diagonal([0.8, -0.5], [1.0, gain])
+    unstable = diagonal([0.8, 1.01], [1.0, 0.0])
+    y = zero_state_simulation(two.Phi, two.G, two.H, two.A, w) + noise[:, None]
+    orders = SimpleNamespace(estimates=(one, two, unstable))
+    advanced = SimpleNamespace(y=y)
+    selection = SimpleNamespace(w=w, feedthrough=np.zeros(1, bool))
+    picked = {}
+    for criterion in ("aic", "bic"):
+        by_hand = {e.order: simulation_criterion(
+            y - zero_state_simulation(e.Phi, e.G, e.H, e.A, w), 2 * e.order, criterion)
+            for e in (one, two)}
+        picked[criterion] = _simulation_order(orders, advanced, selection, criterion).order
+        assert picked[criterion] == min(by_hand, key=by_hand.get)
+    assert picked == {"aic": 2, "bic": 1}
+    assert _simulation_order(SimpleNamespace(estimates=(unstable,)), advanced, selection) is None
+
+
+def test_focus_simulation_under_bic_says_so():
+    case = simulate_truth(3000, rng=9)
+    names = [f"u{j}" for j in range(case.u.shape[1])]
+    res = identify(case.y, case.u, output_names=["y"], input_names=names, criterion="bic",
+                   focus="simulation")
+    line = next(t for t in res.summary().splitlines() if t.startswith("focus simulation:"))
+    assert line.startswith("focus simulation: order by the BIC of the simulation error")
+    assert res.model.info["criterion"] == "bic"

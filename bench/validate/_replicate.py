@@ -111,7 +111,6 @@ def _prepare(job: Job) -> tuple[Any, ...]:
     run = load_runs(job.source)[job.index]
     model = InnovationsModel.from_dict(job.model)
     faults = monitor_faults(run)
-    closer = None
     if job.plant == "surrogate":
         from ._plant import surrogate_simulator
 

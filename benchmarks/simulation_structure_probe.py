@@ -39,6 +39,15 @@ better peer, and the last column counts them (of 18).
                fresh record as long as the identification data, ``sum_t H Phi^t P Phi'^t H'
                / N`` over its ``N`` samples with ``P`` the covariance of the input-driven
                states, for the order and the structure (the delivered G)
+  regression   CVA with the classical correction of the future (regression on the future
+               inputs, ``correction="regression"``, as SIPPY's CVA) instead of the predictor's
+  both corr.   both corrections identified, the one of lower in-sample simulation AIC kept
+  lag BIC      the past lag by ARX BIC instead of ARX AIC
+  p grid       the past lag too chosen by the in-sample simulation AIC, over ARX AIC's lag
+               and its halvings (rounded up) down to 1
+  p grid T     "p grid" scored as "transient" (the start-up transient in the criterion)
+  crit. BIC    ``identify(criterion="bic")``: BIC for the past lag and the one-step order,
+               and the simulation BIC of the effective samples for the order and the structure
 
 The criterion variants replace ``identification._pipeline.autocorrelation_time``, the
 future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
@@ -48,8 +57,10 @@ future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
 ``identification._pipeline.holdout_cost``, "AICc" ``identification._pipeline.simulation_criterion``
 "OE order" and "transient" ``identification._pipeline._simulation_order`` (and "transient"
 ``identification._identify.refit_for_simulation``), "restarts 2"
-``identification._pipeline.zero_state_simulation`` (identify has no option for them): a
-probe, not an API.
+``identification._pipeline.zero_state_simulation``, "lag BIC" (as the future-horizon ones)
+``identification._identify.canonical_variates``, and the grids and "both corr." read each
+structure's criterion by wrapping ``identification._identify._structure_pass`` (identify has
+no option for them): a probe, not an API.
 (The full output-error refinement of every parameter is ``benchmarks/simulation_oe_probe.py``.)
 
 Run:  python benchmarks/simulation_structure_probe.py [--variants today,BIC]
@@ -291,6 +302,14 @@ def transient_refit(ident):
     return wrapped
 
 
+def halved_lags(lag: int) -> list[int]:
+    """``lag`` and its halvings, rounded up, down to 1 (the ``p grid`` candidates)."""
+    lags = [lag]
+    while lags[-1] > 1:
+        lags.append((lags[-1] + 1) // 2)
+    return lags
+
+
 def main() -> int:
     import identification._identify as ident
     import identification._pipeline as pipeline
@@ -320,19 +339,53 @@ def main() -> int:
             yv = y[nt:, cols]
             return np.atleast_1d(fit_percent(yv, model.predict(yv, u[nt:], horizon=math.inf)))
 
+        def least_criterion(candidates: list[dict]):
+            """The model of least in-sample simulation criterion over identify's keyword sets
+            (a candidate that raises, a past lag too long for the data, is skipped)."""
+            structure_pass, scores, best = ident._structure_pass, [], (math.inf, None)
+
+            def scored(*args, **kw):
+                out = structure_pass(*args, **kw)
+                scores.append(out[5].simulation_criterion)
+                return out
+
+            with replaced(ident, "_structure_pass", scored):
+                for kw in candidates:
+                    scores.clear()
+                    with contextlib.suppress(Exception):
+                        model = run(y[:nt], **kw)
+                        if min(scores) < best[0]:
+                            best = (min(scores), model)
+            return best[1]
+
+        if variant == "regression":
+            return sim(run(y[:nt], correction="regression"))
+        if variant == "crit. BIC":
+            return sim(run(y[:nt], criterion="bic"))
+        if variant == "both corr.":
+            return sim(least_criterion([{}, {"correction": "regression"}]))
+        if variant in ("p grid", "p grid T"):
+            with contextlib.ExitStack() as stack:
+                if variant == "p grid T":
+                    stack.enter_context(replaced(pipeline, "_simulation_order", transient_order))
+                    stack.enter_context(replaced(ident, "refit_for_simulation",
+                                                 transient_refit(ident)))
+                lag = run(y[:nt]).info["past_lag"]
+                return sim(least_criterion([{"past_lag": q} for q in halved_lags(lag)]))
         if variant == "per output":
             return np.concatenate([sim(run(y[:nt, [i]]), [i]) for i in range(len(yc))])
         if variant == "H, G alt.":
             return sim(alternate_h_g(run(y[:nt]), y[:nt], u[:nt]))
         if variant.startswith("p = "):
             return sim(run(y[:nt], past_lag=int(variant[4:])))
-        if variant.startswith("f = "):
-            fh = int(variant[4:])
+        if variant.startswith("f = ") or variant == "lag BIC":
+            fh = int(variant[4:]) if variant.startswith("f = ") else None
+            lag_criterion = "bic" if variant == "lag BIC" else "aic"
 
             def with_horizon(advanced, selection, settings):
                 return cva(advanced.y, selection.w, past_lag=settings.past_lag,
                            max_order=settings.max_order, max_past_lag=settings.max_past_lag,
-                           correction=settings.correction, lag_criterion=settings.criterion,
+                           correction=settings.correction, lag_criterion=lag_criterion,
                            feedthrough=selection.feedthrough, future_horizon=fh)
 
             with replaced(ident, "canonical_variates", with_horizon):
@@ -402,7 +455,8 @@ def main() -> int:
     args = parse_args()
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.",
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
-                "hold-out 0", "AICc", "OE order", "restarts 2", "transient"]
+                "hold-out 0", "AICc", "OE order", "restarts 2", "transient", "regression",
+                "both corr.", "lag BIC", "p grid", "p grid T", "crit. BIC"]
     if args.variants:
         unknown = sorted(set(args.variants.split(",")) - set(variants))
         if unknown:

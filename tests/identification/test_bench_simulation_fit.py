@@ -144,3 +144,12 @@ def test_transient_energy_is_the_mean_start_up_error():
     scale = np.sqrt(np.outer(np.diag(mc), np.diag(mc)))
     np.testing.assert_allclose(energy / scale, mc / scale, atol=0.03)
     assert np.all(np.linalg.eigvalsh(energy) > 0)
+
+
+def test_the_probe_grid_of_past_lags_halves_down_to_one():
+    """``p grid``'s candidates: the lag, then halved and rounded up, each once, down to 1."""
+    with benchmark_module("simulation_structure_probe") as probe:
+        assert probe.halved_lags(32) == [32, 16, 8, 4, 2, 1]
+        assert probe.halved_lags(13) == [13, 7, 4, 2, 1]
+        assert probe.halved_lags(2) == [2, 1]
+        assert probe.halved_lags(1) == [1]

@@ -48,6 +48,8 @@ better peer, and the last column counts them (of 18).
   p grid T     "p grid" scored as "transient" (the start-up transient in the criterion)
   crit. BIC    ``identify(criterion="bic")``: BIC for the past lag and the one-step order,
                and the simulation BIC of the effective samples for the order and the structure
+  t1+regr.     "tau = 1" and "regression" together
+  t1+p grid T  "tau = 1" and "p grid T" together
 
 The criterion variants replace ``identification._pipeline.autocorrelation_time``, the
 future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
@@ -358,6 +360,10 @@ def main() -> int:
                             best = (min(scores), model)
             return best[1]
 
+        if variant.startswith("t1+"):
+            rest = {"regr.": "regression"}.get(variant[3:], variant[3:])
+            with replaced(pipeline, "autocorrelation_time", lambda e: 1.0):
+                return fits(name, rest, y_train, outputs)
         if variant == "regression":
             return sim(run(y[:nt], correction="regression"))
         if variant == "crit. BIC":
@@ -456,7 +462,8 @@ def main() -> int:
     variants = ["today", "before", "always OE G", "tau = 1", "BIC", "per output", "H, G alt.",
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
                 "hold-out 0", "AICc", "OE order", "restarts 2", "transient", "regression",
-                "both corr.", "lag BIC", "p grid", "p grid T", "crit. BIC"]
+                "both corr.", "lag BIC", "p grid", "p grid T", "crit. BIC",
+                "t1+regr.", "t1+p grid T"]
     if args.variants:
         unknown = sorted(set(args.variants.split(",")) - set(variants))
         if unknown:

@@ -341,9 +341,10 @@ def main() -> int:
             yv = y[nt:, cols]
             return np.atleast_1d(fit_percent(yv, model.predict(yv, u[nt:], horizon=math.inf)))
 
-        def least_criterion(candidates: list[dict]):
+        def least_criterion(candidates: list[dict], more=None):
             """The model of least in-sample simulation criterion over identify's keyword sets
-            (a candidate that raises, a past lag too long for the data, is skipped)."""
+            (a candidate that raises, a past lag too long for the data, is skipped);
+            ``more(model)`` gives further keyword sets from the first candidate's model."""
             structure_pass, scores, best = ident._structure_pass, [], (math.inf, None)
 
             def scored(*args, **kw):
@@ -351,11 +352,14 @@ def main() -> int:
                 scores.append(out[5].simulation_criterion)
                 return out
 
+            pending = list(candidates)
             with replaced(ident, "_structure_pass", scored):
-                for kw in candidates:
+                for i, kw in enumerate(pending):
                     scores.clear()
                     with contextlib.suppress(Exception):
                         model = run(y[:nt], **kw)
+                        if i == 0 and more is not None:
+                            pending.extend(more(model))
                         if min(scores) < best[0]:
                             best = (min(scores), model)
             return best[1]
@@ -376,8 +380,9 @@ def main() -> int:
                     stack.enter_context(replaced(pipeline, "_simulation_order", transient_order))
                     stack.enter_context(replaced(ident, "refit_for_simulation",
                                                  transient_refit(ident)))
-                lag = run(y[:nt]).info["past_lag"]
-                return sim(least_criterion([{"past_lag": q} for q in halved_lags(lag)]))
+                # ARX AIC's lag (the first candidate), then its halvings
+                return sim(least_criterion([{}], more=lambda model: [
+                    {"past_lag": q} for q in halved_lags(model.info["past_lag"])[1:]]))
         if variant == "per output":
             return np.concatenate([sim(run(y[:nt, [i]]), [i]) for i in range(len(yc))])
         if variant == "H, G alt.":
@@ -386,9 +391,9 @@ def main() -> int:
             return sim(run(y[:nt], past_lag=int(variant[4:])))
         if variant.startswith("f = ") or variant == "lag BIC":
             fh = int(variant[4:]) if variant.startswith("f = ") else None
-            lag_criterion = "bic" if variant == "lag BIC" else "aic"
 
             def with_horizon(advanced, selection, settings):
+                lag_criterion = "bic" if variant == "lag BIC" else settings.criterion
                 return cva(advanced.y, selection.w, past_lag=settings.past_lag,
                            max_order=settings.max_order, max_past_lag=settings.max_past_lag,
                            correction=settings.correction, lag_criterion=lag_criterion,

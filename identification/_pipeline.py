@@ -480,8 +480,9 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     delay-free data the CVA used; ``K`` kept (``Phi - K H`` is unchanged, so the predictor
     stays stable) and ``R`` recomputed from the new model's one-step innovations after the
     burn-in of the order selection (the past lag), as :func:`~._order.select_order` scores.
-    With ``orders``, the order is first re-chosen by the AIC of the simulation error over
-    the stable orders (``_simulation_order``; ``criterion_curve`` stays the one-step curve).
+    With ``orders``, the order is first re-chosen by the AIC (or BIC, ``criterion``) of the
+    simulation error over the stable orders (``_simulation_order``; ``criterion_curve`` stays
+    the one-step curve).
     The re-estimated ``G`` replaces CVA's unless CVA's simulates the held-out end of the data
     better (``_gain_holdout``; ``simulation_gain`` records which and why).
     An unstable ``Phi`` has no simulation error to minimise: then an

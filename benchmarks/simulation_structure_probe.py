@@ -304,6 +304,21 @@ def transient_refit(ident):
     return wrapped
 
 
+@contextlib.contextmanager
+def transient_scored(enabled: bool = True):
+    """``transient``'s criterion for the order and the structure inside the block (when
+    ``enabled``): :func:`transient_order` and :func:`transient_refit` in place of today's."""
+    import identification._identify as ident
+    import identification._pipeline as pipeline
+
+    if not enabled:
+        yield
+        return
+    with replaced(pipeline, "_simulation_order", transient_order), \
+            replaced(ident, "refit_for_simulation", transient_refit(ident)):
+        yield
+
+
 def halved_lags(lag: int) -> list[int]:
     """``lag`` and its halvings, rounded up, down to 1 (the ``p grid`` candidates)."""
     lags = [lag]
@@ -375,11 +390,7 @@ def main() -> int:
         if variant == "both corr.":
             return sim(least_criterion([{}, {"correction": "regression"}]))
         if variant in ("p grid", "p grid T"):
-            with contextlib.ExitStack() as stack:
-                if variant == "p grid T":
-                    stack.enter_context(replaced(pipeline, "_simulation_order", transient_order))
-                    stack.enter_context(replaced(ident, "refit_for_simulation",
-                                                 transient_refit(ident)))
+            with transient_scored(variant == "p grid T"):
                 # ARX AIC's lag (the first candidate), then its halvings
                 return sim(least_criterion([{}], more=lambda model: [
                     {"past_lag": q} for q in halved_lags(model.info["past_lag"])[1:]]))
@@ -425,8 +436,7 @@ def main() -> int:
             with replaced(pipeline, "zero_state_simulation", restarted_simulation(2)):
                 return sim(run(y[:nt]))
         if variant == "transient":
-            with replaced(pipeline, "_simulation_order", transient_order), \
-                    replaced(ident, "refit_for_simulation", transient_refit(ident)):
+            with transient_scored():
                 return sim(run(y[:nt]))
         if variant == "AICc":
             def aicc(err, n_par, criterion="aic"):

@@ -94,7 +94,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="largest state order scored (default 30; capped by what the data "
                    "support)")
     p.add_argument("--past-lag", type=positive_int, default=None, metavar="L",
-                   help="CVA past lag (default: by AIC of ARX fits)")
+                   help="CVA past lag (default: by AIC of ARX fits; with --focus simulation "
+                   "and one output, that lag or one of its halvings, by the simulation "
+                   "criterion)")
     p.add_argument("--alpha", type=float, default=0.01,
                    help="level of the delay tests of one input (default 0.01)")
     p.add_argument("--selection-budget", type=positive_int, default=None, metavar="N",
@@ -106,7 +108,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--focus", default="prediction", choices=["prediction", "simulation"],
                    help="what G is fitted for: the one-step predictor (default; what the monitor "
                    "scores) or the simulation, by least squares on the simulation error given "
-                   "CVA's Phi and H, the order by the simulation error's AIC (--criterion)")
+                   "CVA's Phi and H, the order by the simulation error's AIC (--criterion; "
+                   "with one output a fresh record's, start-up transient included, which "
+                   "chooses the past lag too)")
     p.add_argument("--delay-schedule", default=None, metavar="FEATURE,FEATURE,...",
                    help="a variable delay of the --schedule-inputs, v(t) = c_1 f_1 + ... + c_k "
                    "f_k samples with the coefficients estimated: features as expressions over "

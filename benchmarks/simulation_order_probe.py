@@ -50,9 +50,9 @@ def main() -> None:
     chosen_by_aic = pipeline._simulation_order
     force: dict[str, int | None] = {"n": None}
 
-    def forced(orders, advanced, selection, criterion="aic"):
+    def forced(orders, advanced, selection, *args, **kw):
         if force["n"] is None:
-            return chosen_by_aic(orders, advanced, selection, criterion)
+            return chosen_by_aic(orders, advanced, selection, *args, **kw)
         return next((e for e in orders.estimates if e.order == force["n"]), None)
 
     pipeline._simulation_order = forced

@@ -45,11 +45,12 @@ STARTS = (2.0 / 3.0, 0.68, 0.70, 0.72, 0.75)
 RESTARTS = 4
 
 
-def restart_order(orders, advanced, selection, criterion="aic"):
+def restart_order(orders, advanced, selection, criterion="aic", rule=None):
     """The stable CVA estimate whose zero-state simulations from ``RESTARTS`` starts fit best.
 
     ``N ln det S + 2 tau n (p + m)`` with ``S`` the covariance of the errors of all restarts
-    together (``tau`` of the first, as ``identification._pipeline._simulation_order``).
+    together (``tau`` of the first, as ``identification._pipeline._simulation_order`` in its
+    effective-samples form; AIC and that form whatever ``criterion`` and ``rule`` say).
     """
     from identification._criteria import autocorrelation_time
     from identification._filter import lti_states

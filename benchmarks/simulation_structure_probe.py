@@ -50,6 +50,14 @@ better peer, and the last column counts them (of 18).
                and the simulation BIC of the effective samples for the order and the structure
   t1+regr.     "tau = 1" and "regression" together
   t1+p grid T  "tau = 1" and "p grid T" together
+  effective    for one output, the effective-samples form without the past-lag search (the
+               one-output default before 2026-12-17; today's one-output rule is the
+               fresh-record form with the search, ``identification._pipeline.simulation_rule``,
+               which "t1+p grid T" measured); for several outputs the same as today
+
+With one output the rows other than "today" and "effective" change today's one-output rule
+(the fresh-record form and the past-lag search), so "tau = 1" (the fresh-record form counts
+every sample already) and the past-lag grids repeat or nearly repeat it.
 
 The criterion variants replace ``identification._pipeline.autocorrelation_time``, the
 future-horizon ones ``identification._identify.canonical_variates``, "CVA's G"
@@ -111,6 +119,19 @@ def replaced(module, name: str, value):
         setattr(module, name, old)
 
 
+@contextlib.contextmanager
+def refit_replaced(value):
+    """``refit_for_simulation`` set to ``value`` inside the block where identify calls it: in
+    ``identification._identify`` (the structure pass) and in ``identification._pipeline``
+    (the past-lag search of one-output data, ``search_past_lag``)."""
+    import identification._identify as ident
+    import identification._pipeline as pipeline
+
+    with replaced(ident, "refit_for_simulation", value), \
+            replaced(pipeline, "refit_for_simulation", value):
+        yield
+
+
 def alternate_h_g(model, y: np.ndarray, u: np.ndarray, rounds: int = 30):
     """``H`` and ``(G, D, x0)`` re-estimated in turn on the simulation error, ``Phi`` kept."""
     from identification._filter import lti_states
@@ -137,8 +158,8 @@ def after_refit(ident, change):
     """
     refit = ident.refit_for_simulation
 
-    def wrapped(chosen, advanced, selection, res, orders=None, criterion="aic"):
-        out = refit(chosen, advanced, selection, res, orders, criterion=criterion)
+    def wrapped(chosen, advanced, selection, res, orders=None, **kw):
+        out = refit(chosen, advanced, selection, res, orders, **kw)
         cva_est = next(e for e in orders.estimates if e.order == out.order)
         return change(out, advanced, selection, cva_est)
 
@@ -195,8 +216,9 @@ def least_stable(orders, score):
     return stable[min(finite, key=values.__getitem__)] if finite else None
 
 
-def order_as_delivered(orders, advanced, selection, criterion="aic"):
-    """``OE order``: the stable order whose CVA G or re-estimated G has the least simulation AIC."""
+def order_as_delivered(orders, advanced, selection, criterion="aic", rule=None):
+    """``OE order``: the stable order whose CVA G or re-estimated G has the least simulation AIC
+    (the effective-samples form, whatever ``rule`` says)."""
     import identification._pipeline as pipeline
 
     y, w = advanced.y, selection.w
@@ -228,53 +250,25 @@ def restarted_simulation(pieces: int):
     return simulate
 
 
-def transient_energy(est, w: np.ndarray, horizon: int) -> np.ndarray:
-    """``T = sum_{t<horizon} H Phi^t P Phi'^t H'``: a fresh record's expected start-up error.
-
-    A record that starts where the model's state is ``x`` and is simulated from a zero state
-    is off by ``H Phi^t x``; with ``x`` of covariance ``P``, the covariance of the model's
-    input-driven states (estimated on the second half of ``w``'s simulation, past its own
-    start-up), the summed outer product of that error has the mean ``T``.
-
-    Parameters
-    ----------
-    est : StateSpaceEstimate
-        ``Phi`` (stable), ``G``, ``H``.
-    w : (N, m) ndarray
-        Model inputs.
-    horizon : int
-
-    Returns
-    -------
-    (p, p) ndarray
-    """
-    import scipy.linalg
-
-    from identification._filter import lti_states
-
-    p = est.H.shape[0]
-    if not est.order:
-        return np.zeros((p, p))
-    xs = lti_states(est.Phi, w @ est.G.T)[w.shape[0] // 2:]
-    lyap = scipy.linalg.solve_discrete_lyapunov(est.Phi, xs.T @ xs / xs.shape[0])
-    tail = np.linalg.matrix_power(est.Phi, horizon)
-    return est.H @ (lyap - tail @ lyap @ tail.T) @ est.H.T
-
-
 def transient_aic(err: np.ndarray, n_par: int, est, w: np.ndarray) -> float:
-    """``transient``: the simulation AIC of ``S + T / N`` (:func:`transient_energy` over the
-    ``N`` samples of ``err``): the error a fresh record of that length would show from a
-    zero state, start-up included."""
+    """``transient``: the simulation AIC of ``S + T / N`` (``T`` the start-up transient over
+    the ``N`` samples of ``err``, :func:`identification._output_error.startup_transient`): the
+    error a fresh record of that length would show from a zero state, start-up included,
+    with the effective samples' penalty (the library's fresh-record form counts every
+    sample)."""
     import identification._pipeline as pipeline
+    from identification._filter import lti_states
+    from identification._output_error import startup_transient
 
     n_t = err.shape[0]
-    s = err.T @ err / n_t + transient_energy(est, w, n_t) / n_t
+    states = lti_states(est.Phi, w @ est.G.T) if est.order else np.zeros((n_t, 0))
+    s = err.T @ err / n_t + startup_transient(est.Phi, est.H, states, n_t) / n_t
     sign, ld = np.linalg.slogdet(s)
     return float(n_t * ld + 2.0 * pipeline.autocorrelation_time(err) * n_par) if sign > 0 \
         else math.inf
 
 
-def transient_order(orders, advanced, selection, criterion="aic"):
+def transient_order(orders, advanced, selection, criterion="aic", rule=None):
     """``transient``: today's order rule with :func:`transient_aic` (CVA's G; AIC only)."""
     import identification._pipeline as pipeline
 
@@ -291,8 +285,8 @@ def transient_refit(ident):
 
     refit = ident.refit_for_simulation
 
-    def wrapped(chosen, advanced, selection, res, orders=None, criterion="aic"):
-        out = refit(chosen, advanced, selection, res, orders, criterion=criterion)
+    def wrapped(chosen, advanced, selection, res, orders=None, **kw):
+        out = refit(chosen, advanced, selection, res, orders, **kw)
         if out.focus != "simulation":
             return out
         est, y, w = out.estimate, advanced.y, selection.w
@@ -315,16 +309,8 @@ def transient_scored(enabled: bool = True):
         yield
         return
     with replaced(pipeline, "_simulation_order", transient_order), \
-            replaced(ident, "refit_for_simulation", transient_refit(ident)):
+            refit_replaced(transient_refit(ident)):
         yield
-
-
-def halved_lags(lag: int) -> list[int]:
-    """``lag`` and its halvings, rounded up, down to 1 (the ``p grid`` candidates)."""
-    lags = [lag]
-    while lags[-1] > 1:
-        lags.append((lags[-1] + 1) // 2)
-    return lags
 
 
 def main() -> int:
@@ -383,6 +369,9 @@ def main() -> int:
             rest = {"regr.": "regression"}.get(variant[3:], variant[3:])
             with replaced(pipeline, "autocorrelation_time", lambda e: 1.0):
                 return fits(name, rest, y_train, outputs)
+        if variant == "effective":
+            with replaced(ident, "simulation_rule", lambda n: pipeline.EFFECTIVE_SAMPLES):
+                return sim(run(y[:nt]))
         if variant == "regression":
             return sim(run(y[:nt], correction="regression"))
         if variant == "crit. BIC":
@@ -393,7 +382,8 @@ def main() -> int:
             with transient_scored(variant == "p grid T"):
                 # ARX AIC's lag (the first candidate), then its halvings
                 return sim(least_criterion([{}], more=lambda model: [
-                    {"past_lag": q} for q in halved_lags(model.info["past_lag"])[1:]]))
+                    {"past_lag": q}
+                    for q in pipeline.halved_past_lags(model.info["past_lag"])[1:]]))
         if variant == "per output":
             return np.concatenate([sim(run(y[:nt, [i]]), [i]) for i in range(len(yc))])
         if variant == "H, G alt.":
@@ -418,7 +408,7 @@ def main() -> int:
                 return dataclasses.replace(out, estimate=est)
 
             change = cva_g if variant == "CVA's G" else ridge_gain
-            with replaced(ident, "refit_for_simulation", after_refit(ident, change)):
+            with refit_replaced(after_refit(ident, change)):
                 return sim(run(y[:nt]))
         if variant == "hold-out 0":
             from identification._output_error import zero_state_simulation
@@ -439,12 +429,15 @@ def main() -> int:
             with transient_scored():
                 return sim(run(y[:nt]))
         if variant == "AICc":
-            def aicc(err, n_par, criterion="aic"):
-                tau = pipeline.autocorrelation_time(err)
+            def aicc(err, n_par, criterion="aic", startup=None):
+                tau = 1.0 if startup is not None else pipeline.autocorrelation_time(err)
                 n_e = err.size / tau
                 if n_e <= n_par + 1:
                     return math.inf
-                sign, ld = np.linalg.slogdet(err.T @ err / err.shape[0])
+                cov = err.T @ err / err.shape[0]
+                if startup is not None:  # the fresh-record form (one output)
+                    cov = cov + startup / err.shape[0]
+                sign, ld = np.linalg.slogdet(cov)
                 return (err.shape[0] * ld + 2.0 * tau * n_par * n_e / (n_e - n_par - 1)
                         if sign > 0 else math.inf)
 
@@ -478,7 +471,7 @@ def main() -> int:
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
                 "hold-out 0", "AICc", "OE order", "restarts 2", "transient", "regression",
                 "both corr.", "lag BIC", "p grid", "p grid T", "crit. BIC",
-                "t1+regr.", "t1+p grid T"]
+                "t1+regr.", "t1+p grid T", "effective"]
     if args.variants:
         unknown = sorted(set(args.variants.split(",")) - set(variants))
         if unknown:

@@ -26,9 +26,10 @@ from typing import Any
 from ._basis import Basis
 from ._data import read_channels
 from ._order import select_order
-from ._pipeline import (advance_terms, build_model, canonical_variates, choose_delays,
-                        choose_estimate, detect_fed_back_inputs, expand_basis, refine_estimate,
-                        refit_for_simulation, select_terms, wants_refinement)
+from ._pipeline import (FRESH_RECORD, advance_terms, build_model, canonical_variates,
+                        choose_delays, choose_estimate, detect_fed_back_inputs, expand_basis,
+                        refine_estimate, refit_for_simulation, search_past_lag, select_terms,
+                        simulation_rule, wants_refinement)
 from ._pipeline import schedule_delays
 from ._results import IdentificationResult
 from ._schedule_fit import schedule_spec
@@ -83,7 +84,9 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     max_order : int
         Largest state order scored (capped by what the data support).
     past_lag : int, optional
-        CVA past; default by AIC of ARX fits up to ``max_past_lag``.
+        CVA past; default by AIC of ARX fits up to ``max_past_lag`` (and with
+        ``focus="simulation"`` and one output, that lag or one of its halvings, by the
+        simulation criterion: :func:`~._pipeline.search_past_lag`).
     alpha : float
         Level of the sequence of delay tests of one input: each of its
         ``max_delay - 1`` sequential LR tests (lags 1, 2, ...) runs at
@@ -148,7 +151,14 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         input acts within the sample, as n4sid's ``D``) -- and the one of least
         in-sample simulation AIC, ``N ln det S + 2 tau (n (p + m) + p m_A)`` with
         ``tau`` the error's autocorrelation time (the 2 is ``ln(N / tau)`` under BIC), is
-        kept.  ``model.info["focus"]`` records the focus used.  The monitor
+        kept.  With one output the criterion is a fresh record's instead,
+        ``N ln det (S + T / N) + 2 M`` with every sample counted and ``T`` the start-up
+        transient of a simulation from a zero state (``ln N`` for the 2 under BIC;
+        :func:`~._pipeline.simulation_criterion`), and unless ``past_lag`` is given the past
+        lag is chosen by it as well, among ARX AIC's lag and its halvings
+        (:func:`~._pipeline.search_past_lag`; measured on the DaISy plants,
+        :func:`~._pipeline.simulation_rule`).  ``model.info`` records ``focus``,
+        ``simulation_rule`` and, after a search, ``past_lag_search`` (each lag's criterion).  The monitor
         scores the one-step predictor: give it a ``"prediction"`` model (a
         direct term under output feedback biases the predictor).
     delay_schedule : mapping or ScheduleSpec, optional
@@ -266,7 +276,12 @@ def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,
     chosen = choose_estimate(orders, refined, chan, advanced)
     if settings.focus == "simulation" and chosen.refinement is None:
         t0 = time.perf_counter()
-        chosen = refit_for_simulation(chosen, advanced, selection, res, orders,
-                                      criterion=settings.criterion)
+        rule = simulation_rule(advanced.y.shape[1])
+        if rule == FRESH_RECORD and settings.past_lag is None:
+            res, orders, chosen = search_past_lag(res, orders, advanced, selection, chan,
+                                                  settings, rule)
+        else:
+            chosen = refit_for_simulation(chosen, advanced, selection, res, orders,
+                                          criterion=settings.criterion, rule=rule)
         tick("simulation_focus", t0)
     return chan, advanced, selection, res, orders, chosen

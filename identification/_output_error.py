@@ -29,7 +29,8 @@ from ._errors import IdentificationError
 from ._filter import lti_states
 
 __all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error", "holdout_cost",
-           "output_weights", "initial_state_fit", "zero_state_simulation", "HOLDOUT_FRACTION"]
+           "output_weights", "initial_state_fit", "zero_state_simulation", "startup_transient",
+           "HOLDOUT_FRACTION"]
 
 #: The share of the identification data that :func:`holdout_cost` holds out (the last part).
 HOLDOUT_FRACTION = 0.25
@@ -259,6 +260,42 @@ def zero_state_simulation(phi: np.ndarray, g: np.ndarray, h: np.ndarray, a: np.n
     """
     direct = w @ a.T
     return direct + lti_states(phi, w @ g.T) @ h.T if phi.shape[0] else direct
+
+
+def startup_transient(phi: np.ndarray, h: np.ndarray, states: np.ndarray,
+                      horizon: int) -> np.ndarray:
+    """``T = sum_{t<horizon} H Phi^t P Phi'^t H'``: the start-up error a fresh record expects.
+
+    A record that starts where the model's state is ``x`` but is simulated from a zero state
+    (as ``predict(horizon=inf)`` runs it) is off by ``H Phi^t x`` at its sample ``t``.  With
+    ``x`` of covariance ``P``, that error's summed outer product over ``horizon`` samples has
+    the mean ``T``; ``P`` is taken as the second moment of the model's input-driven states
+    over the second half of ``states`` (past their own start-up from zero).
+
+    Parameters
+    ----------
+    phi : (n, n) ndarray
+        Stable.
+    h : (p, n) ndarray
+    states : (N, n) ndarray
+        The zero-state simulation's states (:func:`~._filter.lti_states` of ``Phi`` and
+        ``G w``).
+    horizon : int
+        The record's length.
+
+    Returns
+    -------
+    (p, p) ndarray
+        ``H (X - Phi^h X Phi'^h) H'`` with ``X = Phi X Phi' + P`` (the discrete Lyapunov
+        equation), zero for ``n = 0``.
+    """
+    n, p = phi.shape[0], h.shape[0]
+    if n == 0 or states.shape[0] < 2:
+        return np.zeros((p, p))
+    xs = states[states.shape[0] // 2:]
+    lyap = scipy.linalg.solve_discrete_lyapunov(phi, xs.T @ xs / xs.shape[0])
+    tail = np.linalg.matrix_power(phi, int(horizon))
+    return h @ (lyap - tail @ lyap @ tail.T) @ h.T
 
 
 def output_weights(y: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,12 +38,13 @@ from ._delays import (DelayResult, DelaysRemoved, delay_blocks, estimate_delays,
                       term_delays)
 from ._errors import DataError, IdentifiabilityWarning, IdentificationError, IdentificationWarning
 from ._feedback import FeedbackCheck, detect_feedback, warn_fed_back
+from ._filter import lti_states
 from ._linalg import dependent_terms
 from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
-from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations
+from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations, select_order
 from ._output_error import (HOLDOUT_FRACTION, fit_output_error, holdout_cost,
-                            simulation_regressors, zero_state_simulation)
+                            simulation_regressors, startup_transient, zero_state_simulation)
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._schedule import fractional_delay, scheduled_terms
@@ -52,10 +54,18 @@ from ._settings import IdentifySettings
 __all__ = ["Terms", "expand_basis", "detect_fed_back_inputs", "ChannelDelays", "choose_delays",
            "advance_terms", "TermSelection", "select_terms", "canonical_variates",
            "wants_refinement", "refine_estimate", "ChosenEstimate", "choose_estimate",
-           "refit_for_simulation", "simulation_criterion", "build_model", "schedule_delays"]
+           "refit_for_simulation", "simulation_criterion", "simulation_rule", "halved_past_lags",
+           "search_past_lag", "build_model", "schedule_delays", "EFFECTIVE_SAMPLES",
+           "FRESH_RECORD"]
 
 # Fewest samples left after removing the delays.
 _MIN_SAMPLES = 100
+
+#: The two forms of focus "simulation"'s criterion (:func:`simulation_criterion`, chosen by
+#: :func:`simulation_rule`): the simulation error's effective samples, or a fresh record's
+#: error from a zero state, its start-up transient included, with every sample counted.
+EFFECTIVE_SAMPLES = "effective samples"
+FRESH_RECORD = "fresh record"
 
 
 # ------------------------------------------------------------------ 1. basis
@@ -329,9 +339,13 @@ def select_terms(terms: Terms, advanced: DelaysRemoved, data: ChannelData,
 
 # -------------------------------------------------------------------- 4. CVA
 def canonical_variates(advanced: DelaysRemoved, selection: TermSelection,
-                       settings: IdentifySettings) -> CvaResult:
-    """CVA between the past and the corrected future of the delay-free data (§III)."""
-    return cva(advanced.y, selection.w, past_lag=settings.past_lag, max_order=settings.max_order,
+                       settings: IdentifySettings, past_lag: int | None = None) -> CvaResult:
+    """CVA between the past and the corrected future of the delay-free data (§III).
+
+    ``past_lag`` (given) replaces the settings' (None: theirs, by ARX AIC when not set).
+    """
+    lag = settings.past_lag if past_lag is None else past_lag
+    return cva(advanced.y, selection.w, past_lag=lag, max_order=settings.max_order,
                max_past_lag=settings.max_past_lag, correction=settings.correction,
                lag_criterion=settings.criterion, feedthrough=selection.feedthrough)
 
@@ -375,12 +389,16 @@ class ChosenEstimate:
     focus : {"prediction", "simulation"}
         ``"simulation"`` once :func:`refit_for_simulation` replaced ``G`` and ``A``.
     simulation_criterion : float
-        ``N ln det S + 2 tau M_s`` (AIC; ``ln(N / tau)`` for the 2 under BIC,
-        :func:`simulation_criterion`) of the refit's in-sample simulation error covariance
-        ``S`` (simulated from a zero state, as the model runs), ``M_s = n (p + m) + p m_A``;
-        inf before the refit.
+        :func:`simulation_criterion` (e.g. ``N ln det S + 2 tau M_s``, the AIC of the
+        effective samples) of the refit's in-sample simulation error (from a zero state, as
+        the model runs), ``M_s = n (p + m) + p m_A``; inf before the refit.
     simulation_gain : mapping or None
         Which ``G`` the refit kept and the hold-out test behind it (``_gain_holdout``).
+    simulation_rule : str or None
+        The criterion's form (:func:`simulation_rule`) once refitted.
+    past_lag_search : tuple of (int, float)
+        ``(past lag, simulation_criterion)`` per lag :func:`search_past_lag` tried (empty:
+        no search, the past lag is ARX AIC's or the one given).
     """
 
     estimate: StateSpaceEstimate
@@ -392,6 +410,8 @@ class ChosenEstimate:
     focus: str = "prediction"
     simulation_criterion: float = float("inf")
     simulation_gain: Mapping[str, Any] | None = None
+    simulation_rule: str | None = None
+    past_lag_search: tuple[tuple[int, float], ...] = ()
 
     @property
     def order_at_limit(self) -> bool:
@@ -416,8 +436,26 @@ def choose_estimate(orders: OrderSelection, refined: RefinedEstimate | None,
                           n_samples=refined.n_samples, refinement=refined.refinement)
 
 
-def simulation_criterion(err: np.ndarray, n_par: int, criterion: str = "aic") -> float:
-    """``N ln det S + tau M c``: the AIC or BIC of a simulation error with its effective samples.
+def simulation_rule(n_outputs: int) -> str:
+    """The form of focus "simulation"'s criterion for ``n_outputs`` outputs.
+
+    :data:`FRESH_RECORD` for one output, :data:`EFFECTIVE_SAMPLES` for more
+    (:func:`simulation_criterion`); with one output the past lag is searched too
+    (:func:`search_past_lag`).  The split is measured, not derived: on the 18 one-output
+    problems of the shared DaISy sets the fresh-record form with the past-lag search brings
+    the zero-state fit to the better peer's on 11 of them against 6 with the
+    effective-samples form, and on sieve-bootstrap replicates it is ahead too (9.35 against
+    7.60 of 18, and 10.20 against 9.30 on another 20 replicates); on the 18 outputs of the
+    sets themselves it is ahead on the replicates but reaches the peers on 10 of the recorded
+    outputs against 16, so several outputs keep the effective-samples form
+    (``benchmarks/simulation_structure_probe.py``, README "Simulation fit on real plants").
+    """
+    return FRESH_RECORD if int(n_outputs) == 1 else EFFECTIVE_SAMPLES
+
+
+def simulation_criterion(err: np.ndarray, n_par: int, criterion: str = "aic",
+                         startup: np.ndarray | None = None) -> float:
+    """The AIC or BIC of a simulation error, in one of its two forms (:func:`simulation_rule`).
 
     Parameters
     ----------
@@ -426,26 +464,52 @@ def simulation_criterion(err: np.ndarray, n_par: int, criterion: str = "aic") ->
     n_par : int
         ``M``, the parameters scored.
     criterion : {"aic", "bic"}
-        The penalty per parameter of the effective samples' criterion:
-        ``c = 2`` (AIC) or ``c = ln(N / tau)`` (BIC).
+    startup : (p, p) ndarray, optional
+        A fresh record's expected start-up error energy ``T``
+        (:func:`~._output_error.startup_transient` over the ``N`` samples); given, the
+        fresh-record form.
 
     Returns
     -------
     float
-        With ``S = err^T err / N`` and ``tau`` the error's autocorrelation time
-        (:func:`~._criteria.autocorrelation_time`): a coloured error holds ``N / tau``
-        effective samples, and this is their criterion, ``(N / tau) ln det S + c M``, times
-        ``tau``; inf when ``S`` is singular.
+        Effective samples (``startup`` None): ``N ln det S + tau M c`` with
+        ``S = err^T err / N``, ``tau`` the error's autocorrelation time
+        (:func:`~._criteria.autocorrelation_time`) and ``c = 2`` (AIC) or ``ln(N / tau)``
+        (BIC): a coloured error holds ``N / tau`` effective samples, and this is their
+        criterion, ``(N / tau) ln det S + c M``, times ``tau``.  Fresh record:
+        ``N ln det (S + T / N) + M c`` with ``c = 2`` or ``ln N``, every sample counted: the
+        error covariance a record of the same length would show when simulated from a zero
+        state while its own state is away from it.  inf when the covariance is singular.
     """
-    sign, ld = np.linalg.slogdet(err.T @ err / err.shape[0])
+    n_t = err.shape[0]
+    cov = err.T @ err / n_t
+    if startup is not None:
+        cov = cov + startup / n_t
+    sign, ld = np.linalg.slogdet(cov)
     if sign <= 0:
         return float("inf")
-    tau = autocorrelation_time(err)
-    return float(err.shape[0] * ld + tau * penalty(criterion, err.shape[0] / tau) * n_par)
+    tau = 1.0 if startup is not None else autocorrelation_time(err)
+    return float(n_t * ld + tau * penalty(criterion, n_t / tau) * n_par)
+
+
+def _simulation_score(phi: np.ndarray, g: np.ndarray, h: np.ndarray, a: np.ndarray,
+                      y: np.ndarray, w: np.ndarray, n_par: int, criterion: str,
+                      rule: str) -> float:
+    """:func:`simulation_criterion` of ``(Phi, G, H, A)`` simulated on ``w`` from a zero state
+    against ``y``, in the form ``rule`` names (the fresh-record form simulates the states once
+    for both of its terms)."""
+    if rule != FRESH_RECORD:
+        return simulation_criterion(y - zero_state_simulation(phi, g, h, a, w), n_par,
+                                    criterion)
+    states = lti_states(phi, w @ g.T) if phi.shape[0] else np.zeros((w.shape[0], 0))
+    err = y - (w @ a.T + states @ h.T)
+    return simulation_criterion(err, n_par, criterion,
+                                startup=startup_transient(phi, h, states, y.shape[0]))
 
 
 def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
-                      selection: TermSelection, criterion: str = "aic") -> StateSpaceEstimate | None:
+                      selection: TermSelection, criterion: str = "aic",
+                      rule: str = EFFECTIVE_SAMPLES) -> StateSpaceEstimate | None:
     """The CVA estimate minimising the AIC (or BIC) of its simulation error over the stable orders.
 
     ``AIC_s(n) = N ln det S_n + 2 tau_n n (p + m)`` with ``S_n`` the covariance of
@@ -453,7 +517,8 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
     autocorrelation time (:func:`~._criteria.autocorrelation_time`): the simulation error is
     coloured, so it holds ``N / tau_n`` effective samples, and the criterion is their AIC
     times ``tau_n`` (:func:`simulation_criterion`; with ``criterion="bic"`` the penalty
-    ``2`` is ``ln(N / tau_n)``).  None when no order is stable.  The order that predicts best one step
+    ``2`` is ``ln(N / tau_n)``; under ``rule`` :data:`FRESH_RECORD` the fresh-record form).
+    None when no order is stable.  The order that predicts best one step
     ahead often simulates badly (high orders with poles on or outside the unit circle fit
     the noise); SIPPY's CVA picks its order by the simulation error too, with ``tau = 1``.
     """
@@ -463,17 +528,73 @@ def _simulation_order(orders: OrderSelection, advanced: DelaysRemoved,
     for est in orders.estimates:
         if np.max(np.abs(np.linalg.eigvals(est.Phi))) >= 1.0:
             continue
-        ys = zero_state_simulation(est.Phi, est.G, est.H, est.A, w)
-        val = simulation_criterion(y - ys, est.order * (p + m), criterion)
+        val = _simulation_score(est.Phi, est.G, est.H, est.A, y, w, est.order * (p + m),
+                                criterion, rule)
         if val < best_val:
             best, best_val = est, val
     return best
 
 
+def halved_past_lags(lag: int) -> tuple[int, ...]:
+    """``lag`` and its halvings, rounded up, down to 1 (the past lags :func:`search_past_lag`
+    tries): 28 gives 28, 14, 7, 4, 2, 1."""
+    lags = [int(lag)]
+    while lags[-1] > 1:
+        lags.append((lags[-1] + 1) // 2)
+    return tuple(lags)
+
+
+def search_past_lag(res: CvaResult, orders: OrderSelection, advanced: DelaysRemoved,
+                    selection: TermSelection, delays: ChannelDelays, settings: IdentifySettings,
+                    rule: str = FRESH_RECORD) -> tuple[CvaResult, OrderSelection, ChosenEstimate]:
+    """The past lag, too, by the in-sample simulation criterion (focus "simulation", one output).
+
+    ``res`` is CVA at ARX AIC's past lag and ``orders`` its order selection.  CVA, the order
+    selection and the refit (:func:`refit_for_simulation`, ``rule``) are run at that lag and
+    at each of its halvings (:func:`halved_past_lags`), and the candidate of least
+    ``simulation_criterion`` is kept (ties: the longer lag).  The ARX choice serves the
+    one-step predictor; with one output it is long (28 on CD_player_arm) and CVA's
+    low-order estimates from so long a past can sit on the unit circle, while shorter pasts
+    give stable low orders that simulate as well from the data's own state and better from
+    a zero state.  A shorter lag whose CVA or order selection fails (a singular innovation
+    covariance) is skipped; only the kept lag's warnings are issued.
+
+    Returns
+    -------
+    (CvaResult, OrderSelection, ChosenEstimate)
+        The kept lag's; its ``past_lag_search`` lists ``(lag, criterion)`` per lag tried
+        (inf: skipped, or no stable order to refit).
+    """
+    best, best_val, best_warnings, tried = None, np.inf, [], []
+    for i, lag in enumerate(halved_past_lags(res.past_lag)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if i:
+                try:
+                    res = canonical_variates(advanced, selection, settings, past_lag=lag)
+                    orders = select_order(res, advanced.y, selection.w,
+                                          criterion=settings.criterion,
+                                          max_order=settings.max_order)
+                except (DataError, IdentificationError):
+                    tried.append((lag, float("inf")))
+                    continue
+            chosen = refit_for_simulation(choose_estimate(orders, None, delays, advanced),
+                                          advanced, selection, res, orders,
+                                          criterion=settings.criterion, rule=rule)
+        tried.append((lag, chosen.simulation_criterion))
+        if best is None or chosen.simulation_criterion < best_val:
+            best, best_val, best_warnings = (res, orders, chosen), chosen.simulation_criterion, \
+                list(caught)
+    for w in best_warnings:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    res, orders, chosen = best
+    return res, orders, dataclasses.replace(chosen, past_lag_search=tuple(tried))
+
+
 def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                          selection: TermSelection, res: CvaResult,
                          orders: OrderSelection | None = None,
-                         criterion: str = "aic") -> ChosenEstimate:
+                         criterion: str = "aic", rule: str = EFFECTIVE_SAMPLES) -> ChosenEstimate:
     """``G`` and the feed-through ``A`` re-estimated on the simulation error (focus "simulation").
 
     Given the chosen ``Phi`` and ``H``, :func:`~._output_error.fit_output_error` on the
@@ -490,10 +611,11 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
     So does a refit whose one-step innovations have no positive definite covariance (``G``
     blown up): then CVA's estimate at the order chosen, ``focus`` "prediction" and
     ``simulation_criterion`` inf (the other delay structure, if any, wins).  ``criterion``
-    ("aic" or "bic", the identification's) is the one of the order choice and of the score.
+    ("aic" or "bic", the identification's) and ``rule`` (:func:`simulation_rule`) are those
+    of the order choice and of the score.
     """
-    est = (_simulation_order(orders, advanced, selection, criterion) if orders is not None
-           else None)
+    est = (_simulation_order(orders, advanced, selection, criterion, rule)
+           if orders is not None else None)
     if est is not None and est.order != chosen.order:
         curve = chosen.criterion_curve
         chosen = ChosenEstimate(estimate=est, order=est.order, criterion_curve=curve,
@@ -526,17 +648,17 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
         return chosen
     new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K,
                              R=0.5 * (r + r.T), riccati=est.riccati)
-    # the criterion scores the simulation as the model will run it: from a zero state, with
-    # the error's effective samples (as _simulation_order)
+    # the criterion scores the simulation as the model will run it: from a zero state, in
+    # the form of the order choice (as _simulation_order)
     p = advanced.y.shape[1]
     n, m = est.order, selection.w.shape[1]
-    err = advanced.y - zero_state_simulation(est.Phi, g, est.H, a, selection.w)
-    score = simulation_criterion(err, n * (p + m) + p * int(np.sum(selection.feedthrough)),
-                                 criterion)
+    score = _simulation_score(est.Phi, g, est.H, a, advanced.y, selection.w,
+                              n * (p + m) + p * int(np.sum(selection.feedthrough)), criterion,
+                              rule)
     return ChosenEstimate(estimate=new, order=chosen.order, criterion_curve=chosen.criterion_curve,
                           channel_delays=chosen.channel_delays, n_samples=chosen.n_samples,
                           refinement=None, focus="simulation", simulation_criterion=float(score),
-                          simulation_gain=check)
+                          simulation_gain=check, simulation_rule=rule)
 
 
 def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
@@ -609,6 +731,11 @@ def build_model(chosen: ChosenEstimate, terms: Terms, selection: TermSelection, 
             name: [{"lag": int(t.lag), "statistic": _finite_or_none(t.statistic),
                     "df": int(t.df), "pvalue": _finite_or_none(t.pvalue)} for t in tests]
             for name, tests in zip(delay_test.names, delay_test.tests)}
+    if chosen.simulation_rule is not None:
+        info["simulation_rule"] = chosen.simulation_rule
+    if chosen.past_lag_search:
+        info["past_lag_search"] = [[int(lag), _finite_or_none(v)]
+                                   for lag, v in chosen.past_lag_search]
     if chosen.simulation_gain is not None:
         info["simulation_gain"] = {
             key: ({k: float(v) for k, v in val.items()} if isinstance(val, Mapping) else val)

@@ -205,10 +205,19 @@ class IdentificationResult:
 
 
 def _simulation_focus_line(info: Mapping[str, Any]) -> str:
-    """What ``focus="simulation"`` chose: the order's criterion and which ``G`` it kept."""
+    """What ``focus="simulation"`` chose: the order's criterion (its form, and the past lags
+    searched with one output) and which ``G`` it kept."""
     gain = info.get("simulation_gain") or {}
     crit = str(info.get("criterion", "aic")).upper()
-    line = f"focus simulation: order by the {crit} of the simulation error (effective samples)"
+    if info.get("simulation_rule") == "fresh record":
+        line = (f"focus simulation: order by the {crit} of a fresh record's simulation error "
+                "(start-up transient included, every sample counted)")
+    else:
+        line = f"focus simulation: order by the {crit} of the simulation error (effective samples)"
+    searched = info.get("past_lag_search") or []
+    if searched:
+        lags = ", ".join(str(lag) for lag, _ in searched)
+        line += f"; past lag {info.get('past_lag')} of {lags} by the same criterion"
     if gain.get("holdout_samples"):
         cost = gain.get("holdout_cost", {})
         which = "CVA's" if gain.get("kept") == "cva" else "re-estimated on the simulation error"

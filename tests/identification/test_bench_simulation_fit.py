@@ -2,8 +2,9 @@
 
 Oracles: a record that is the model's own free response plus its zero-state simulation scores
 100 % once the initial state is fitted, and less from a zero state; a replicate's outputs
-replace the identification part only; the structure probe's expected start-up transient is the
-Monte Carlo mean over random starts of a long record.
+replace the identification part only (the expected start-up transient that the probe's
+``transient`` variant uses is ``identification._output_error.startup_transient``, tested in
+``test_simulation_past_lag.py``).
 """
 
 from __future__ import annotations
@@ -113,43 +114,3 @@ def test_structure_probe_runs_on_one_output_replicates(bench, monkeypatch, capsy
         assert row.count("|") == 4 and "nan" not in row, row
         assert len(row.split("|")[2].split()) == 6, row   # glassfurnace's six outputs
     assert "partial run" in out
-
-
-def test_transient_energy_is_the_mean_start_up_error():
-    """Monte Carlo oracle for the structure probe's ``transient`` variant: simulating from a
-    zero state at a random point of a long record is off by ``H Phi^t x(t0)``; its summed
-    outer product over the horizon averages to ``transient_energy``."""
-    from identification._order import StateSpaceEstimate
-    from identification._output_error import zero_state_simulation
-
-    rng = np.random.default_rng(3)
-    phi = np.array([[0.9, 0.3, 0.0], [-0.3, 0.9, 0.0], [0.0, 0.0, -0.7]])
-    g = rng.standard_normal((3, 2))
-    h = rng.standard_normal((2, 3))
-    est = StateSpaceEstimate(Phi=phi, G=g, H=h, A=np.zeros((2, 2)), K=np.zeros((3, 2)),
-                             R=np.eye(2), riccati=False)
-    w = rng.standard_normal((60_000, 2))
-    horizon = 10
-    with benchmark_module("simulation_structure_probe") as probe:
-        energy = probe.transient_energy(est, w, horizon)
-    whole = zero_state_simulation(phi, g, h, np.zeros((2, 2)), w)
-    starts = rng.integers(1_000, w.shape[0] - horizon, size=3_000)
-    mc = np.zeros((2, 2))
-    for t0 in starts:
-        err = whole[t0:t0 + horizon] - zero_state_simulation(phi, g, h, np.zeros((2, 2)),
-                                                             w[t0:t0 + horizon])
-        mc += err.T @ err / starts.size
-    # 3000 starts, relative to the diagonal: 0.001 apart here; without the truncation at the
-    # horizon (the sum to infinity) 0.5 apart
-    scale = np.sqrt(np.outer(np.diag(mc), np.diag(mc)))
-    np.testing.assert_allclose(energy / scale, mc / scale, atol=0.03)
-    assert np.all(np.linalg.eigvalsh(energy) > 0)
-
-
-def test_the_probe_grid_of_past_lags_halves_down_to_one():
-    """``p grid``'s candidates: the lag, then halved and rounded up, each once, down to 1."""
-    with benchmark_module("simulation_structure_probe") as probe:
-        assert probe.halved_lags(32) == [32, 16, 8, 4, 2, 1]
-        assert probe.halved_lags(13) == [13, 7, 4, 2, 1]
-        assert probe.halved_lags(2) == [2, 1]
-        assert probe.halved_lags(1) == [1]

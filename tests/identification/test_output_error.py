@@ -346,5 +346,6 @@ def test_focus_simulation_under_bic_says_so():
     res = identify(case.y, case.u, output_names=["y"], input_names=names, criterion="bic",
                    focus="simulation")
     line = next(t for t in res.summary().splitlines() if t.startswith("focus simulation:"))
-    assert line.startswith("focus simulation: order by the BIC of the simulation error")
+    assert line.startswith("focus simulation: order by the BIC of a fresh record's "
+                           "simulation error")
     assert res.model.info["criterion"] == "bic"

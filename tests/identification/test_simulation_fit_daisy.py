@@ -85,13 +85,13 @@ def _simulation_fit(name: str) -> tuple[np.ndarray, float]:
     return _cache[name]
 
 
-def _cases():
-    for name, peers in PEERS.items():
+def _cases(peer_table: dict = PEERS, short: dict = SHORT):
+    for name, peers in peer_table.items():
         for i, (figure, who) in enumerate(peers):
             marks = []
-            if (name, i) in SHORT:
+            if (name, i) in short:
                 marks.append(pytest.mark.xfail(
-                    strict=True, reason=f"enginebench {SHORT[name, i]} < {figure} ({who})"))
+                    strict=True, reason=f"enginebench {short[name, i]} < {figure} ({who})"))
             yield pytest.param(name, i, figure, marks=marks, id=f"{name}-y{i + 1}")
 
 
@@ -122,3 +122,59 @@ def test_powerplant_with_the_predictor_delays_identifies():
     assert np.all(np.linalg.eigvalsh(model.R) > 0)
     sim = fit_percent(y[nt:], model.predict(y[nt:], u[nt:], horizon=math.inf))
     assert np.all(np.isfinite(sim)) and np.all(sim > -1000), sim
+
+
+# ----------------------------------------------------------------- one output
+# The 18 one-output problems of the five sets: every input, one output, the same split and
+# score.  With one output focus "simulation" scores the fresh-record form and searches the
+# past lag (``identification._pipeline.simulation_rule``); before it, 6 of the 18 reached the
+# better peer, now 11.  Peer figures: per problem the better zero-state fit of the peer runs
+# printed by ``python benchmarks/simulation_fit_single_output.py`` on 2026-12-17 (2 cores;
+# SIPPY with one BLAS thread and with two, n4sid as above; n4sid did not finish on steamgen
+# y2 in 180 s), rounded to 0.1 as printed.  enginebench's figure is compared rounded to 0.1
+# too: two problems are level with their peer at that precision.
+
+#: name -> per output (better peer's zero-state fit % with that output alone, which peer)
+ONE_OUTPUT_PEERS = {
+    "dryer2": [(-87.6, "SIPPY n=1"), (-97.2, "SIPPY n=2"), (-86.3, "n4sid n=1")],
+    "steamgen": [(79.6, "n4sid n=2"), (46.9, "SIPPY n=4"), (79.7, "SIPPY n=7"),
+                 (85.8, "SIPPY n=3")],
+    "glassfurnace": [(37.3, "n4sid n=1"), (39.3, "n4sid n=1"), (39.6, "n4sid n=1"),
+                     (73.6, "n4sid n=3"), (65.9, "n4sid n=3"), (50.1, "n4sid n=3")],
+    "CD_player_arm": [(65.7, "SIPPY n=2"), (79.0, "n4sid n=1")],
+    "powerplant": [(-39.4, "n4sid n=1"), (-178.0, "n4sid n=2"), (0.1, "n4sid n=1")],
+}
+
+#: (name, output index) -> enginebench's measured figure where it falls short, one output
+ONE_OUTPUT_SHORT = {
+    ("dryer2", 0): -99.4,
+    ("dryer2", 1): -99.1,
+    ("glassfurnace", 1): 35.5,
+    ("glassfurnace", 2): 36.2,
+    ("glassfurnace", 5): 49.9,
+    ("powerplant", 1): -687.9,
+    ("powerplant", 2): -14.8,
+}
+
+
+def _one_output_fit(name: str, output: int) -> float:
+    data = np.loadtxt(DAISY / f"{name}.dat")
+    uc, yc = LAYOUT[name]
+    u, y = data[:, uc], data[:, [yc[output]]]
+    nt = 2 * data.shape[0] // 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(y[:nt], u[:nt], output_names=["y"],
+                       input_names=[f"u{i + 1}" for i in range(len(uc))], basis="linear",
+                       delays="auto", focus="simulation")
+    info = res.model.info
+    assert info["focus"] == "simulation" and info["simulation_rule"] == "fresh record"
+    assert res.past_lag in [lag for lag, _ in info["past_lag_search"]]
+    sim = fit_percent(y[nt:], res.model.predict(y[nt:], u[nt:], horizon=math.inf))
+    return float(np.atleast_1d(sim)[0])
+
+
+@pytest.mark.parametrize("name, output, peer", list(_cases(ONE_OUTPUT_PEERS, ONE_OUTPUT_SHORT)))
+def test_one_output_simulation_fit_at_or_above_the_better_peer(name, output, peer):
+    got = _one_output_fit(name, output)
+    assert round(got, 1) >= peer, (name, output, got)

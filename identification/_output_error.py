@@ -108,19 +108,22 @@ def simulation_regressors(phi: np.ndarray, h: np.ndarray, w: np.ndarray, *,
     x = np.empty((n_t, p, n_cols))
     c = n * m
     vals, vecs = np.linalg.eig(phi) if n else (np.zeros(0), np.zeros((0, 0)))
+    modal = None
     if n and np.linalg.cond(vecs) < _MAX_MODAL_CONDITION:
         # Phi = V diag(lam) V^-1: H Phi^k e_i = sum_l (H V)_l lam_l^k (V^-1)_li, so every
         # column of input j comes from the n one-pole filters 1 / (z - lam_l) of w_j
         hv = h @ vecs
         vinv = np.linalg.inv(vecs)
-        for j in range(m):
-            f = np.empty((n_t, n), dtype=complex)
-            for l_ in range(n):
-                f[:, l_] = scipy.signal.lfilter([0.0, 1.0], [1.0, -vals[l_]], w[:, j])
-            x[:, :, n * j: n * (j + 1)] = np.matmul(hv, f[:, :, None] * vinv[None]).real
+        modal = _modal_features(vals, hv, vinv, w)
+    if modal is not None:
+        feats, coef = modal
+        for r in range(p):
+            for j in range(m):
+                x[:, r, n * j: n * (j + 1)] = feats[:, j, :].T @ coef[r]
         if initial_state:
             powers = vals[None, :] ** np.arange(n_t)[:, None]
-            x[:, :, n * m + p * fidx.size:] = np.matmul(hv, powers[:, :, None] * vinv[None]).real
+            for r in range(p):
+                x[:, r, n * m + p * fidx.size:] = ((powers * hv[r]) @ vinv).real
     else:
         # the direct route (an ill-conditioned eigenbasis): one state filter per column
         drive = np.zeros((n_t, n))
@@ -139,6 +142,47 @@ def simulation_regressors(phi: np.ndarray, h: np.ndarray, w: np.ndarray, *,
             x[:, r, c] = w[:, f_]
             c += 1
     return x
+
+
+def _modal_features(vals: np.ndarray, hv: np.ndarray, vinv: np.ndarray,
+                    w: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Real one-pole responses of every input and the coefficients that make the regressors.
+
+    With ``Phi = V diag(lam) V^-1`` the column of ``G[i, j]`` is ``sum_l (H V)_rl
+    f_l(w_j) (V^-1)_li`` for output ``r``, ``f_l = 1 / (z - lam_l)``.  A real ``lam_l`` gives a
+    real feature ``f_l(w_j)``; a complex pair gives the real and imaginary parts of the
+    filter of its member with positive imaginary part (the other member's term is the
+    conjugate: twice the real part of one), so every product is real.
+
+    Returns
+    -------
+    (feats, coef) or None
+        ``feats`` ``(n, m, N)``: the features, per input; ``coef`` ``(p, n, n)``:
+        ``coef[r]`` maps an input's ``n`` features to its ``n`` columns of output ``r``.  None
+        when the eigenvalues are not in exact conjugate pairs (then the caller's direct
+        route).
+    """
+    n, p = vals.shape[0], hv.shape[0]
+    wt = np.ascontiguousarray(w.T)
+    feats = np.empty((n, wt.shape[0], wt.shape[1]))
+    coef = np.empty((p, n, n))
+    k = 0
+    for l_ in range(n):
+        if vals[l_].imag < 0.0:
+            continue  # the conjugate of a member with positive imaginary part
+        c = hv[:, l_, None] * vinv[None, l_, :]  # (p, n)
+        if vals[l_].imag == 0.0:
+            feats[k] = scipy.signal.lfilter([0.0, 1.0], [1.0, -vals[l_].real], wt, axis=1)
+            coef[:, k] = c.real
+            k += 1
+        elif k + 2 > n:  # more members above the real axis than below: not pairs
+            return None
+        else:
+            f = scipy.signal.lfilter([0.0, 1.0], [1.0, -vals[l_]], wt, axis=1)
+            feats[k], feats[k + 1] = f.real, f.imag
+            coef[:, k], coef[:, k + 1] = 2.0 * c.real, -2.0 * c.imag
+            k += 2
+    return (feats, coef) if k == n else None
 
 
 def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarray, *,

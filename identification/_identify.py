@@ -26,10 +26,11 @@ from typing import Any
 from ._basis import Basis
 from ._data import read_channels
 from ._order import select_order
-from ._pipeline import (FRESH_RECORD, advance_terms, build_model, canonical_variates,
-                        choose_delays, choose_estimate, detect_fed_back_inputs, expand_basis,
-                        refine_estimate, refit_for_simulation, search_past_lag, select_terms,
-                        simulation_rule, wants_refinement)
+from ._pipeline import (FRESH_RECORD, ChannelDelays, advance_terms, build_model,
+                        canonical_variates, choose_delays, choose_estimate,
+                        detect_fed_back_inputs, expand_basis, refine_estimate,
+                        refit_for_simulation, search_past_lag, select_terms, simulation_rule,
+                        wants_refinement)
 from ._pipeline import schedule_delays
 from ._results import IdentificationResult
 from ._schedule_fit import schedule_spec
@@ -219,10 +220,15 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
     if settings.focus == "simulation" and isinstance(delays, str) and delays == "auto":
         # two structures: delays tested from lag 1 (no direct term, the predictor's) and
         # from lag 0 (direct terms, as n4sid's D); the in-sample simulation criterion picks one
-        passes = [_structure_pass(delays, data, terms, feedback, settings, timings, first)
-                  for first in (1, 0)]
-        if passes[0][0].delays == passes[1][0].delays:
-            passes = passes[:1]
+        # (when the tests from lag 0 find the lag-1 delays, the rest of that pass would
+        # repeat the first: it is not run)
+        passes = [_structure_pass(delays, data, terms, feedback, settings, timings, 1)]
+        t0 = time.perf_counter()
+        direct = choose_delays(delays, data, terms, feedback, settings, first_lag=0)
+        timings["delays"] += time.perf_counter() - t0
+        if direct.delays != passes[0][0].delays:
+            passes.append(_structure_pass(delays, data, terms, feedback, settings, timings, 0,
+                                          chan=direct))
         chan, advanced, selection, res, orders, chosen = min(
             passes, key=lambda ps: ps[5].simulation_criterion)
     else:
@@ -244,10 +250,12 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
 
 
 def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,
-                    timings: dict[str, float], first_lag: int | None):
+                    timings: dict[str, float], first_lag: int | None,
+                    chan: ChannelDelays | None = None):
     """Delays -> terms -> CVA -> order -> (refinement) -> (simulation refit) for one structure.
 
-    ``first_lag`` is the first lag of the delay tests (None: by the focus).  Returns
+    ``first_lag`` is the first lag of the delay tests (None: by the focus); ``chan``, when
+    given, the delays already chosen with it (the tests are not run again).  Returns
     ``(channel delays, delay-free data, term selection, CVA, order selection, chosen)``;
     ``timings`` gains the seconds of each step (summed over passes).
     """
@@ -255,7 +263,8 @@ def _structure_pass(delays, data, terms, feedback, settings: IdentifySettings,
         timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    chan = choose_delays(delays, data, terms, feedback, settings, first_lag=first_lag)
+    if chan is None:
+        chan = choose_delays(delays, data, terms, feedback, settings, first_lag=first_lag)
     tick("delays", t0)
     advanced = advance_terms(terms, chan, data)
     t0 = time.perf_counter()

@@ -4,7 +4,8 @@ Prints, on the 117,230-sample truth case of tests/support/systems.py
 (order 7, one output, 14 input channels, delays 0..12):
 
 1. speed and memory: CVA with its AIC curve over orders 1..30, the whole
-   identification (delay tests included), peak traced memory and max RSS;
+   identification (delay tests included), ``focus="simulation"`` with its past-lag search
+   and with the lag it keeps given, peak traced memory and max RSS;
 2. the AIC order with the delays removed and with none removed;
 3. Markov-parameter (impulse-response H2) relative error against N
    (10k, 30k, 117k) in open loop and under proportional output feedback on
@@ -111,6 +112,18 @@ def speed(repeats: int) -> None:
     print(f"whole identify() (delay tests included): {t_id:.3f} s  [target < 3 s]  ({stages})")
     ok = r.model.input_delays == tc.model.input_delays
     print(f"  order {r.order}, delays {'all exact' if ok else 'NOT exact'}")
+    # focus "simulation" with one output searches the past lag: one CVA, order selection and
+    # refit per lag of ARX AIC's lag and its halvings (and per delay structure)
+    t0 = time.perf_counter()
+    rs = identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, focus="simulation")
+    t_sim = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    identify(tc.y, tc.u, output_names=["y"], input_names=NAMES, focus="simulation",
+             past_lag=rs.past_lag)
+    t_given = time.perf_counter() - t0
+    lags = ", ".join(str(lag) for lag, _ in rs.model.info.get("past_lag_search", []))
+    print(f"identify(focus='simulation'): {t_sim:.1f} s (order {rs.order}, past lag "
+          f"{rs.past_lag} of {lags}); with that past lag given (no search): {t_given:.1f} s")
     tracemalloc.start()
     identify(tc.y, tc.u, output_names=["y"], input_names=NAMES)
     _, peak = tracemalloc.get_traced_memory()

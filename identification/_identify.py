@@ -159,9 +159,9 @@ def identify(y: Any, u: Any = None, *, output_names: Sequence[str], input_names:
         lag is chosen by it as well, among ARX AIC's lag and its halvings
         (:func:`~._pipeline.search_past_lag`; measured on the DaISy plants,
         :func:`~._pipeline.simulation_rule`).  ``model.info`` records ``focus``,
-        ``simulation_rule`` and, after a search, ``past_lag_search`` (each lag's criterion).  The monitor
-        scores the one-step predictor: give it a ``"prediction"`` model (a
-        direct term under output feedback biases the predictor).
+        ``simulation_rule`` and, after a search, ``past_lag_search`` (each lag's
+        criterion).  The monitor scores the one-step predictor: give it a ``"prediction"``
+        model (a direct term under output feedback biases the predictor).
     delay_schedule : mapping or ScheduleSpec, optional
         A variable delay on some inputs (:mod:`identification._schedule`):
         ``{"inputs": [...] or "all", "features": ["120/rpm", "1/maf"],

@@ -22,9 +22,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Mapping, Sequence
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -448,7 +448,7 @@ def simulation_rule(n_outputs: int) -> str:
     7.60 of 18, and 10.20 against 9.30 on another 20 replicates); on the 18 outputs of the
     sets themselves it is ahead on the replicates but reaches the peers on 10 of the recorded
     outputs against 16, so several outputs keep the effective-samples form
-    (``benchmarks/simulation_structure_probe.py``, README "Simulation fit on real plants").
+    (``benchmarks/simulation_structure_probe.py``; the README's "Models for simulation").
     """
     return FRESH_RECORD if int(n_outputs) == 1 else EFFECTIVE_SAMPLES
 

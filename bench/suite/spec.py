@@ -277,7 +277,9 @@ IDENTIFY_SECTION = Section(
         Field(name="max_order", type="int", default=30, minimum=1, maximum=200,
               description="largest state order tried"),
         Field(name="past_lag", type="int", default=None, minimum=1, maximum=500,
-              description="CVA past lag (absent: by AIC of ARX fits)"),
+              description="CVA past lag (absent: by AIC of ARX fits; with `focus: simulation` "
+                          "and one output, that lag or a halving of it, by the simulation "
+                          "criterion)"),
         Field(name="alpha", type="float", default=0.01, minimum=0.0, exclusive_minimum=True,
               maximum=0.5, description="level of the delay tests"),
         Field(name="refine", type="str", default="auto", choices=("auto", "pem", "none"),

@@ -60,28 +60,37 @@ SHORT = {
     ("powerplant", 2): -2.6,
 }
 
-_cache: dict[str, tuple[np.ndarray, float]] = {}
+_cache: dict[str, np.ndarray] = {}
 
 
-def _simulation_fit(name: str) -> tuple[np.ndarray, float]:
-    """Validation simulation fit per output and identification seconds (computed once)."""
+def _identified(name: str, outputs: list[int] | None = None):
+    """``(result, y, u, nt)``: the set (or the ``outputs`` of it) identified on its first two
+    thirds as the benchmark does, and its data."""
+    data = np.loadtxt(DAISY / f"{name}.dat")
+    uc, yc = LAYOUT[name]
+    yc = yc if outputs is None else [yc[i] for i in outputs]
+    u, y = data[:, uc], data[:, yc]
+    nt = 2 * data.shape[0] // 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(len(yc))],
+                       input_names=[f"u{i + 1}" for i in range(len(uc))], basis="linear",
+                       delays="auto", focus="simulation")
+    return res, y, u, nt
+
+
+def _validation_fit(res, y: np.ndarray, u: np.ndarray, nt: int) -> np.ndarray:
+    """Fit % per output of the simulation of the last third from a zero state."""
+    return np.atleast_1d(fit_percent(y[nt:], res.model.predict(y[nt:], u[nt:],
+                                                                 horizon=math.inf)))
+
+
+def _simulation_fit(name: str) -> np.ndarray:
+    """Validation simulation fit per output (computed once per set)."""
     if name not in _cache:
-        import time
-
-        data = np.loadtxt(DAISY / f"{name}.dat")
-        uc, yc = LAYOUT[name]
-        u, y = data[:, uc], data[:, yc]
-        nt = 2 * data.shape[0] // 3
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = identify(y[:nt], u[:nt], output_names=[f"y{i + 1}" for i in range(len(yc))],
-                           input_names=[f"u{i + 1}" for i in range(len(uc))], basis="linear",
-                           delays="auto", focus="simulation")
-        seconds = time.perf_counter() - t0
+        res, y, u, nt = _identified(name)
         assert res.model.info["focus"] == "simulation"
-        sim = fit_percent(y[nt:], res.model.predict(y[nt:], u[nt:], horizon=math.inf))
-        _cache[name] = (np.atleast_1d(sim), seconds)
+        _cache[name] = _validation_fit(res, y, u, nt)
     return _cache[name]
 
 
@@ -97,7 +106,7 @@ def _cases(peer_table: dict = PEERS, short: dict = SHORT):
 
 @pytest.mark.parametrize("name, output, peer", list(_cases()))
 def test_simulation_fit_at_or_above_the_better_peer(name, output, peer):
-    sim, _ = _simulation_fit(name)
+    sim = _simulation_fit(name)
     assert sim[output] >= peer, (name, output, sim)
 
 
@@ -158,20 +167,11 @@ ONE_OUTPUT_SHORT = {
 
 
 def _one_output_fit(name: str, output: int) -> float:
-    data = np.loadtxt(DAISY / f"{name}.dat")
-    uc, yc = LAYOUT[name]
-    u, y = data[:, uc], data[:, [yc[output]]]
-    nt = 2 * data.shape[0] // 3
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = identify(y[:nt], u[:nt], output_names=["y"],
-                       input_names=[f"u{i + 1}" for i in range(len(uc))], basis="linear",
-                       delays="auto", focus="simulation")
+    res, y, u, nt = _identified(name, [output])
     info = res.model.info
     assert info["focus"] == "simulation" and info["simulation_rule"] == "fresh record"
     assert res.past_lag in [lag for lag, _ in info["past_lag_search"]]
-    sim = fit_percent(y[nt:], res.model.predict(y[nt:], u[nt:], horizon=math.inf))
-    return float(np.atleast_1d(sim)[0])
+    return float(_validation_fit(res, y, u, nt)[0])
 
 
 @pytest.mark.parametrize("name, output, peer", list(_cases(ONE_OUTPUT_PEERS, ONE_OUTPUT_SHORT)))

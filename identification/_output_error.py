@@ -19,6 +19,7 @@ score statistic (§V-VI); :func:`identification.identify` uses it for ``focus="s
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,8 @@ import scipy.signal
 from ._errors import IdentificationError
 from ._filter import lti_states
 
-__all__ = ["OutputErrorFit", "simulation_regressors", "fit_output_error", "holdout_cost",
+__all__ = ["OutputErrorFit", "simulation_regressors", "regression_factors", "fit_output_error",
+           "holdout_cost",
            "output_weights", "initial_state_fit", "zero_state_simulation", "startup_transient",
            "HOLDOUT_FRACTION"]
 
@@ -188,7 +190,8 @@ def _modal_features(vals: np.ndarray, hv: np.ndarray, vinv: np.ndarray,
 def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarray, *,
                      feedthrough: np.ndarray | None = None,
                      initial_state: bool = True,
-                     regressors: np.ndarray | None = None) -> OutputErrorFit:
+                     regressors: np.ndarray | None = None,
+                     factors: Sequence[np.ndarray] | None = None) -> OutputErrorFit:
     """``(G, A_f, x0)`` minimising the weighted simulation error given ``Phi`` and ``H``.
 
     Parameters
@@ -206,6 +209,9 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     regressors : (N, p, k) ndarray, optional
         :func:`simulation_regressors` of these arguments, when the caller has them (the
         first ``N`` rows of a longer record's are this record's: the simulation is causal).
+    factors : sequence of (p, r, k + 1) ndarray, optional
+        :func:`regression_factors` of blocks of samples that together are these ``N`` (the
+        first blocks of a longer record's serve a fit on its first samples).
 
     Returns
     -------
@@ -222,8 +228,14 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
 
         theta = argmin sum_t |W (y(t) - X(t) theta)|^2,
 
-    solved by least squares (``scipy.linalg.lstsq``, QR with column pivoting; a rank
-    deficient ``X`` gets a basic solution).  The cost is ``n m`` state filters of ``N`` samples.
+    solved by least squares: the triangular factors of each output's ``[X_r | y_r]``
+    (:func:`regression_factors`), weighted and stacked, go to QR with column pivoting
+    (``scipy.linalg.lstsq``, LAPACK gelsy; a rank deficient ``X`` gets a basic solution).
+    ``X = Q R`` makes the pivoted QR of the stacked ``R`` that of ``X`` (orthogonal ``Q``
+    keeps the column norms that choose the pivots), so the solution is gelsy's on ``X``,
+    while the tall factorisation is unpivoted, blocked, and shared between fits on nested
+    records (the hold-out test of :func:`identification.identify`'s refit).  The cost is
+    ``n m`` state filters of ``N`` samples and one QR of ``N`` rows.
     """
     phi = np.asarray(phi, dtype=float)
     h = np.asarray(h, dtype=float)
@@ -243,11 +255,18 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     wt = output_weights(y)
     x = (simulation_regressors(phi, h, w, feedthrough=fa, initial_state=initial_state)
          if regressors is None else regressors)
-    xw = (x * wt[None, :, None]).reshape(-1, x.shape[2])
-    yw = (y * wt).reshape(-1)
-    # QR with column pivoting (LAPACK gelsy): the SVD route is 3-4x slower on these tall X
-    theta = scipy.linalg.lstsq(xw, yw, cond=_RANK_RCOND, lapack_driver="gelsy",
-                               check_finite=False)[0]
+    k = x.shape[2]
+    if factors is None:
+        factors = regression_factors(x, y)
+    if any(f.ndim != 3 or f.shape[0] != p or f.shape[2] != k + 1 for f in factors):
+        raise IdentificationError(
+            f"factors must have shape ({p}, r, {k + 1}) for these regressors; got "
+            f"{[f.shape for f in factors]}")
+    stacked = np.concatenate([(f * wt[:, None, None]).reshape(-1, k + 1) for f in factors])
+    # QR with column pivoting (LAPACK gelsy) of the small stacked factor: the SVD route is
+    # 3-4x slower on tall X, and gelsy on the tall X itself 1.4x slower than its unpivoted QR
+    theta = scipy.linalg.lstsq(stacked[:, :k], stacked[:, k], cond=_RANK_RCOND,
+                               lapack_driver="gelsy", check_finite=False)[0]
     g = theta[: n * m].reshape(m, n).T
     a = np.zeros((p, m))
     c = n * m
@@ -257,6 +276,64 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
     x0 = theta[c:] if initial_state else np.zeros(n)
     err = y - x @ theta
     return OutputErrorFit(G=g, A=a, x0=x0, weights=wt, error_covariance=err.T @ err / y.shape[0])
+
+
+def regression_factors(x: np.ndarray, y: np.ndarray,
+                       starts: Sequence[int] = (0,)) -> tuple[np.ndarray, ...]:
+    """Triangular factors of the simulation regression, per block of samples and per output.
+
+    Parameters
+    ----------
+    x : (N, p, k) ndarray
+        :func:`simulation_regressors`.
+    y : (N, p) ndarray
+        Outputs, mean removed.
+    starts : sequence of int
+        The first sample of each block, increasing from 0; the last block ends at ``N``.
+
+    Returns
+    -------
+    tuple of (p, r_b, k + 1) ndarray
+        Per block ``b``, ``R`` of the QR factorisation ``[X_r | y_r] = Q R`` of output ``r``'s
+        rows over the block (``r_b = min(k + 1, rows)``): ``R^T R`` is their Gram matrix, so
+        the least-squares problem of any blocks, with the rows of output ``r`` weighted by
+        ``W_r``, is that of the factors stacked, ``W_r R`` (:func:`fit_output_error`).
+
+    Raises
+    ------
+    IdentificationError
+        ``starts`` not increasing from 0 within ``N``, or shapes that disagree.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.ndim != 3 or y.shape != x.shape[:2]:
+        raise IdentificationError(f"x must have shape (N, p, k) and y (N, p); got {x.shape} "
+                                  f"and {y.shape}")
+    n_t, p, k = x.shape
+    bounds = [int(s) for s in starts] + [n_t]
+    if bounds[0] != 0 or any(b <= a for a, b in zip(bounds, bounds[1:])):
+        raise IdentificationError(f"starts must increase from 0 below N = {n_t}; got "
+                                  f"{list(starts)}")
+    geqrf, geqrf_lwork = scipy.linalg.get_lapack_funcs(("geqrf", "geqrf_lwork"), (x,))
+    blocks = []
+    for lo, hi in zip(bounds, bounds[1:]):
+        rows = min(k + 1, hi - lo)
+        out = np.empty((p, rows, k + 1))
+        for r in range(p):
+            aug = np.empty((hi - lo, k + 1), order="F")
+            aug[:, :k] = x[lo:hi, r, :]
+            aug[:, k] = y[lo:hi, r]
+            # unpivoted blocked Householder QR in place, R in the upper triangle; the
+            # workspace LAPACK asks for (the default minimum runs it unblocked, 2.7x slower)
+            lwork, info = geqrf_lwork(hi - lo, k + 1)
+            qr, _, _, info = geqrf(aug, lwork=int(lwork) if info == 0 else k + 1,
+                                   overwrite_a=True)
+            if info != 0:
+                raise IdentificationError(f"the QR factorisation failed (LAPACK geqrf info "
+                                          f"{info})")
+            out[r] = np.triu(qr[:rows])
+        blocks.append(out)
+    return tuple(blocks)
 
 
 def holdout_cost(phi: np.ndarray, h: np.ndarray, g: np.ndarray, a: np.ndarray, y: np.ndarray,

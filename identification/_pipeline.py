@@ -44,7 +44,8 @@ from ._model import InnovationsModel
 from ._narx import NarxResult, fit_narx
 from ._order import OrderSelection, StateSpaceEstimate, one_step_innovations, select_order
 from ._output_error import (HOLDOUT_FRACTION, fit_output_error, holdout_cost,
-                            simulation_regressors, startup_transient, zero_state_simulation)
+                            regression_factors, simulation_regressors, startup_transient,
+                            zero_state_simulation)
 from ._refine import RefinedEstimate, RefinementProblem, refine_by_prediction_error
 from ._results import PemRefinement
 from ._schedule import fractional_delay, scheduled_terms
@@ -630,10 +631,14 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
         return chosen
     regressors = simulation_regressors(est.Phi, est.H, selection.w,
                                        feedthrough=selection.feedthrough)
+    # one triangular factorisation serves the whole record's fit and the hold-out test's
+    # fit on its first part
+    factors = regression_factors(regressors, advanced.y, _holdout_starts(advanced.y.shape[0]))
     fit = fit_output_error(est.Phi, est.H, advanced.y, selection.w,
-                           feedthrough=selection.feedthrough, regressors=regressors)
-    check = _gain_holdout(est, fit.weights, advanced.y, selection, regressors)
-    del regressors
+                           feedthrough=selection.feedthrough, regressors=regressors,
+                           factors=factors)
+    check = _gain_holdout(est, fit.weights, advanced.y, selection, regressors, factors)
+    del regressors, factors
     g, a = (est.G, est.A) if check["kept"] == "cva" else (fit.G, fit.A)
     new = StateSpaceEstimate(Phi=est.Phi, G=g, H=est.H, A=a, K=est.K, R=est.R,
                              riccati=est.riccati)
@@ -661,8 +666,16 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                           simulation_gain=check, simulation_rule=rule)
 
 
+def _holdout_starts(n_t: int) -> tuple[int, ...]:
+    """The blocks of :func:`_gain_holdout`'s split: ``(0, cut)``, or ``(0,)`` when the
+    hold-out part would be empty."""
+    cut = n_t - int(HOLDOUT_FRACTION * n_t)
+    return (0, cut) if 0 < cut < n_t else (0,)
+
+
 def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
-                  selection: TermSelection, regressors: np.ndarray) -> dict:
+                  selection: TermSelection, regressors: np.ndarray,
+                  factors: Sequence[np.ndarray] | None = None) -> dict:
     """Which ``G`` (and feed-through ``A``) simulates the held-out end of the data better.
 
     ``G`` re-estimated on the simulation error of the first ``1 - HOLDOUT_FRACTION`` of the
@@ -675,7 +688,9 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
     ``10 (n + 1)`` values (``p`` outputs times its samples: the score fits the ``n`` values of
     its initial state to them) keeps the re-estimate without the test.  ``regressors`` are the
     whole record's :func:`~._output_error.simulation_regressors` (their first rows serve
-    the shorter fit).
+    the shorter fit); ``factors``, when given, their
+    :func:`~._output_error.regression_factors` over the blocks of :func:`_holdout_starts`
+    (the first serves the shorter fit).
 
     Returns
     -------
@@ -689,7 +704,8 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
         return {"kept": "output_error", "holdout_samples": 0}
     w = selection.w
     early = fit_output_error(est.Phi, est.H, y[:cut], w[:cut], feedthrough=selection.feedthrough,
-                             regressors=regressors[:cut])
+                             regressors=regressors[:cut],
+                             factors=None if factors is None else factors[:1])
     costs = {name: holdout_cost(est.Phi, est.H, g, a, y[cut:], w[cut:], weights)
              for name, g, a in (("output_error", early.G, early.A), ("cva", est.G, est.A))}
     kept = "cva" if costs["cva"] < costs["output_error"] else "output_error"

@@ -5,7 +5,8 @@ an explicit loop ``x(t+1) = Phi x(t) + e_i w_j(t)``), the estimate against ``lst
 brute-force matrix, recovery of the true ``G``, ``A`` and ``x0`` on noise-free data of the
 3-state truth system of ``tests/support/systems.py``, and the ``focus`` option end to end.
 The hold-out score against a brute-force least squares over the initial state, and zero on
-noise-free data from any initial state.
+noise-free data from any initial state.  The triangular factors' solution against gelsy on
+the tall weighted matrix, block by block.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import pytest
 from systems import inputs, linear_model, simulate_truth
 
 from identification import IdentificationError, fit_percent, identify, lti_states
-from identification._output_error import fit_output_error, holdout_cost, simulation_regressors
+from identification._output_error import (fit_output_error, holdout_cost, regression_factors,
+                                          simulation_regressors)
 
 
 def _brute_force_regressors(phi, h, w, feedthrough):
@@ -349,3 +351,62 @@ def test_focus_simulation_under_bic_says_so():
     assert line.startswith("focus simulation: order by the BIC of a fresh record's "
                            "simulation error")
     assert res.model.info["criterion"] == "bic"
+
+
+def test_stacked_factors_give_gelsys_solution_on_the_tall_matrix():
+    """Per-output, per-block triangular factors, weighted and stacked, solve the weighted
+    least squares of the whole record and of its first block, as gelsy on the tall matrix."""
+    import scipy.linalg
+
+    rng = np.random.default_rng(4)
+    n_t, p, k = 500, 2, 9
+    x = rng.standard_normal((n_t, p, k))
+    x[:, :, 8] = 0.0  # an absent direction (a mode H does not see): a basic solution
+    y = x[:, :, :8] @ rng.standard_normal(8) + 0.3 * rng.standard_normal((n_t, p))
+    cut = 380
+    factors = regression_factors(x, y, (0, cut))
+    assert [f.shape for f in factors] == [(p, k + 1, k + 1), (p, k + 1, k + 1)]
+    for rows, blocks in ((slice(None), factors), (slice(0, cut), factors[:1])):
+        wt = 1.0 / y[rows].std(axis=0)
+        tall = scipy.linalg.lstsq((x[rows] * wt[None, :, None]).reshape(-1, k),
+                                  (y[rows] * wt).reshape(-1), cond=1e-10,
+                                  lapack_driver="gelsy")[0]
+        stacked = np.concatenate([(f * wt[:, None, None]).reshape(-1, k + 1) for f in blocks])
+        got = scipy.linalg.lstsq(stacked[:, :k], stacked[:, k], cond=1e-10,
+                                 lapack_driver="gelsy")[0]
+        np.testing.assert_allclose(got, tall, rtol=1e-10, atol=1e-12)
+        assert got[8] == 0.0
+    # R^T R is the Gram matrix of [X_r | y_r] over the block
+    for r in range(p):
+        aug = np.column_stack([x[:cut, r], y[:cut, r]])
+        np.testing.assert_allclose(factors[0][r].T @ factors[0][r], aug.T @ aug, rtol=1e-10,
+                                   atol=1e-9)
+    # a block shorter than k + 1 rows keeps its rows
+    short = regression_factors(x, y, (0, n_t - 4))
+    assert short[1].shape == (p, 4, k + 1)
+    for bad in ((1,), (0, 0), (0, n_t), (0, 300, 200)):
+        with pytest.raises(IdentificationError, match="starts must increase"):
+            regression_factors(x, y, bad)
+    with pytest.raises(IdentificationError, match="shape"):
+        regression_factors(x, y[:, :1])
+
+
+def test_fit_with_factors_equals_the_fit_without():
+    """fit_output_error given the whole record's factors (the refit's route) or its first
+    block's (the hold-out fit's) equals the fit that factors the rows itself."""
+    rng = np.random.default_rng(9)
+    truth, w, y = _noise_free_record(600, rng, np.array([0.3, -0.2, 0.1]))
+    y = y + 0.1 * rng.standard_normal(y.shape)
+    fa = np.any(truth.A != 0, axis=0)
+    x = simulation_regressors(truth.Phi, truth.H, w, feedthrough=fa)
+    factors = regression_factors(x, y, (0, 450))
+    for rows, blocks in ((slice(None), factors), (slice(0, 450), factors[:1])):
+        plain = fit_output_error(truth.Phi, truth.H, y[rows], w[rows], feedthrough=fa)
+        shared = fit_output_error(truth.Phi, truth.H, y[rows], w[rows], feedthrough=fa,
+                                  regressors=x[rows], factors=blocks)
+        np.testing.assert_allclose(shared.G, plain.G, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(shared.A, plain.A, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(shared.x0, plain.x0, rtol=1e-9, atol=1e-12)
+    with pytest.raises(IdentificationError, match="factors must have shape"):
+        fit_output_error(truth.Phi, truth.H, y, w, feedthrough=fa, regressors=x,
+                         factors=(factors[0][:, :, :-1],))

@@ -48,8 +48,6 @@ __all__ = ["lti_states", "lti_outputs_many", "markov_parameters"]
 # Above this condition number of the eigenvector matrix the diagonal route
 # loses digits; the Schur route is unitary and always accurate.
 _MAX_EIGVEC_COND = 1e6
-# Imaginary parts below this (relative to |lambda|) are taken as a real pole.
-_REAL_TOL = 1e-12
 # A single record's terms at least this wide get their modal forcing from one BLAS product.
 _BLAS_MIN_TERMS = 4
 
@@ -221,8 +219,12 @@ class _RealModalForm:
             if used[i]:
                 continue
             used[i] = True
-            if abs(lam.imag) <= _REAL_TOL * max(1.0, abs(lam)):
-                # Real pole: the eigenvector can be taken real.
+            if lam.imag == 0.0:
+                # Real pole: the eigenvector can be taken real.  LAPACK's real eigensolver
+                # returns real eigenvalues with an exactly zero imaginary part and complex
+                # ones in exact conjugate pairs, so the test is exact: a tolerance would take
+                # a pair of tiny modulus (a deadbeat predictor's 1e-14 +- 6e-15j) for two real
+                # poles and drop the imaginary parts of its complex eigenvectors.
                 T[row] = inv[i].real
                 Tinv[:, row] = eigvecs[:, i].real
                 blocks.append((row, complex(lam.real, 0.0), False))

@@ -13,7 +13,10 @@ through GNU Octave 7.3.0, control 3.4.0, ``n4sid(dat, 's', min(20, default), 'to
 both on the identification data less its means, simulated from a zero state), rounded to
 0.1 as printed.  SIPPY's AIC order moves with the BLAS thread count on powerplant (n = 9 and
 y3 28.8 with two threads, n = 3 and 34.9 with one); the benchmark runs both and the better
-figure is kept.  steamgen: n4sid did not finish in 180 s there, so SIPPY's figure.  An
+figure is kept.  It moves with the BLAS kernels too: rerun on 2026-12-25 on a 2-core
+machine with AVX-512, SIPPY gave n = 5 and 6 there (y3 -76.2 and -121.7), and n = 4 (y3
+42.7) under ``OPENBLAS_CORETYPE=Sandybridge``; n4sid gave 9.0 in all three.  The figures of
+2026-12-16 are kept.  steamgen: n4sid did not finish in 180 s there, so SIPPY's figure.  An
 output where enginebench falls short is an ``xfail`` (strict: it fails once the
 shortfall is gone, so the mark goes with it) with the measured figure in its reason.
 Each identification takes under 2 s (steamgen, the largest, about 1 s on the 2-core machine).

@@ -65,6 +65,34 @@ def test_lti_states_repeated_and_slow_poles():
     np.testing.assert_allclose(lti_states(b, drive), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("scale", [1e-14, 1e-13, 1e-3])
+def test_a_tiny_complex_pair_is_filtered_as_a_pair(scale):
+    # A deadbeat predictor (Phi - K H = 0 but for rounding: CVA with past lag 1 and n = p)
+    # can have a complex pair of modulus 1e-14; its imaginary part is under any absolute
+    # tolerance, but its eigenvectors are complex.  Taken as two real poles, the modal
+    # transform was not inverse to its back-transform (T Tinv - I = 0.5) and powerplant's
+    # one-step innovations came out 5x too large on machines whose LAPACK returned such a
+    # pair (found comparing BLAS kernels: OPENBLAS_CORETYPE=Sandybridge gave real ones)
+    rng = np.random.default_rng(3)
+    q = rng.standard_normal((3, 3))
+    block = np.array([[0.6, -0.8, 0.0], [0.8, 0.6, 0.0], [0.0, 0.0, -1.2]])
+    a = scale * (q @ block @ np.linalg.inv(q))
+    vals = np.linalg.eigvals(a)
+    assert np.count_nonzero(vals.imag) == 2 and np.max(np.abs(vals)) < 1.3 * scale
+    form = filt._RealModalForm.of(a)
+    assert form is not None
+    np.testing.assert_allclose(form.T @ form.Tinv, np.eye(3), atol=1e-12)
+    drive = rng.standard_normal((300, 3))
+    x0 = rng.standard_normal(3)
+    ref = _loop(a, drive, x0)
+    np.testing.assert_allclose(lti_states(a, drive, x0), ref, rtol=0,
+                               atol=1e-12 * np.abs(ref).max())
+    c = rng.standard_normal((2, 3))
+    many = lti_outputs_many(a, c, [(np.eye(3), drive)])
+    np.testing.assert_allclose(many[0], _loop(a, drive, np.zeros(3)) @ c.T, rtol=0,
+                               atol=1e-12 * np.abs(ref).max())
+
+
 def test_lfilter_fallback_agrees(monkeypatch):
     rng = np.random.default_rng(7)
     a = _stable(rng, 6)

@@ -455,7 +455,11 @@ def main() -> int:
             fit_oe = pipeline.fit_output_error
 
             def without_x0(*args, **kw):
-                return fit_oe(*args, **{**kw, "initial_state": False})
+                # the refit hands over its regressors and their factors, which have the x0
+                # columns: without x0 the fit builds its own (until 2026-12-25 it used the
+                # ones handed over, so this row measured what "today" does)
+                return fit_oe(*args, **{**kw, "initial_state": False, "regressors": None,
+                                        "factors": None})
 
             with replaced(pipeline, "fit_output_error", without_x0):
                 return sim(run(y[:nt]))
@@ -581,6 +585,7 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
              "count of 18 at or above the better peer of the same replicate (median, mean)",
              f"{'variant':11s} " + " | ".join(names)]
     print(*lines, sep="\n", flush=True)
+    first_count = None
     for variant in variants:
         t0 = time.perf_counter()
         cells, count = [], 0
@@ -597,9 +602,29 @@ def on_replicates(fits, variants: list[str], names: list[str], args) -> int:
         lines.append(f"{variant:11s} " + " | ".join(cells) + f"   {np.median(count):4.1f} "
                      f"{np.mean(count):5.2f}  {time.perf_counter() - t0:5.0f} s")
         print(lines[-1], flush=True)
+        if first_count is None:
+            first_count = count
+        else:
+            lines.append(paired_counts(count, first_count, variants[0]))
+            print(lines[-1], flush=True)
     bench.write_figures(_out_path(args.single_output, replicates=True), lines,
                         complete=not args.variants)
     return 0
+
+
+def paired_counts(count: np.ndarray, base: np.ndarray, base_name: str) -> str:
+    """A variant's per-replicate counts against the first variant's on the same replicates.
+
+    The counts of one replicate are paired (the same records and peer fits), so their
+    difference is the variant's gain on that draw: how often it is ahead, level or behind,
+    and the spread of the differences, against which a difference on the recorded data can
+    be read.
+    """
+    d = np.asarray(count, dtype=float) - np.asarray(base, dtype=float)
+    return (f"{'':11s} paired with {base_name!r}: ahead on {int(np.sum(d > 0))}, level on "
+            f"{int(np.sum(d == 0))}, behind on {int(np.sum(d < 0))} of {d.size} replicates; "
+            f"difference mean {d.mean():+.2f} (s.d. {d.std(ddof=1) if d.size > 1 else 0.0:.2f}), "
+            f"range {d.min():+.0f} to {d.max():+.0f}")
 
 
 def _peer_fits(name: str, records: np.ndarray, outputs: list[int] | None) -> dict:

@@ -113,4 +113,14 @@ def test_structure_probe_runs_on_one_output_replicates(bench, monkeypatch, capsy
         row = next(line for line in out.splitlines() if line.startswith(variant))
         assert row.count("|") == 4 and "nan" not in row, row
         assert len(row.split("|")[2].split()) == 6, row   # glassfurnace's six outputs
+    assert "paired with 'today': " in out and " of 1 replicates" in out
     assert "partial run" in out
+
+
+def test_paired_counts_of_two_variants_on_the_same_replicates():
+    with benchmark_module("simulation_structure_probe") as probe:
+        line = probe.paired_counts(np.array([12, 9, 9, 7]), np.array([10, 9, 11, 9]), "today")
+    # differences +2, 0, -2, -2: mean -0.5, s.d. sqrt(((2.5)^2 + 0.5^2 + 2 (1.5)^2) / 3)
+    sd = np.sqrt((2.5 ** 2 + 0.5 ** 2 + 2 * 1.5 ** 2) / 3)
+    assert line.strip() == (f"paired with 'today': ahead on 1, level on 1, behind on 2 of 4 "
+                            f"replicates; difference mean -0.50 (s.d. {sd:.2f}), range -2 to +2")

@@ -30,9 +30,8 @@ from ._errors import IdentificationError
 from ._filter import lti_states
 
 __all__ = ["OutputErrorFit", "simulation_regressors", "regression_factors", "fit_output_error",
-           "holdout_cost",
-           "output_weights", "initial_state_fit", "zero_state_simulation", "startup_transient",
-           "HOLDOUT_FRACTION"]
+           "holdout_cost", "output_weights", "initial_state_fit", "zero_state_simulation",
+           "startup_transient", "HOLDOUT_FRACTION"]
 
 #: The share of the identification data that :func:`holdout_cost` holds out (the last part).
 HOLDOUT_FRACTION = 0.25
@@ -264,7 +263,8 @@ def fit_output_error(phi: np.ndarray, h: np.ndarray, y: np.ndarray, w: np.ndarra
             f"{[f.shape for f in factors]}")
     stacked = np.concatenate([(f * wt[:, None, None]).reshape(-1, k + 1) for f in factors])
     # QR with column pivoting (LAPACK gelsy) of the small stacked factor: the SVD route is
-    # 3-4x slower on tall X, and gelsy on the tall X itself 1.4x slower than its unpivoted QR
+    # 3-4x slower on tall X, and gelsy on the tall X itself twice as slow as its unpivoted
+    # blocked QR (117k x 361, one thread: 3.7 s against 1.9 s)
     theta = scipy.linalg.lstsq(stacked[:, :k], stacked[:, k], cond=_RANK_RCOND,
                                lapack_driver="gelsy", check_finite=False)[0]
     g = theta[: n * m].reshape(m, n).T

@@ -666,10 +666,15 @@ def refit_for_simulation(chosen: ChosenEstimate, advanced: DelaysRemoved,
                           simulation_gain=check, simulation_rule=rule)
 
 
+def _holdout_cut(n_t: int) -> int:
+    """The first held-out sample of :func:`_gain_holdout` (the last ``HOLDOUT_FRACTION``)."""
+    return n_t - int(HOLDOUT_FRACTION * n_t)
+
+
 def _holdout_starts(n_t: int) -> tuple[int, ...]:
     """The blocks of :func:`_gain_holdout`'s split: ``(0, cut)``, or ``(0,)`` when the
     hold-out part would be empty."""
-    cut = n_t - int(HOLDOUT_FRACTION * n_t)
+    cut = _holdout_cut(n_t)
     return (0, cut) if 0 < cut < n_t else (0,)
 
 
@@ -699,7 +704,7 @@ def _gain_holdout(est: StateSpaceEstimate, weights: np.ndarray, y: np.ndarray,
         candidate; absent when not tested).
     """
     n_t = y.shape[0]
-    cut = n_t - int(HOLDOUT_FRACTION * n_t)
+    cut = _holdout_cut(n_t)
     if y.shape[1] * (n_t - cut) < 10 * (est.order + 1):
         return {"kept": "output_error", "holdout_samples": 0}
     w = selection.w

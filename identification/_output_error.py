@@ -125,18 +125,19 @@ def simulation_regressors(phi: np.ndarray, h: np.ndarray, w: np.ndarray, *,
             powers = vals[None, :] ** np.arange(n_t)[:, None]
             for r in range(p):
                 x[:, r, n * m + p * fidx.size:] = ((powers * hv[r]) @ vinv).real
-    else:
-        # the direct route (an ill-conditioned eigenbasis): one state filter per column
-        drive = np.zeros((n_t, n))
-        for j in range(m):
-            for i in range(n):
-                drive[:, i] = w[:, j]
-                x[:, :, i + n * j] = lti_states(phi, drive) @ h.T
-                drive[:, i] = 0.0
+    elif n:
+        # the direct route (an ill-conditioned eigenbasis), through the dual system: entry
+        # (r, i + n j) at t is sum_k h_r Phi^k e_i w_j(t-1-k) = (sum_k Phi'^k h_r' w_j(t-1-k))_i,
+        # the state of q(t+1) = Phi' q(t) + h_r' w_j(t) -- one filter per (output, input)
+        # instead of one per (state, input); likewise h_r Phi^t e_i = (Phi'^t h_r')_i
+        phi_t = np.ascontiguousarray(phi.T)
+        for r in range(p):
+            for j in range(m):
+                x[:, r, n * j: n * (j + 1)] = lti_states(phi_t, np.outer(w[:, j], h[r]))
         if initial_state:
             zero = np.zeros((n_t, n))
-            for i in range(n):
-                x[:, :, n * m + p * fidx.size + i] = lti_states(phi, zero, np.eye(n)[i]) @ h.T
+            for r in range(p):
+                x[:, r, n * m + p * fidx.size:] = lti_states(phi_t, zero, h[r])
     for f_ in fidx:
         for r in range(p):
             x[:, :, c] = 0.0

@@ -68,6 +68,26 @@ def test_regressors_equal_brute_force(n, p, m):
     np.testing.assert_allclose(x, _brute_force_regressors(phi, h, w, fa), atol=1e-11)
 
 
+@pytest.mark.parametrize("n, p, m", [(4, 1, 2), (5, 3, 2)])
+def test_regressors_of_a_defective_phi_equal_brute_force(n, p, m):
+    """An ill-conditioned eigenbasis takes the direct route (the dual filters of Phi')."""
+    from identification._output_error import _MAX_MODAL_CONDITION
+    rng = np.random.default_rng(10 * n + p)
+    # a Jordan block at 0.6 and a deadbeat chain, turned by a random basis
+    jordan = np.diag(np.full(n, 0.6)) + np.diag(np.ones(n - 1), 1)
+    jordan[n - 2:, n - 2:] = [[0.0, 1.0], [0.0, 0.0]]
+    basis = rng.standard_normal((n, n))
+    phi = basis @ jordan @ np.linalg.inv(basis)
+    assert np.linalg.cond(np.linalg.eig(phi)[1]) > _MAX_MODAL_CONDITION
+    h = rng.standard_normal((p, n))
+    w = rng.standard_normal((250, m))
+    fa = np.zeros(m, bool)
+    fa[-1] = True
+    x = simulation_regressors(phi, h, w, feedthrough=fa)
+    expected = _brute_force_regressors(phi, h, w, fa)
+    np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
+
+
 def test_estimate_is_the_least_squares_solution_of_the_explicit_regression():
     rng = np.random.default_rng(7)
     phi, h = _random_system(rng, 4, 2)

@@ -144,36 +144,43 @@ def _centred(name: str, y_train: np.ndarray | None = None,
     return u[:nt] - um, y[:nt] - ym, u[nt:] - um, y[nt:] - ym
 
 
-def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None = None,
-              outputs: list[int] | None = None) -> dict:
-    """SIPPY's CVA; ``threads`` limits the BLAS threads (None: the default pool).
+def sippy_model(ui: np.ndarray, yi: np.ndarray, threads: int | None = None):
+    """SIPPY's CVA model ``(a, b, c, d)`` of centred identification data, and its seconds.
 
-    ``y_train`` and ``outputs`` as in :func:`load`.
-
-    Its AIC order is not stable in the BLAS thread count on every set (powerplant: n = 9 with
-    two threads, n = 3 with one), so the benchmark runs it both ways.
+    ``ui`` (N, m) and ``yi`` (N, p), less their means; ``threads`` limits the BLAS threads
+    (None: the default pool).
     """
     from sippy_unipi.OLSims_methods import select_order_SIM
     from threadpoolctl import threadpool_limits
 
-    ui, yi, uv, yv = _centred(name, y_train, outputs)
     t0 = time.perf_counter()
     limit = threadpool_limits(limits=threads) if threads else contextlib.nullcontext()
     with limit, contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a, b, c, d, *_ = select_order_SIM(yi.T.copy(), ui.T.copy(), f=20, weights="CVA",
                                           method="AIC", orders=[1, 19])
-    seconds = time.perf_counter() - t0
+    return (a, b, c, d), time.perf_counter() - t0
+
+
+def sippy_fit(name: str, threads: int | None = None, y_train: np.ndarray | None = None,
+              outputs: list[int] | None = None) -> dict:
+    """SIPPY's CVA (:func:`sippy_model`) on a set's split; ``threads`` limits the BLAS threads.
+
+    ``y_train`` and ``outputs`` as in :func:`load`.
+
+    Its AIC order is not stable in the BLAS thread count on every set (powerplant: n = 9 with
+    two threads, n = 3 with one), so the benchmark runs it both ways.
+    """
+    ui, yi, uv, yv = _centred(name, y_train, outputs)
+    (a, b, c, d), seconds = sippy_model(ui, yi, threads)
     y_sim = zero_state_simulation(a, b, c, d, uv)
     return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": a.shape[0],
             "sim_x0": _fitted_state_fit(a, c, yv, y_sim), "seconds": seconds}
 
 
-def n4sid_fit(name: str, y_train: np.ndarray | None = None,
-              outputs: list[int] | None = None) -> dict:
-    """SLICOT n4sid through Octave (see the module docstring); ``y_train`` and ``outputs`` as
-    in :func:`load`."""
-    ui, yi, uv, yv = _centred(name, y_train, outputs)
+def n4sid_model(ui: np.ndarray, yi: np.ndarray):
+    """SLICOT n4sid's model ``(a, b, c, d)`` of centred identification data through Octave
+    (see the module docstring), and its seconds; ``ui`` (N, m) and ``yi`` (N, p)."""
     p, m = yi.shape[1], ui.shape[1]
     # 20 block rows (SIPPY's f), fewer where the record is too short for them (n4sid's own
     # default, (N + 1) / (2 (m + p + 1)), is the most it allows)
@@ -204,9 +211,18 @@ def n4sid_fit(name: str, y_train: np.ndarray | None = None,
         b = np.loadtxt(t / "b.txt").reshape(n, -1)[:, :m]
         c = np.loadtxt(t / "c.txt").reshape(p, n)
         d = np.loadtxt(t / "d.txt").reshape(p, -1)[:, :m]
-    y_sim = zero_state_simulation(a.reshape(n, n), b, c, d, uv)
-    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": n, "seconds": seconds,
-            "sim_x0": _fitted_state_fit(a.reshape(n, n), c, yv, y_sim)}
+    return (a.reshape(n, n), b, c, d), seconds
+
+
+def n4sid_fit(name: str, y_train: np.ndarray | None = None,
+              outputs: list[int] | None = None) -> dict:
+    """SLICOT n4sid (:func:`n4sid_model`) on a set's split; ``y_train`` and ``outputs`` as in
+    :func:`load`."""
+    ui, yi, uv, yv = _centred(name, y_train, outputs)
+    (a, b, c, d), seconds = n4sid_model(ui, yi)
+    y_sim = zero_state_simulation(a, b, c, d, uv)
+    return {"sim": fit_percent(yv, y_sim), "y_sim": y_sim, "order": a.shape[0],
+            "seconds": seconds, "sim_x0": _fitted_state_fit(a, c, yv, y_sim)}
 
 
 def write_figures(path: Path, lines: list[str], complete: bool) -> None:

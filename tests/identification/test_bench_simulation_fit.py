@@ -124,3 +124,33 @@ def test_paired_counts_of_two_variants_on_the_same_replicates():
     sd = np.sqrt((2.5 ** 2 + 0.5 ** 2 + 2 * 1.5 ** 2) / 3)
     assert line.strip() == (f"paired with 'today': ahead on 1, level on 1, behind on 2 of 4 "
                             f"replicates; difference mean -0.50 (s.d. {sd:.2f}), range -2 to +2")
+
+
+def test_rule_splits_never_validate_on_identification_data():
+    with benchmark_module("simulation_rule_splits") as script:
+        for n in (200, 1000, 9600):
+            cuts = script.splits(n)
+            assert len(cuts) == 2 * len(script.FRACTIONS)
+            for s in cuts:
+                train = set(range(n)[s.train])
+                valid = set(range(n)[s.valid])
+                assert not train & valid, (n, s.label)
+                assert len(valid) == int(script.VALIDATE * n)
+                assert len(train) >= int(min(script.FRACTIONS) * n)
+            # half the splits identify on the start, half on the end of the record
+            assert sum(s.train.start == 0 for s in cuts) == len(script.FRACTIONS)
+            assert sum(s.train.stop == n for s in cuts) == len(script.FRACTIONS)
+            bench_cut = script.benchmark_split(n)
+            assert (bench_cut.train.stop, bench_cut.valid.start) == (2 * n // 3, 2 * n // 3)
+
+
+def test_rule_splits_summary_counts_and_sign_test():
+    from scipy.stats import binomtest
+
+    with benchmark_module("simulation_rule_splits") as script:
+        assert script.at_or_above(np.array([1.04, 2.0, -3.06]), np.array([1.0, 2.06, -3.1])) == 2
+        line = script.paired_summary(np.array([3, 2, 2, 1, 0]), np.array([3, 3, 4, 0, 2]),
+                                     np.array([10.0, 20.0, 30.0]), np.array([10.04, 25.0, 29.0]))
+    p = binomtest(3, 4).pvalue  # (b) ahead on 3 splits, behind on 1, level on 1
+    assert line == (f"(b) counts more on 3, as many on 1, fewer on 1 of 5 splits (sign test p "
+                    f"{p:.2f}); its fit is above (a)'s on 1, level on 1, below on 1 outputs")

@@ -1,0 +1,200 @@
+"""The simulation focus's two candidate rules on many splits of the real DaISy records (#13).
+
+Issue #13's figures come from one split of each record (the first two thirds identify, the last
+third validates).  Two rules for the focus's criterion have been measured there and on sieve
+bootstrap replicates, and the two measures disagree:
+
+* (a) today, :func:`identification._pipeline.simulation_rule`: the effective-samples form for
+  several outputs, the fresh-record form with the past-lag search for one;
+* (b) the fresh-record form with the past-lag search for every number of outputs.
+
+On the recorded split (a) puts 16 of 18 outputs at or above the better peer and (b) 10; on 30
+replicates (b) is ahead by 1.70 outputs a replicate (``simulation_structure_probe.py
+--replicates``: "today" against "t1+p grid T").  This script measures both on real data away
+from that one split: each record is identified on its first fraction f (f = 0.50, 0.55, 0.60,
+0.64, 2/3, 0.70) and validated on its last 30 %, and identified on its last fraction f and
+validated on its first 30 % (a model of a time-invariant plant may be validated on earlier
+data); training and validation never overlap.  The benchmark's own split is printed too, apart.
+
+Per split: the better of SIPPY CVA (one BLAS thread and the default pool) and SLICOT n4sid
+(through Octave; not on steamgen, where it does not finish), as ``bench_simulation_fit.py``
+runs them, and how many outputs each rule puts at or above it (to 0.1, as printed); then, per
+set and in all, the outputs counted, the splits on which (b) counts more, as many, or fewer than
+(a) and the two-sided sign-test p of those (``scipy.stats.binomtest``), and the outputs on which
+(b)'s own fit is above (a)'s, level, or below.  The splits of one record share data, so they are
+not independent draws: the p-value is a guide, not a test of the rule.
+
+Run:  python benchmarks/simulation_rule_splits.py [--sets dryer2,steamgen]
+      (needs ../shared/data/daisy, sippy_unipi and octave; ~6 min on 2 cores; writes
+      benchmarks/simulation_rule_splits.out.txt on a run of every set)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import sys
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+#: Fractions of the record that identify, from its start and from its end.
+FRACTIONS = (0.50, 0.55, 0.60, 0.64, 2.0 / 3.0, 0.70)
+#: Share of the record that validates: its last (first) part for a split from the start (end).
+VALIDATE = 0.30
+
+
+@dataclass(frozen=True)
+class Split:
+    """Sample ranges of one identification / validation split of a record."""
+
+    label: str
+    train: slice
+    valid: slice
+
+
+def splits(n_samples: int) -> list[Split]:
+    """The splits of a record of ``n_samples``: from its start, then from its end.
+
+    The validation part never overlaps the identification part (every fraction is at most
+    ``1 - VALIDATE``).
+    """
+    n_valid = int(VALIDATE * n_samples)
+    out = []
+    for f in FRACTIONS:
+        out.append(Split(f"first {f:.2f}", slice(0, int(f * n_samples)),
+                         slice(n_samples - n_valid, n_samples)))
+    for f in FRACTIONS:
+        out.append(Split(f"last {f:.2f}", slice(n_samples - int(f * n_samples), n_samples),
+                         slice(0, n_valid)))
+    return out
+
+
+def benchmark_split(n_samples: int) -> Split:
+    """``bench_simulation_fit.py``'s split: the first two thirds identify, the rest validates."""
+    nt = 2 * n_samples // 3
+    return Split("benchmark", slice(0, nt), slice(nt, n_samples))
+
+
+def at_or_above(fit: np.ndarray, peer: np.ndarray) -> int:
+    """Outputs whose ``fit`` is at or above ``peer``, both rounded to 0.1 as printed."""
+    return int(np.sum(np.round(fit, 1) >= np.round(peer, 1)))
+
+
+def paired_summary(count_a: np.ndarray, count_b: np.ndarray, fit_a: np.ndarray,
+                   fit_b: np.ndarray) -> str:
+    """(b) against (a): splits on which it counts more / as many / fewer, their sign-test p,
+    and outputs on which its fit is above / level / below (to 0.1).
+
+    ``count_a``, ``count_b``: (S,) outputs at or above the better peer per split;
+    ``fit_a``, ``fit_b``: (K,) every output's fit of every split, side by side.
+    """
+    from scipy.stats import binomtest
+
+    d = np.asarray(count_b) - np.asarray(count_a)
+    ahead, behind = int(np.sum(d > 0)), int(np.sum(d < 0))
+    p = binomtest(ahead, ahead + behind).pvalue if ahead + behind else 1.0
+    e = np.round(fit_b, 1) - np.round(fit_a, 1)
+    return (f"(b) counts more on {ahead}, as many on {int(np.sum(d == 0))}, fewer on {behind} "
+            f"of {d.size} splits (sign test p {p:.2f}); its fit is above (a)'s on "
+            f"{int(np.sum(e > 0))}, level on {int(np.sum(e == 0))}, below on "
+            f"{int(np.sum(e < 0))} outputs")
+
+
+def main() -> int:
+    import bench_simulation_fit as bench
+    import identification._identify as ident
+    from simulation_structure_probe import replaced
+
+    from identification import fit_percent, identify
+    from identification._output_error import zero_state_simulation
+    from identification._pipeline import FRESH_RECORD
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sets", default=",".join(bench.SETS))
+    args = ap.parse_args()
+    missing = bench.missing_for_peers()
+    if missing:
+        print(f"{missing}; nothing to do")
+        return 0
+    octave = shutil.which("octave") is not None
+    if not octave:
+        print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
+
+    def ours(u, y, s: Split, rule_b: bool) -> np.ndarray:
+        with warnings.catch_warnings(), \
+                replaced(ident, "simulation_rule",
+                         (lambda n: FRESH_RECORD) if rule_b else ident.simulation_rule):
+            warnings.simplefilter("ignore")
+            res = identify(y[s.train], u[s.train],
+                           output_names=[f"y{i + 1}" for i in range(y.shape[1])],
+                           input_names=[f"u{i + 1}" for i in range(u.shape[1])],
+                           basis="linear", delays="auto", focus="simulation")
+        return np.atleast_1d(fit_percent(y[s.valid], res.model.predict(
+            y[s.valid], u[s.valid], horizon=math.inf)))
+
+    def better_peer(name: str, u, y, s: Split) -> np.ndarray:
+        um, ym = u[s.train].mean(axis=0), y[s.train].mean(axis=0)
+        ui, yi = u[s.train] - um, y[s.train] - ym
+        fits = []
+        models = [lambda: bench.sippy_model(ui, yi, 1), lambda: bench.sippy_model(ui, yi)]
+        if octave and name != "steamgen":
+            models.append(lambda: bench.n4sid_model(ui, yi))
+        for model in models:
+            try:
+                (a, b, c, d), _ = model()
+            except RuntimeError as exc:
+                print(f"  {name} {s.label}: a peer failed ({exc})", flush=True)
+                continue
+            sim = zero_state_simulation(a, b, c, d, u[s.valid] - um)
+            fits.append(np.atleast_1d(fit_percent(y[s.valid] - ym, sim)))
+        return np.max(fits, axis=0)
+
+    def fmt(v: np.ndarray) -> str:
+        return " ".join(f"{x:7.1f}" if abs(x) < 1e4 else f"{x:7.0e}" for x in v)
+
+    lines = [f"identify on the first (last) fraction, validate on the last (first) "
+             f"{VALIDATE:.0%}; simulation fit % per output from a zero state; "
+             "a / b: outputs at or above the better peer"]
+    bench_lines = ["", "the benchmark's split (first two thirds / last third), for reference"]
+    totals: dict[str, list] = {}
+    for name in args.sets.split(","):
+        data = bench._recorded(name)
+        uc, yc = bench.SETS[name]
+        u, y = data[:, uc], data[:, yc]
+        rows = totals.setdefault(name, [])
+        for s in [*splits(u.shape[0]), benchmark_split(u.shape[0])]:
+            peer = better_peer(name, u, y, s)
+            fa, fb = ours(u, y, s, False), ours(u, y, s, True)
+            ca, cb = at_or_above(fa, peer), at_or_above(fb, peer)
+            line = (f"{name:14s} {s.label:10s} peer {fmt(peer)} | (a) {fmt(fa)} | (b) {fmt(fb)} "
+                    f"| a {ca}, b {cb} of {len(yc)}")
+            (bench_lines if s.label == "benchmark" else lines).append(line)
+            if s.label != "benchmark":
+                rows.append((ca, cb, fa, fb))
+            print(line, flush=True)
+    lines += bench_lines + ["", "over the splits (the benchmark's apart)"]
+    every = [r for rows in totals.values() for r in rows]
+    for name, rows in [*totals.items(), ("all", every)]:
+        ca = np.array([r[0] for r in rows])
+        cb = np.array([r[1] for r in rows])
+        n_out = sum(r[2].size for r in rows)
+        lines.append(f"{name:14s} at or above the better peer: (a) {ca.sum()}, (b) {cb.sum()} of "
+                     f"{n_out}; " + paired_summary(ca, cb, np.concatenate([r[2] for r in rows]),
+                                                   np.concatenate([r[3] for r in rows])))
+        print(lines[-1], flush=True)
+    bench.write_figures(Path(__file__).with_suffix(".out.txt"),
+                        ["python benchmarks/simulation_rule_splits.py", *lines],
+                        complete=args.sets == ap.get_default("sets"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -257,6 +257,15 @@ def missing_for_peers() -> str | None:
     return None
 
 
+def chosen_sets(text: str) -> list[str]:
+    """The set names of a ``--sets`` argument (comma-separated); exits naming any unknown one."""
+    names = text.split(",")
+    unknown = sorted(set(names) - set(SETS))
+    if unknown:
+        sys.exit(f"--sets: unknown {unknown}; expected some of {list(SETS)}")
+    return names
+
+
 def _fmt(v) -> str:
     # a diverging simulation (an unstable model) prints as its order of magnitude
     return " / ".join(f"{x:.1f}" if abs(x) < 1e4 else f"{x:.1e}" for x in np.atleast_1d(v))

@@ -78,10 +78,7 @@ def main() -> int:
     if missing:
         print(f"{missing}; nothing to do")
         return 0
-    names = args.sets.split(",")
-    unknown = sorted(set(names) - set(bench.SETS))
-    if unknown:
-        sys.exit(f"--sets: unknown {unknown}; expected some of {list(bench.SETS)}")
+    names = bench.chosen_sets(args.sets)
     if not shutil.which("octave"):
         print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
     t_start = time.perf_counter()

@@ -120,6 +120,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default=",".join(bench.SETS))
     args = ap.parse_args()
+    names = bench.chosen_sets(args.sets)
     missing = bench.missing_for_peers()
     if missing:
         print(f"{missing}; nothing to do")
@@ -165,7 +166,7 @@ def main() -> int:
              "a / b: outputs at or above the better peer"]
     bench_lines = ["", "the benchmark's split (first two thirds / last third), for reference"]
     totals: dict[str, list] = {}
-    for name in args.sets.split(","):
+    for name in names:
         data = bench._recorded(name)
         uc, yc = bench.SETS[name]
         u, y = data[:, uc], data[:, yc]

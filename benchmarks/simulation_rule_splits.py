@@ -1,4 +1,4 @@
-"""The simulation focus's two candidate rules on many splits of the real DaISy records (#13).
+"""The simulation focus's candidate rules on many splits of the real DaISy records (#13).
 
 Issue #13's figures come from one split of each record (the first two thirds identify, the last
 third validates).  Two rules for the focus's criterion have been measured there and on sieve
@@ -6,11 +6,13 @@ bootstrap replicates, and the two measures disagree:
 
 * (a) today, :func:`identification._pipeline.simulation_rule`: the effective-samples form for
   several outputs, the fresh-record form with the past-lag search for one;
-* (b) the fresh-record form with the past-lag search for every number of outputs.
+* (b) the fresh-record form with the past-lag search for every number of outputs;
+* (c) the fresh-record form for every number of outputs, the past-lag search for one output
+  only (ARX AIC's lag for several: (b) without the cost of the search).
 
 On the recorded split (a) puts 16 of 18 outputs at or above the better peer and (b) 10; on 30
 replicates (b) is ahead by 1.70 outputs a replicate (``simulation_structure_probe.py
---replicates``: "today" against "t1+p grid T").  This script measures both on real data away
+--replicates``: "today" against "t1+p grid T").  This script measures all three on real data away
 from that one split: each record is identified on its first fraction f (f = 0.50, 0.55, 0.60,
 0.64, 2/3, 0.70) and validated on its last 30 %, and identified on its last fraction f and
 validated on its first 30 % (a model of a time-invariant plant may be validated on earlier
@@ -19,19 +21,21 @@ data); training and validation never overlap.  The benchmark's own split is prin
 Per split: the better of SIPPY CVA (one BLAS thread and the default pool) and SLICOT n4sid
 (through Octave; not on steamgen, where it does not finish), as ``bench_simulation_fit.py``
 runs them, and how many outputs each rule puts at or above it (to 0.1, as printed); then, per
-set and in all, the outputs counted, the splits on which (b) counts more, as many, or fewer than
-(a) and the two-sided sign-test p of those (``scipy.stats.binomtest``), and the outputs on which
-(b)'s own fit is above (a)'s, level, or below.  The splits of one record share data, so they are
+set and in all, the outputs counted, and for (b) and (c) against (a): the splits on which it
+counts more, as many, or fewer, the two-sided sign-test p of those
+(``scipy.stats.binomtest``), and the outputs on which its own fit is above (a)'s, level, or
+below.  The splits of one record share data, so they are
 not independent draws: the p-value is a guide, not a test of the rule.
 
 Run:  python benchmarks/simulation_rule_splits.py [--sets dryer2,steamgen]
-      (needs ../shared/data/daisy, sippy_unipi and octave; ~6 min on 2 cores; writes
+      (needs ../shared/data/daisy, sippy_unipi and octave; ~8 min on 2 cores; writes
       benchmarks/simulation_rule_splits.out.txt on a run of every set)
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import shutil
 import sys
@@ -47,6 +51,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 #: Fractions of the record that identify, from its start and from its end.
 FRACTIONS = (0.50, 0.55, 0.60, 0.64, 2.0 / 3.0, 0.70)
+#: The rules measured (the module docstring's).
+RULES = ("a", "b", "c")
 #: Share of the record that validates: its last (first) part for a split from the start (end).
 VALIDATE = 0.30
 
@@ -89,12 +95,12 @@ def at_or_above(fit: np.ndarray, peer: np.ndarray) -> int:
 
 
 def paired_summary(count_a: np.ndarray, count_b: np.ndarray, fit_a: np.ndarray,
-                   fit_b: np.ndarray) -> str:
-    """(b) against (a): splits on which it counts more / as many / fewer, their sign-test p,
-    and outputs on which its fit is above / level / below (to 0.1).
+                   fit_b: np.ndarray, rule: str = "b") -> str:
+    """Rule ``rule`` against (a): splits on which it counts more / as many / fewer, their
+    sign-test p, and outputs on which its fit is above / level / below (to 0.1).
 
-    ``count_a``, ``count_b``: (S,) outputs at or above the better peer per split;
-    ``fit_a``, ``fit_b``: (K,) every output's fit of every split, side by side.
+    ``count_a``, ``count_b``: (S,) outputs at or above the better peer per split of (a) and of
+    ``rule``; ``fit_a``, ``fit_b``: (K,) every output's fit of every split, side by side.
     """
     from scipy.stats import binomtest
 
@@ -102,20 +108,46 @@ def paired_summary(count_a: np.ndarray, count_b: np.ndarray, fit_a: np.ndarray,
     ahead, behind = int(np.sum(d > 0)), int(np.sum(d < 0))
     p = binomtest(ahead, ahead + behind).pvalue if ahead + behind else 1.0
     e = np.round(fit_b, 1) - np.round(fit_a, 1)
-    return (f"(b) counts more on {ahead}, as many on {int(np.sum(d == 0))}, fewer on {behind} "
-            f"of {d.size} splits (sign test p {p:.2f}); its fit is above (a)'s on "
+    return (f"({rule}) counts more on {ahead}, as many on {int(np.sum(d == 0))}, fewer on "
+            f"{behind} of {d.size} splits (sign test p {p:.2f}); its fit is above (a)'s on "
             f"{int(np.sum(e > 0))}, level on {int(np.sum(e == 0))}, below on "
             f"{int(np.sum(e < 0))} outputs")
 
 
+@contextlib.contextmanager
+def rule_in_force(rule: str):
+    """Inside the block ``identify`` runs under rule ``rule`` ("a", "b" or "c", the module
+    docstring's)."""
+    import identification._identify as ident
+    import identification._pipeline as pipeline
+    from simulation_structure_probe import replaced
+
+    from identification._pipeline import FRESH_RECORD
+
+    if rule not in RULES:
+        raise ValueError(f"rule must be one of {RULES}; got {rule!r}")
+    with contextlib.ExitStack() as stack:
+        if rule in ("b", "c"):
+            stack.enter_context(replaced(ident, "simulation_rule", lambda n: FRESH_RECORD))
+        if rule == "c":
+            # the search only with one output: several outputs keep ARX AIC's lag
+            search = pipeline.search_past_lag
+
+            def one_output_search(res, orders, advanced, *args, **kwargs):
+                if advanced.y.shape[1] == 1:
+                    return search(res, orders, advanced, *args, **kwargs)
+                with replaced(pipeline, "halved_past_lags", lambda lag: (int(lag),)):
+                    return search(res, orders, advanced, *args, **kwargs)
+
+            stack.enter_context(replaced(ident, "search_past_lag", one_output_search))
+        yield
+
+
 def main() -> int:
     import bench_simulation_fit as bench
-    import identification._identify as ident
-    from simulation_structure_probe import replaced
 
     from identification import fit_percent, identify
     from identification._output_error import zero_state_simulation
-    from identification._pipeline import FRESH_RECORD
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default=",".join(bench.SETS))
@@ -129,10 +161,8 @@ def main() -> int:
     if not octave:
         print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
 
-    def ours(u, y, s: Split, rule_b: bool) -> np.ndarray:
-        with warnings.catch_warnings(), \
-                replaced(ident, "simulation_rule",
-                         (lambda n: FRESH_RECORD) if rule_b else ident.simulation_rule):
+    def ours(u, y, s: Split, rule: str) -> np.ndarray:
+        with warnings.catch_warnings(), rule_in_force(rule):
             warnings.simplefilter("ignore")
             res = identify(y[s.train], u[s.train],
                            output_names=[f"y{i + 1}" for i in range(y.shape[1])],
@@ -163,7 +193,7 @@ def main() -> int:
 
     lines = [f"identify on the first (last) fraction, validate on the last (first) "
              f"{VALIDATE:.0%}; simulation fit % per output from a zero state; "
-             "a / b: outputs at or above the better peer"]
+             "a / b / c: outputs at or above the better peer"]
     bench_lines = ["", "the benchmark's split (first two thirds / last third), for reference"]
     totals: dict[str, list] = {}
     for name in names:
@@ -173,24 +203,28 @@ def main() -> int:
         rows = totals.setdefault(name, [])
         for s in [*splits(u.shape[0]), benchmark_split(u.shape[0])]:
             peer = better_peer(name, u, y, s)
-            fa, fb = ours(u, y, s, False), ours(u, y, s, True)
-            ca, cb = at_or_above(fa, peer), at_or_above(fb, peer)
-            line = (f"{name:14s} {s.label:10s} peer {fmt(peer)} | (a) {fmt(fa)} | (b) {fmt(fb)} "
-                    f"| a {ca}, b {cb} of {len(yc)}")
+            fits = {rule: ours(u, y, s, rule) for rule in RULES}
+            counts = {rule: at_or_above(f, peer) for rule, f in fits.items()}
+            line = (f"{name:14s} {s.label:10s} peer {fmt(peer)} | "
+                    + " | ".join(f"({rule}) {fmt(f)}" for rule, f in fits.items()) + " | "
+                    + ", ".join(f"{rule} {c}" for rule, c in counts.items())
+                    + f" of {len(yc)}")
             (bench_lines if s.label == "benchmark" else lines).append(line)
             if s.label != "benchmark":
-                rows.append((ca, cb, fa, fb))
+                rows.append((counts, fits))
             print(line, flush=True)
     lines += bench_lines + ["", "over the splits (the benchmark's apart)"]
     every = [r for rows in totals.values() for r in rows]
     for name, rows in [*totals.items(), ("all", every)]:
-        ca = np.array([r[0] for r in rows])
-        cb = np.array([r[1] for r in rows])
-        n_out = sum(r[2].size for r in rows)
-        lines.append(f"{name:14s} at or above the better peer: (a) {ca.sum()}, (b) {cb.sum()} of "
-                     f"{n_out}; " + paired_summary(ca, cb, np.concatenate([r[2] for r in rows]),
-                                                   np.concatenate([r[3] for r in rows])))
-        print(lines[-1], flush=True)
+        count = {rule: np.array([r[0][rule] for r in rows]) for rule in RULES}
+        fit = {rule: np.concatenate([r[1][rule] for r in rows]) for rule in RULES}
+        lines.append(f"{name:14s} at or above the better peer: "
+                     + ", ".join(f"({rule}) {count[rule].sum()}" for rule in RULES)
+                     + f" of {fit['a'].size}")
+        for rule in RULES[1:]:
+            lines.append(f"{'':14s} " + paired_summary(count["a"], count[rule], fit["a"],
+                                                       fit[rule], rule))
+        print("\n".join(lines[-len(RULES):]), flush=True)
     bench.write_figures(Path(__file__).with_suffix(".out.txt"),
                         ["python benchmarks/simulation_rule_splits.py", *lines],
                         complete=args.sets == ap.get_default("sets"))

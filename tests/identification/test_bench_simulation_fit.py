@@ -154,3 +154,39 @@ def test_rule_splits_summary_counts_and_sign_test():
     p = binomtest(3, 4).pvalue  # (b) ahead on 3 splits, behind on 1, level on 1
     assert line == (f"(b) counts more on 3, as many on 1, fewer on 1 of 5 splits (sign test p "
                     f"{p:.2f}); its fit is above (a)'s on 1, level on 1, below on 1 outputs")
+
+
+def _two_output_record(n_samples: int = 3000):
+    """A stable two-output, two-input ARX record (white inputs, small noise)."""
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal((n_samples, 2))
+    y = np.zeros((n_samples, 2))
+    for t in range(2, n_samples):
+        y[t, 0] = 0.6 * y[t - 1, 0] - 0.2 * y[t - 2, 0] + u[t - 1, 0] + 0.3 * u[t - 2, 1]
+        y[t, 1] = 0.5 * y[t - 1, 1] + 0.4 * y[t - 1, 0] + 0.8 * u[t - 1, 1]
+    return y + 0.05 * rng.standard_normal(y.shape), u
+
+
+def test_rule_splits_rules_set_the_criterion_and_the_search():
+    import warnings
+
+    from identification import identify
+
+    y, u = _two_output_record()
+    info = {}
+    with benchmark_module("simulation_rule_splits") as script:
+        for rule in script.RULES:
+            with script.rule_in_force(rule), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = identify(y, u, output_names=["y1", "y2"], input_names=["u1", "u2"],
+                               basis="linear", delays="auto", focus="simulation")
+            info[rule] = res.model.info
+        with pytest.raises(ValueError, match="rule must be one of"):
+            with script.rule_in_force("d"):
+                pass
+    assert info["a"]["simulation_rule"] == "effective samples"
+    assert "past_lag_search" not in info["a"] or not info["a"]["past_lag_search"]
+    assert info["b"]["simulation_rule"] == info["c"]["simulation_rule"] == "fresh record"
+    assert len(info["b"]["past_lag_search"]) > 1  # ARX AIC's lag and its halvings
+    assert len(info["c"]["past_lag_search"]) == 1  # several outputs: that lag only
+    assert info["c"]["past_lag_search"][0][0] == info["b"]["past_lag_search"][0][0]

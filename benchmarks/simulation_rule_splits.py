@@ -20,8 +20,8 @@ data); training and validation never overlap.  The benchmark's own split is prin
 
 Per split: the better of SIPPY CVA (one BLAS thread and the default pool) and SLICOT n4sid
 (through Octave; not on steamgen, where it does not finish), as ``bench_simulation_fit.py``
-runs them, and how many outputs each rule puts at or above it (to 0.1, as printed); then, per
-set and in all, the outputs counted, and for (b) and (c) against (a): the splits on which it
+runs them, and how many outputs each rule puts at or above it (to 0.1, as printed); then those
+counts per split with the sets together; then, per set and in all, the outputs counted, and for (b) and (c) against (a): the splits on which it
 counts more, as many, or fewer, the two-sided sign-test p of those
 (``scipy.stats.binomtest``), and the outputs on which its own fit is above (a)'s, level, or
 below.  The splits of one record share data, so they are
@@ -210,10 +210,19 @@ def main() -> int:
                     + ", ".join(f"{rule} {c}" for rule, c in counts.items())
                     + f" of {len(yc)}")
             (bench_lines if s.label == "benchmark" else lines).append(line)
-            if s.label != "benchmark":
-                rows.append((counts, fits))
+            rows.append((s.label, counts, fits))
             print(line, flush=True)
-    lines += bench_lines + ["", "over the splits (the benchmark's apart)"]
+    lines += bench_lines + ["", "per split, the sets together (outputs at or above the better peer)"]
+    labels = [r[0] for r in next(iter(totals.values()))]
+    for label in labels:
+        same = [r for rows in totals.values() for r in rows if r[0] == label]
+        n_out = sum(r[2]["a"].size for r in same)
+        lines.append(f"{label:14s} " + ", ".join(f"({rule}) {sum(r[1][rule] for r in same):3d}"
+                                                  for rule in RULES) + f" of {n_out}")
+        print(lines[-1], flush=True)
+    lines += ["", "over the splits (the benchmark's apart)"]
+    totals = {name: [r[1:] for r in rows if r[0] != "benchmark"]
+              for name, rows in totals.items()}
     every = [r for rows in totals.values() for r in rows]
     for name, rows in [*totals.items(), ("all", every)]:
         count = {rule: np.array([r[0][rule] for r in rows]) for rule in RULES}

@@ -50,6 +50,9 @@ better peer, and the last column counts them (of 18).
                and the simulation BIC of the effective samples for the order and the structure
   t1+regr.     "tau = 1" and "regression" together
   t1+p grid T  "tau = 1" and "p grid T" together
+  rule b       the library's fresh-record form with the past-lag search for every number of
+               outputs (``simulation_rule_splits.py``'s rule (b); "t1+p grid T" emulates it)
+  rule c       the same without the search for several outputs (that script's rule (c))
   effective    for one output, the effective-samples form without the past-lag search (the
                one-output default before 2026-12-17; today's one-output rule is the
                fresh-record form with the search, ``identification._pipeline.simulation_rule``,
@@ -372,6 +375,11 @@ def main() -> int:
         if variant == "effective":
             with replaced(ident, "simulation_rule", lambda n: pipeline.EFFECTIVE_SAMPLES):
                 return sim(run(y[:nt]))
+        if variant in ("rule b", "rule c"):
+            from simulation_rule_splits import rule_in_force
+
+            with rule_in_force(variant[-1]):
+                return sim(run(y[:nt]))
         if variant == "regression":
             return sim(run(y[:nt], correction="regression"))
         if variant == "crit. BIC":
@@ -475,7 +483,7 @@ def main() -> int:
                 "f = 10", "f = 20", "f = 30", "p = 5", "p = 20", "CVA's G", "x0 = 0", "ridge G",
                 "hold-out 0", "AICc", "OE order", "restarts 2", "transient", "regression",
                 "both corr.", "lag BIC", "p grid", "p grid T", "crit. BIC",
-                "t1+regr.", "t1+p grid T", "effective"]
+                "t1+regr.", "t1+p grid T", "effective", "rule b", "rule c"]
     if args.variants:
         unknown = sorted(set(args.variants.split(",")) - set(variants))
         if unknown:

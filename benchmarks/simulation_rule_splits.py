@@ -10,6 +10,14 @@ bootstrap replicates, and the two measures disagree:
 * (c) the fresh-record form for every number of outputs, the past-lag search for one output
   only (ARX AIC's lag for several: (b) without the cost of the search).
 
+With ``--single-output`` each output of each set is identified alone (the 18 one-output problems
+of ``simulation_fit_single_output.py``, peers identified on the same), where (a), (b) and (c)
+coincide, against the one-output rules before it:
+
+* (e) the effective-samples form without the past-lag search (the one-output rule before
+  2026-12-17, and today's multi-output rule);
+* (f) the fresh-record form without the search.
+
 On the recorded split (a) puts 16 of 18 outputs at or above the better peer and (b) 10; on 30
 replicates (b) is ahead by 1.70 outputs a replicate (``simulation_structure_probe.py
 --replicates``: "today" against "t1+p grid T").  This script measures all three on real data away
@@ -27,9 +35,13 @@ counts more, as many, or fewer, the two-sided sign-test p of those
 below.  The splits of one record share data, so they are
 not independent draws: the p-value is a guide, not a test of the rule.
 
-Run:  python benchmarks/simulation_rule_splits.py [--sets dryer2,steamgen]
-      (needs ../shared/data/daisy, sippy_unipi and octave; ~8 min on 2 cores; writes
-      benchmarks/simulation_rule_splits.out.txt on a run of every set)
+A rule the identification refuses on a split (too few samples once the delays are removed) scores
+NaN there, never at or above the peer; a split where no peer identifies is left out.
+
+Run:  python benchmarks/simulation_rule_splits.py [--sets dryer2,steamgen] [--single-output]
+      (needs ../shared/data/daisy, sippy_unipi and octave; ~8 min on 2 cores, ~15 with
+      --single-output; writes benchmarks/simulation_rule_splits[.single_output].out.txt on a run
+      of every set)
 """
 
 from __future__ import annotations
@@ -51,8 +63,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 #: Fractions of the record that identify, from its start and from its end.
 FRACTIONS = (0.50, 0.55, 0.60, 0.64, 2.0 / 3.0, 0.70)
-#: The rules measured (the module docstring's).
+#: The rules measured (the module docstring's): on the sets, and on their one-output problems.
 RULES = ("a", "b", "c")
+ONE_OUTPUT_RULES = ("a", "e", "f")
 #: Share of the record that validates: its last (first) part for a split from the start (end).
 VALIDATE = 0.30
 
@@ -95,12 +108,13 @@ def at_or_above(fit: np.ndarray, peer: np.ndarray) -> int:
 
 
 def paired_summary(count_a: np.ndarray, count_b: np.ndarray, fit_a: np.ndarray,
-                   fit_b: np.ndarray, rule: str = "b") -> str:
+                   fit_b: np.ndarray, rule: str = "b", unit: str = "splits") -> str:
     """Rule ``rule`` against (a): splits on which it counts more / as many / fewer, their
     sign-test p, and outputs on which its fit is above / level / below (to 0.1).
 
     ``count_a``, ``count_b``: (S,) outputs at or above the better peer per split of (a) and of
-    ``rule``; ``fit_a``, ``fit_b``: (K,) every output's fit of every split, side by side.
+    ``rule``; ``fit_a``, ``fit_b``: (K,) every output's fit of every split, side by side;
+    ``unit`` names what a count belongs to.
     """
     from scipy.stats import binomtest
 
@@ -109,26 +123,31 @@ def paired_summary(count_a: np.ndarray, count_b: np.ndarray, fit_a: np.ndarray,
     p = binomtest(ahead, ahead + behind).pvalue if ahead + behind else 1.0
     e = np.round(fit_b, 1) - np.round(fit_a, 1)
     return (f"({rule}) counts more on {ahead}, as many on {int(np.sum(d == 0))}, fewer on "
-            f"{behind} of {d.size} splits (sign test p {p:.2f}); its fit is above (a)'s on "
+            f"{behind} of {d.size} {unit} (sign test p {p:.2f}); its fit is above (a)'s on "
             f"{int(np.sum(e > 0))}, level on {int(np.sum(e == 0))}, below on "
             f"{int(np.sum(e < 0))} outputs")
 
 
 @contextlib.contextmanager
 def rule_in_force(rule: str):
-    """Inside the block ``identify`` runs under rule ``rule`` ("a", "b" or "c", the module
-    docstring's)."""
+    """Inside the block ``identify`` runs under rule ``rule`` ("a", "b", "c", "e" or "f", the
+    module docstring's)."""
     import identification._identify as ident
     import identification._pipeline as pipeline
     from simulation_structure_probe import replaced
 
-    from identification._pipeline import FRESH_RECORD
+    from identification._pipeline import EFFECTIVE_SAMPLES, FRESH_RECORD
 
-    if rule not in RULES:
-        raise ValueError(f"rule must be one of {RULES}; got {rule!r}")
+    known = RULES + ONE_OUTPUT_RULES[1:]
+    if rule not in known:
+        raise ValueError(f"rule must be one of {known}; got {rule!r}")
     with contextlib.ExitStack() as stack:
-        if rule in ("b", "c"):
+        if rule in ("b", "c", "f"):
             stack.enter_context(replaced(ident, "simulation_rule", lambda n: FRESH_RECORD))
+        if rule == "e":
+            stack.enter_context(replaced(ident, "simulation_rule", lambda n: EFFECTIVE_SAMPLES))
+        if rule == "f":
+            stack.enter_context(replaced(pipeline, "halved_past_lags", lambda lag: (int(lag),)))
         if rule == "c":
             # the search only with one output: several outputs keep ARX AIC's lag
             search = pipeline.search_past_lag
@@ -146,13 +165,16 @@ def rule_in_force(rule: str):
 def main() -> int:
     import bench_simulation_fit as bench
 
-    from identification import fit_percent, identify
+    from identification import DataError, IdentificationError, fit_percent, identify
     from identification._output_error import zero_state_simulation
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default=",".join(bench.SETS))
+    ap.add_argument("--single-output", action="store_true",
+                    help="each output of each set identified alone, rules a, e and f")
     args = ap.parse_args()
     names = bench.chosen_sets(args.sets)
+    rules = ONE_OUTPUT_RULES if args.single_output else RULES
     missing = bench.missing_for_peers()
     if missing:
         print(f"{missing}; nothing to do")
@@ -162,12 +184,18 @@ def main() -> int:
         print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
 
     def ours(u, y, s: Split, rule: str) -> np.ndarray:
+        """Validation fits; NaN (never at or above a peer) where the identification refuses
+        the data (e.g. too few samples once the delays are removed)."""
         with warnings.catch_warnings(), rule_in_force(rule):
             warnings.simplefilter("ignore")
-            res = identify(y[s.train], u[s.train],
-                           output_names=[f"y{i + 1}" for i in range(y.shape[1])],
-                           input_names=[f"u{i + 1}" for i in range(u.shape[1])],
-                           basis="linear", delays="auto", focus="simulation")
+            try:
+                res = identify(y[s.train], u[s.train],
+                               output_names=[f"y{i + 1}" for i in range(y.shape[1])],
+                               input_names=[f"u{i + 1}" for i in range(u.shape[1])],
+                               basis="linear", delays="auto", focus="simulation")
+            except (DataError, IdentificationError) as exc:
+                print(f"  {s.label} rule {rule}: {type(exc).__name__}: {exc}", flush=True)
+                return np.full(y.shape[1], np.nan)
         return np.atleast_1d(fit_percent(y[s.valid], res.model.predict(
             y[s.valid], u[s.valid], horizon=math.inf)))
 
@@ -181,61 +209,75 @@ def main() -> int:
         for model in models:
             try:
                 (a, b, c, d), _ = model()
-            except RuntimeError as exc:
-                print(f"  {name} {s.label}: a peer failed ({exc})", flush=True)
+            except Exception as exc:  # a peer that fails on a split is left out there
+                print(f"  {name} {s.label}: a peer failed ({type(exc).__name__}: {exc})",
+                      flush=True)
                 continue
             sim = zero_state_simulation(a, b, c, d, u[s.valid] - um)
             fits.append(np.atleast_1d(fit_percent(y[s.valid] - ym, sim)))
-        return np.max(fits, axis=0)
+        return np.max(fits, axis=0) if fits else None
 
     def fmt(v: np.ndarray) -> str:
-        return " ".join(f"{x:7.1f}" if abs(x) < 1e4 else f"{x:7.0e}" for x in v)
+        return " ".join(f"{x:7.1f}" if not abs(x) >= 1e4 else f"{x:7.0e}" for x in v)
 
     lines = [f"identify on the first (last) fraction, validate on the last (first) "
              f"{VALIDATE:.0%}; simulation fit % per output from a zero state; "
-             "a / b / c: outputs at or above the better peer"]
+             + " / ".join(rules) + ": outputs at or above the better peer"
+             + (" (each output identified alone)" if args.single_output else "")]
     bench_lines = ["", "the benchmark's split (first two thirds / last third), for reference"]
     totals: dict[str, list] = {}
     for name in names:
         data = bench._recorded(name)
         uc, yc = bench.SETS[name]
-        u, y = data[:, uc], data[:, yc]
+        u = data[:, uc]
         rows = totals.setdefault(name, [])
-        for s in [*splits(u.shape[0]), benchmark_split(u.shape[0])]:
-            peer = better_peer(name, u, y, s)
-            fits = {rule: ours(u, y, s, rule) for rule in RULES}
-            counts = {rule: at_or_above(f, peer) for rule, f in fits.items()}
-            line = (f"{name:14s} {s.label:10s} peer {fmt(peer)} | "
-                    + " | ".join(f"({rule}) {fmt(f)}" for rule, f in fits.items()) + " | "
-                    + ", ".join(f"{rule} {c}" for rule, c in counts.items())
-                    + f" of {len(yc)}")
-            (bench_lines if s.label == "benchmark" else lines).append(line)
-            rows.append((s.label, counts, fits))
-            print(line, flush=True)
+        problems = ([(f"{name} y{i + 1}", data[:, [c]]) for i, c in enumerate(yc)]
+                    if args.single_output else [(name, data[:, yc])])
+        for label, y in problems:
+            for s in [*splits(u.shape[0]), benchmark_split(u.shape[0])]:
+                peer = better_peer(name, u, y, s)
+                if peer is None:
+                    lines.append(f"{label:16s} {s.label:10s} no peer identified: left out")
+                    print(lines[-1], flush=True)
+                    continue
+                fits = {rule: ours(u, y, s, rule) for rule in rules}
+                counts = {rule: at_or_above(f, peer) for rule, f in fits.items()}
+                line = (f"{label:16s} {s.label:10s} peer {fmt(peer)} | "
+                        + " | ".join(f"({rule}) {fmt(f)}" for rule, f in fits.items()) + " | "
+                        + ", ".join(f"{rule} {c}" for rule, c in counts.items())
+                        + f" of {y.shape[1]}")
+                (bench_lines if s.label == "benchmark" else lines).append(line)
+                rows.append((s.label, counts, fits))
+                print(line, flush=True)
     lines += bench_lines + ["", "per split, the sets together (outputs at or above the better peer)"]
-    labels = [r[0] for r in next(iter(totals.values()))]
+    labels = [*dict.fromkeys(r[0] for r in next(iter(totals.values())))]
     for label in labels:
         same = [r for rows in totals.values() for r in rows if r[0] == label]
         n_out = sum(r[2]["a"].size for r in same)
         lines.append(f"{label:14s} " + ", ".join(f"({rule}) {sum(r[1][rule] for r in same):3d}"
-                                                  for rule in RULES) + f" of {n_out}")
+                                                  for rule in rules) + f" of {n_out}")
         print(lines[-1], flush=True)
     lines += ["", "over the splits (the benchmark's apart)"]
     totals = {name: [r[1:] for r in rows if r[0] != "benchmark"]
               for name, rows in totals.items()}
     every = [r for rows in totals.values() for r in rows]
     for name, rows in [*totals.items(), ("all", every)]:
-        count = {rule: np.array([r[0][rule] for r in rows]) for rule in RULES}
-        fit = {rule: np.concatenate([r[1][rule] for r in rows]) for rule in RULES}
+        count = {rule: np.array([r[0][rule] for r in rows]) for rule in rules}
+        fit = {rule: np.concatenate([r[1][rule] for r in rows]) for rule in rules}
         lines.append(f"{name:14s} at or above the better peer: "
-                     + ", ".join(f"({rule}) {count[rule].sum()}" for rule in RULES)
+                     + ", ".join(f"({rule}) {count[rule].sum()}" for rule in rules)
                      + f" of {fit['a'].size}")
-        for rule in RULES[1:]:
-            lines.append(f"{'':14s} " + paired_summary(count["a"], count[rule], fit["a"],
-                                                       fit[rule], rule))
-        print("\n".join(lines[-len(RULES):]), flush=True)
-    bench.write_figures(Path(__file__).with_suffix(".out.txt"),
-                        ["python benchmarks/simulation_rule_splits.py", *lines],
+        for rule in rules[1:]:
+            lines.append(f"{'':14s} " + paired_summary(
+                count["a"], count[rule], fit["a"], fit[rule], rule,
+                unit="output splits" if args.single_output else "splits"))
+        print("\n".join(lines[-len(rules):]), flush=True)
+    command = "python benchmarks/simulation_rule_splits.py"
+    out = Path(__file__).with_suffix(".out.txt")
+    if args.single_output:
+        command += " --single-output"
+        out = out.with_name(f"{Path(__file__).stem}.single_output.out.txt")
+    bench.write_figures(out, [command, *lines],
                         complete=args.sets == ap.get_default("sets"))
     return 0
 

@@ -190,3 +190,24 @@ def test_rule_splits_rules_set_the_criterion_and_the_search():
     assert len(info["b"]["past_lag_search"]) > 1  # ARX AIC's lag and its halvings
     assert len(info["c"]["past_lag_search"]) == 1  # several outputs: that lag only
     assert info["c"]["past_lag_search"][0][0] == info["b"]["past_lag_search"][0][0]
+
+
+def test_rule_splits_one_output_rules():
+    import warnings
+
+    from identification import identify
+
+    y, u = _two_output_record()
+    info = {}
+    with benchmark_module("simulation_rule_splits") as script:
+        for rule in script.ONE_OUTPUT_RULES:
+            with script.rule_in_force(rule), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = identify(y[:, [0]], u, output_names=["y1"], input_names=["u1", "u2"],
+                               basis="linear", delays="auto", focus="simulation")
+            info[rule] = res.model.info
+    assert info["a"]["simulation_rule"] == info["f"]["simulation_rule"] == "fresh record"
+    assert len(info["a"]["past_lag_search"]) > 1  # today's one-output rule searches
+    assert len(info["f"]["past_lag_search"]) == 1
+    assert info["e"]["simulation_rule"] == "effective samples"
+    assert not info["e"].get("past_lag_search")

@@ -183,7 +183,9 @@ def main() -> int:
     if not octave:
         print("octave is not installed (apt-get install octave octave-control); n4sid skipped")
 
-    def ours(u, y, s: Split, rule: str) -> np.ndarray:
+    failures: list[str] = []  # written after the tables: what failed where
+
+    def ours(label: str, u, y, s: Split, rule: str) -> np.ndarray:
         """Validation fits; NaN (never at or above a peer) where the identification refuses
         the data (e.g. too few samples once the delays are removed)."""
         with warnings.catch_warnings(), rule_in_force(rule):
@@ -194,12 +196,13 @@ def main() -> int:
                                input_names=[f"u{i + 1}" for i in range(u.shape[1])],
                                basis="linear", delays="auto", focus="simulation")
             except (DataError, IdentificationError) as exc:
-                print(f"  {s.label} rule {rule}: {type(exc).__name__}: {exc}", flush=True)
+                failures.append(f"{label} {s.label} rule {rule}: {type(exc).__name__}: {exc}")
+                print(f"  {failures[-1]}", flush=True)
                 return np.full(y.shape[1], np.nan)
         return np.atleast_1d(fit_percent(y[s.valid], res.model.predict(
             y[s.valid], u[s.valid], horizon=math.inf)))
 
-    def better_peer(name: str, u, y, s: Split) -> np.ndarray:
+    def better_peer(name: str, label: str, u, y, s: Split) -> np.ndarray | None:
         um, ym = u[s.train].mean(axis=0), y[s.train].mean(axis=0)
         ui, yi = u[s.train] - um, y[s.train] - ym
         fits = []
@@ -210,8 +213,9 @@ def main() -> int:
             try:
                 (a, b, c, d), _ = model()
             except Exception as exc:  # a peer that fails on a split is left out there
-                print(f"  {name} {s.label}: a peer failed ({type(exc).__name__}: {exc})",
-                      flush=True)
+                failures.append(f"{label} {s.label}: a peer failed ({type(exc).__name__}: "
+                                f"{exc}); left out there")
+                print(f"  {failures[-1]}", flush=True)
                 continue
             sim = zero_state_simulation(a, b, c, d, u[s.valid] - um)
             fits.append(np.atleast_1d(fit_percent(y[s.valid] - ym, sim)))
@@ -235,12 +239,12 @@ def main() -> int:
                     if args.single_output else [(name, data[:, yc])])
         for label, y in problems:
             for s in [*splits(u.shape[0]), benchmark_split(u.shape[0])]:
-                peer = better_peer(name, u, y, s)
+                peer = better_peer(name, label, u, y, s)
                 if peer is None:
                     lines.append(f"{label:16s} {s.label:10s} no peer identified: left out")
                     print(lines[-1], flush=True)
                     continue
-                fits = {rule: ours(u, y, s, rule) for rule in rules}
+                fits = {rule: ours(label, u, y, s, rule) for rule in rules}
                 counts = {rule: at_or_above(f, peer) for rule, f in fits.items()}
                 line = (f"{label:16s} {s.label:10s} peer {fmt(peer)} | "
                         + " | ".join(f"({rule}) {fmt(f)}" for rule, f in fits.items()) + " | "
@@ -272,6 +276,10 @@ def main() -> int:
                 count["a"], count[rule], fit["a"], fit[rule], rule,
                 unit="output splits" if args.single_output else "splits"))
         print("\n".join(lines[-len(rules):]), flush=True)
+    if failures:
+        lines += ["", "failures (a rule: NaN there, the identification refused the split; a peer: "
+                  "left out there)", *failures]
+        print("\n".join(lines[-len(failures) - 1:]), flush=True)
     command = "python benchmarks/simulation_rule_splits.py"
     out = Path(__file__).with_suffix(".out.txt")
     if args.single_output:

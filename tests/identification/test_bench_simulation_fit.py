@@ -167,20 +167,27 @@ def _two_output_record(n_samples: int = 3000):
     return y + 0.05 * rng.standard_normal(y.shape), u
 
 
-def test_rule_splits_rules_set_the_criterion_and_the_search():
+def _info_under_rules(script, rules, y: np.ndarray, u: np.ndarray) -> dict:
+    """``model.info`` of ``identify(focus="simulation")`` on ``(y, u)`` under each rule."""
     import warnings
 
     from identification import identify
 
-    y, u = _two_output_record()
     info = {}
+    for rule in rules:
+        with script.rule_in_force(rule), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = identify(y, u, output_names=[f"y{i + 1}" for i in range(y.shape[1])],
+                           input_names=["u1", "u2"], basis="linear", delays="auto",
+                           focus="simulation")
+        info[rule] = res.model.info
+    return info
+
+
+def test_rule_splits_rules_set_the_criterion_and_the_search():
+    y, u = _two_output_record()
     with benchmark_module("simulation_rule_splits") as script:
-        for rule in script.RULES:
-            with script.rule_in_force(rule), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = identify(y, u, output_names=["y1", "y2"], input_names=["u1", "u2"],
-                               basis="linear", delays="auto", focus="simulation")
-            info[rule] = res.model.info
+        info = _info_under_rules(script, script.RULES, y, u)
         with pytest.raises(ValueError, match="rule must be one of"):
             with script.rule_in_force("d"):
                 pass
@@ -193,19 +200,9 @@ def test_rule_splits_rules_set_the_criterion_and_the_search():
 
 
 def test_rule_splits_one_output_rules():
-    import warnings
-
-    from identification import identify
-
     y, u = _two_output_record()
-    info = {}
     with benchmark_module("simulation_rule_splits") as script:
-        for rule in script.ONE_OUTPUT_RULES:
-            with script.rule_in_force(rule), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = identify(y[:, [0]], u, output_names=["y1"], input_names=["u1", "u2"],
-                               basis="linear", delays="auto", focus="simulation")
-            info[rule] = res.model.info
+        info = _info_under_rules(script, script.ONE_OUTPUT_RULES, y[:, [0]], u)
     assert info["a"]["simulation_rule"] == info["f"]["simulation_rule"] == "fresh record"
     assert len(info["a"]["past_lag_search"]) > 1  # today's one-output rule searches
     assert len(info["f"]["past_lag_search"]) == 1

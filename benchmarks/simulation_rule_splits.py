@@ -254,7 +254,9 @@ def main() -> int:
                 rows.append((s.label, counts, fits))
                 print(line, flush=True)
     lines += bench_lines + ["", "per split, the sets together (outputs at or above the better peer)"]
-    labels = [*dict.fromkeys(r[0] for r in next(iter(totals.values())))]
+    # every split label in order of appearance (a split left out on one problem may be scored on
+    # another)
+    labels = [*dict.fromkeys(r[0] for rows in totals.values() for r in rows)]
     for label in labels:
         same = [r for rows in totals.values() for r in rows if r[0] == label]
         n_out = sum(r[2]["a"].size for r in same)
@@ -262,10 +264,11 @@ def main() -> int:
                                                   for rule in rules) + f" of {n_out}")
         print(lines[-1], flush=True)
     lines += ["", "over the splits (the benchmark's apart)"]
-    totals = {name: [r[1:] for r in rows if r[0] != "benchmark"]
+    # (counts, fits) of the splits but the benchmark's, per set
+    scored = {name: [r[1:] for r in rows if r[0] != "benchmark"]
               for name, rows in totals.items()}
-    every = [r for rows in totals.values() for r in rows]
-    for name, rows in [*totals.items(), ("all", every)]:
+    every = [r for rows in scored.values() for r in rows]
+    for name, rows in [*scored.items(), ("all", every)]:
         count = {rule: np.array([r[0][rule] for r in rows]) for rule in rules}
         fit = {rule: np.concatenate([r[1][rule] for r in rows]) for rule in rules}
         lines.append(f"{name:14s} at or above the better peer: "
